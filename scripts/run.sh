@@ -20,5 +20,5 @@ trap 'kill $server 2>/dev/null; wait $server 2>/dev/null || true' EXIT
 
 .venv/bin/gridsim-train --target "127.0.0.1:$port" --wait-for-server 30 --case ieee9 --reward deviation \
   --episodes "$episodes" --out "$out"
-.venv/bin/gridsim-eval --target "127.0.0.1:$port" --case ieee9 --checkpoint "$out/actor.pt" --disturbance 5:5:90 --out "$out/eval"
+.venv/bin/gridsim-eval --target "127.0.0.1:$port" --case ieee9 --checkpoint "$out/actor.pt" --disturbance test90 --out "$out/eval"
 echo "run.sh: training and evaluation written to $out/"

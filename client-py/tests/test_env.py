@@ -125,7 +125,7 @@ def test_presets_and_overrides(server):
     e = GridSimEnv(server, preset="case4", scenario={"max_steps": 3})
     try:
         _, info = e.reset(seed=0)
-        assert [(d["time_s"], d["bus"], d["delta_q_mvar"]) for d in info["disturbances"]] == [(5.0, 5, 50.0), (20.0, 5, 30.0), (35.0, 5, 20.0)]
+        assert [(d["time_s"], d["bus"], d["delta_q_mvar"]) for d in info["disturbances"]] == [(5.0, 8, 50.0), (20.0, 8, 30.0), (35.0, 8, 20.0)]
         assert e.max_steps == 3
         _, info = e.reset(options={"preset": "undisturbed"})
         assert info["disturbances"] == []

@@ -76,7 +76,7 @@ def test_eval_writes_its_files(server, trained, tmp_path):
     for run in ("agent", "baseline"):
         assert list(s[run]) == ["5", "6", "8"]
         for m in s[run].values():
-            assert set(m) == {"final_vm", "min_vm", "time_to_band_s"}
+            assert set(m) == {"final_vm", "min_vm", "time_to_band_s", "total_variation_pu"}
             assert 0.5 < m["min_vm"] <= m["final_vm"] + 1e-12
             assert m["time_to_band_s"] is None or m["time_to_band_s"] >= 0
     # The study's case 4 leaves bus 5 below the band without control.

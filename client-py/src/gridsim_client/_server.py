@@ -170,5 +170,16 @@ class _Target:
             self.server.stop()
 
 
+def local_server_args(case_dirs: list[str] | None) -> list[str]:
+    """gridsim-server arguments for the case folders given (or $GRIDSIM_CASE_DIR, os.pathsep-separated)."""
+    dirs = list(case_dirs or [])
+    if not dirs and os.environ.get("GRIDSIM_CASE_DIR"):
+        dirs = [d for d in os.environ["GRIDSIM_CASE_DIR"].split(os.pathsep) if d]
+    out: list[str] = []
+    for d in dirs:
+        out += ["--case-dir", str(d)]
+    return out
+
+
 def target_or_local(target: str | None, log=None, args: list[str] | None = None) -> _Target:
     return _Target(target, log, args)

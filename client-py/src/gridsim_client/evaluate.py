@@ -7,14 +7,14 @@ controlled generator's Vref held at its initial value), and writes to --out:
 * `voltages.png`: the monitored voltages without and with the agent, with the voltage band;
 * `vref.png`: the agent's Vref commands (dashed: the held values);
 * `summary.json`: {"case", "eval_args", "monitored_buses", "agent": {"<bus>": {"final_vm",
-  "min_vm", "time_to_band_s"}}, "baseline": {...}}. `eval_args` are the arguments that reproduce
+  "min_vm", "time_to_band_s", "total_variation_pu"}}, "baseline": {...}}. `eval_args` are the arguments that reproduce
   the evaluation besides --target, --checkpoint and --out. `time_to_band_s` is the time from the
   first disturbance until the voltage is inside the band for good (0 if it never leaves it; null
   if it is outside at the end);
 * `details.json`: the returns, the disturbances applied and the reward in force.
 
---disturbance takes a preset of the case's scenario file (ieee9: "case4", the study's test case:
-+50, +30, +20 Mvar at bus 5 at 5, 20, 35 s; "undisturbed"), "none", "random" (the training
+--disturbance takes a preset of the case's scenario file (ieee9: "test90", +90 Mvar at bus 8 at 5 s; "case4", the study's time-varying test:
++50, +30, +20 Mvar at bus 8 at 5, 20, 35 s; "undisturbed"), "none", "random" (the training
 distribution drawn with --seed), "random:BUS" (the training distribution at that bus), or a
 comma-separated list of load changes "T:BUS:DQ_MVAR[:DP_MW]", e.g. "5:6:50,20:6:20".
 """
@@ -120,7 +120,16 @@ def metrics(run: dict[str, Any], buses: list[int], band: tuple[float, float], t_
     out = {}
     for k, b in enumerate(buses):
         v = run["vm"][:, k]
-        out[str(b)] = {"final_vm": float(v[-1]), "min_vm": float(v.min()), "time_to_band_s": time_to_band(run["t"], v, band, t_start)}
+        after = v[run["t"] >= t_start - 1e-9]
+        out[str(b)] = {
+            "final_vm": float(v[-1]),
+            "min_vm": float(v.min()),
+            "time_to_band_s": time_to_band(run["t"], v, band, t_start),
+            # Smoothness: the total variation sum |v(k+1) - v(k)| of the per-step samples from the
+            # first disturbance on (a monotone recovery has TV = its net change; overshoot and
+            # oscillation add to it).
+            "total_variation_pu": float(np.abs(np.diff(after)).sum()) if after.size > 1 else 0.0,
+        }
     return out
 
 
@@ -134,6 +143,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--steps", type=int, default=None, help="agent steps (default: the case's max_steps)")
     p.add_argument("--band", type=float, nargs=2, default=(0.98, 1.02), metavar=("LOW", "HIGH"), help="voltage band, pu (default 0.98 1.02)")
     p.add_argument("--out", default=None, help="output folder (default: eval/ beside the checkpoint)")
+    p.add_argument("--case-dir", action="append", default=None, metavar="DIR", help="case folder for the local server (repeatable; e.g. ../shared/cases for ACTIVSg2000; default: $GRIDSIM_CASE_DIR; ignored with --target)")
     p.add_argument("--token", default=None, help="bearer token of a server started with --auth-token (default: $GRIDSIM_AUTH_TOKEN)")
     p.add_argument("--wait-for-server", type=float, default=0.0, metavar="SECONDS", help="keep retrying the connection this long (a server still starting; default 0: fail at once)")
     add_reward_arguments(p, "reward (default: the one the agent was trained with)")
@@ -164,6 +174,10 @@ def run(a: argparse.Namespace, target: str, log=print) -> dict[str, Any]:
         info = infos[case.lower()]
         spec = a.disturbance or ("case4" if "case4" in info.presets else "random")
         preset, scenario = parse_disturbance(spec, info)
+        # What the agent was trained with that shapes its observation (the history window).
+        trained = meta.get("scenario_override") or {}
+        if trained:
+            scenario = {**trained, **(scenario or {})}
         if a.steps is not None:
             scenario = {**(scenario or {}), "max_steps": int(a.steps)}
         env = GridSimEnv(client=client, case=case, reward=reward or None, preset=preset, scenario=scenario)
@@ -234,10 +248,10 @@ def run(a: argparse.Namespace, target: str, log=print) -> dict[str, Any]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from ._server import target_or_local
+    from ._server import local_server_args, target_or_local
 
     a = build_parser().parse_args(argv)
     log = lambda m: print(m, file=sys.stderr, flush=True)  # noqa: E731
-    with target_or_local(a.target, log=log) as target:
+    with target_or_local(a.target, log=log, args=local_server_args(a.case_dir)) as target:
         run(a, target, log=log)
     return 0

@@ -89,12 +89,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--target", default=None, help=f"HOST:PORT of gridsim-server (e.g. {DEFAULT_TARGET}); without it a local gridsim-server is started (PATH, $GRIDSIM_SERVER_BIN or target/release)")
     p.add_argument("--case", default=None, help="case name (default ieee9)")
     p.add_argument("--preset", default=None, help="scenario preset of the case for training (default: the case's scenario, a random load step)")
+    p.add_argument("--obs-history-s", type=float, default=None, metavar="SECONDS", help="observe the monitored voltages over this many seconds (one sample per agent step; the study's 5 s history) instead of the present ones alone (default: the case's)")
     p.add_argument("--episodes", type=int, default=300, help="episodes in all, with --resume including those already done (default 300)")
     p.add_argument("--out", default=None, help="output folder (default runs/ddpg-CASE-REWARD-sSEED)")
     p.add_argument("--resume", default=None, metavar="CHECKPOINT", help="continue the run saved in this checkpoint.pt")
     p.add_argument("--checkpoint-every", type=int, default=10, help="write checkpoint.pt every this many episodes (default 10)")
     p.add_argument("--ma-window", type=int, default=20, help="moving-average window, episodes (default 20)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar (one line per 10 episodes instead)")
+    p.add_argument("--case-dir", action="append", default=None, metavar="DIR", help="case folder for the local server (repeatable; e.g. ../shared/cases for ACTIVSg2000; default: $GRIDSIM_CASE_DIR; ignored with --target)")
     p.add_argument("--token", default=None, help="bearer token of a server started with --auth-token (default: $GRIDSIM_AUTH_TOKEN)")
     p.add_argument("--wait-for-server", type=float, default=0.0, metavar="SECONDS", help="keep retrying the connection this long (a server still starting; default 0: fail at once)")
     add_reward_arguments(p)
@@ -142,11 +144,15 @@ def run(a: argparse.Namespace, target: str, log=print) -> dict[str, Any]:
             if given is not None and given.lower() != (meta[name] or "").lower():
                 raise ValueError(f"--{name} {given} differs from the checkpoint's ({meta[name]!r}); leave it out when resuming")
         case, preset = meta["case"], meta["preset"]
+        scenario_override = dict(meta.get("scenario_override") or {})
+        if a.obs_history_s is not None and float(a.obs_history_s) != float(scenario_override.get("observation_history_s", a.obs_history_s)):
+            raise ValueError(f"--obs-history-s {a.obs_history_s} differs from the checkpoint's ({scenario_override.get('observation_history_s')}); leave it out when resuming")
         reward = reward_from_args(a, meta["reward_override"])
         args = Args.from_dict({**resume_state["agent"]["args"], **{f.name: getattr(a, f.name) for f in fields(Args) if getattr(a, f.name) is not None}})
         history: list[dict[str, Any]] = list(resume_state["history"])
     else:
         case, preset = a.case or "ieee9", a.preset or ""
+        scenario_override = {} if a.obs_history_s is None else {"observation_history_s": float(a.obs_history_s)}
         reward = reward_from_args(a)
         args = Args(**{f.name: getattr(a, f.name) for f in fields(Args) if getattr(a, f.name) is not None})
         history = []
@@ -157,7 +163,7 @@ def run(a: argparse.Namespace, target: str, log=print) -> dict[str, Any]:
 
     seed_everything(args.seed, args.torch_deterministic, args.torch_threads)
     wait = a.wait_for_server > 0
-    env = GridSimEnv(target, case=case, reward=reward or None, preset=preset, token=a.token or os.environ.get("GRIDSIM_AUTH_TOKEN") or None, wait_for_server=wait, connect_timeout=a.wait_for_server if wait else 10.0)
+    env = GridSimEnv(target, case=case, reward=reward or None, preset=preset, scenario=scenario_override or None, token=a.token or os.environ.get("GRIDSIM_AUTH_TOKEN") or None, wait_for_server=wait, connect_timeout=a.wait_for_server if wait else 10.0)
     try:
         obs_dim = env.observation_space.shape[0]
         act_dim = env.action_space.shape[0]
@@ -171,6 +177,7 @@ def run(a: argparse.Namespace, target: str, log=print) -> dict[str, Any]:
         meta = {
             "case": case,
             "preset": preset,
+            "scenario_override": scenario_override,
             "reward_override": reward,
             "reward": json_format.MessageToDict(env.reward_in_force, preserving_proto_field_name=True),
             "observation_labels": env.observation_labels,
@@ -262,10 +269,10 @@ def run(a: argparse.Namespace, target: str, log=print) -> dict[str, Any]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from ._server import target_or_local
+    from ._server import local_server_args, target_or_local
 
     a = build_parser().parse_args(argv)
     log = lambda m: print(m, file=sys.stderr, flush=True)  # noqa: E731
-    with target_or_local(a.target, log=log) as target:
+    with target_or_local(a.target, log=log, args=local_server_args(a.case_dir)) as target:
         run(a, target, log=log)
     return 0

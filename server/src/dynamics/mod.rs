@@ -590,8 +590,7 @@ impl Simulation {
                 let model = s.model().expect("checked at build");
                 let r = u.at_stabilizer..u.at_stabilizer + model.n_states();
                 let inputs = stabilizer_inputs(&u.out, u.pmech);
-                u.vothsg = model.output(&x[r.clone()], &inputs);
-                model.derivatives(&x[r.clone()], &inputs, &mut dx[r]);
+                u.vothsg = model.output_and_derivatives(&x[r.clone()], &inputs, &mut dx[r]);
             }
             u.efd = u.efd0;
             if let Some(e) = &u.exciter {
@@ -599,16 +598,14 @@ impl Simulation {
                 let r = u.at_exciter..u.at_exciter + model.n_states();
                 let inputs = exciter_inputs(&u.out, u.vothsg, u.vref);
                 u.ex_inputs = inputs;
-                u.efd = model.efd(&x[r.clone()], &inputs);
-                model.derivatives(&x[r.clone()], &inputs, &mut dx[r]);
+                u.efd = model.efd_and_derivatives(&x[r.clone()], &inputs, &mut dx[r]);
             }
             u.pmech = u.pmech0;
             if let Some(g) = &u.governor {
                 let model = g.model().expect("checked at build");
                 let r = u.at_governor..u.at_governor + model.n_states();
                 let inputs = GovernorInputs { speed_dev: u.out.speed_dev, pelec: u.out.pelec, mbase_mva: u.mbase, pref: u.pref };
-                u.pmech = model.pmech(&x[r.clone()], &inputs);
-                model.derivatives(&x[r.clone()], &inputs, &mut dx[r]);
+                u.pmech = model.pmech_and_derivatives(&x[r.clone()], &inputs, &mut dx[r]);
             }
             if !m.is_infinite_bus() {
                 m.derivatives(&x[rm.clone()], &u.out, u.efd, u.pmech, self.omega0, &mut dx[rm]);

@@ -126,7 +126,7 @@ impl NetworkSolver {
             load_compensation: vec![zero; n],
             rhs: vec![zero; n],
             previous: vec![zero; n],
-            tolerance: 1e-8,
+            tolerance: 1e-6,
             max_iterations: 30,
             solves: 0,
             factorisations: 0,

@@ -101,6 +101,9 @@ pub struct MachineOutputs {
     pub speed_dev: f64,
     /// Rotor angle, rad (network frame).
     pub angle: f64,
+    /// Terminal current in the rotor dq frame (id + j·iq), pu on MBASE, for the machine's own
+    /// derivatives (so they need not rotate again); zero for GENCLS, which has no rotor frame.
+    pub i_dq: c64,
 }
 
 /// Result of a machine's initialisation.
@@ -165,6 +168,13 @@ pub trait ExciterModel: DynamicModel {
     /// Field voltage EFD from the states and the present inputs, pu.
     fn efd(&self, x: &[f64], inputs: &ExciterInputs) -> f64;
     fn derivatives(&self, x: &[f64], inputs: &ExciterInputs, dx: &mut [f64]);
+    /// EFD and the derivatives in one evaluation (what the step loop calls). Models whose EFD and
+    /// derivatives share costly signals (rectifier loading, internal loops) override it so those
+    /// are computed once; the result must equal `efd` and `derivatives` called apart.
+    fn efd_and_derivatives(&self, x: &[f64], inputs: &ExciterInputs, dx: &mut [f64]) -> f64 {
+        self.derivatives(x, inputs, dx);
+        self.efd(x, inputs)
+    }
 }
 
 /// Signals a turbine-governor reads.
@@ -188,6 +198,12 @@ pub trait GovernorModel: DynamicModel {
     /// Mechanical power, pu on MBASE.
     fn pmech(&self, x: &[f64], inputs: &GovernorInputs) -> f64;
     fn derivatives(&self, x: &[f64], inputs: &GovernorInputs, dx: &mut [f64]);
+    /// PMECH and the derivatives in one evaluation (what the step loop calls); see
+    /// [`ExciterModel::efd_and_derivatives`].
+    fn pmech_and_derivatives(&self, x: &[f64], inputs: &GovernorInputs, dx: &mut [f64]) -> f64 {
+        self.derivatives(x, inputs, dx);
+        self.pmech(x, inputs)
+    }
 }
 
 /// Signals a stabilizer reads.
@@ -211,4 +227,10 @@ pub trait StabilizerModel: DynamicModel {
     /// Stabilizer output VOTHSG, pu.
     fn output(&self, x: &[f64], inputs: &StabilizerInputs) -> f64;
     fn derivatives(&self, x: &[f64], inputs: &StabilizerInputs, dx: &mut [f64]);
+    /// VOTHSG and the derivatives in one evaluation (what the step loop calls); see
+    /// [`ExciterModel::efd_and_derivatives`].
+    fn output_and_derivatives(&self, x: &[f64], inputs: &StabilizerInputs, dx: &mut [f64]) -> f64 {
+        self.derivatives(x, inputs, dx);
+        self.output(x, inputs)
+    }
 }

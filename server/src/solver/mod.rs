@@ -311,7 +311,15 @@ impl<T: LuScalar> SparseLu<T> {
         self.u_val = vec![T::ZERO; self.u_idx.len()];
         self.row_perm_fwd.copy_from_slice(&self.col_perm_fwd);
         self.row_perm_inv.copy_from_slice(&self.col_perm_inv);
+        self.check_factor_indices();
         self.has_structure = true;
+    }
+
+    /// The solve's unchecked scatter relies on this: every factor row index is below n.
+    fn check_factor_indices(&self) {
+        let n = self.pattern.n;
+        assert!(self.l_idx.iter().chain(&self.u_idx).all(|&i| i < n), "factor row index out of range");
+        assert!(self.l_ptr.len() == n + 1 && self.u_ptr.len() == n + 1 && self.work.len() == n);
     }
 
     pub fn pattern(&self) -> &SparsePattern {
@@ -375,6 +383,7 @@ impl<T: LuScalar> SparseLu<T> {
             }
             self.u_ptr[j + 1] = self.u_idx.len();
         }
+        self.check_factor_indices();
         self.has_structure = true;
         Ok(())
     }
@@ -436,13 +445,17 @@ impl<T: LuScalar> SparseLu<T> {
         for (yk, &r) in y.iter_mut().zip(&self.row_perm_fwd) {
             *yk = rhs[r];
         }
+        // The row indices of L and U are below n (`check_factor_indices`, run whenever the factor
+        // structure is built) and y has n entries: the scatter loops, where the solve spends its
+        // time, skip the bounds checks.
         // Forward substitution with the unit lower factor, column by column.
         for j in 0..n {
             let yj = y[j];
             if yj != T::ZERO {
                 let range = self.l_ptr[j]..self.l_ptr[j + 1];
                 for (&i, &l) in self.l_idx[range.clone()].iter().zip(&self.l_val[range]) {
-                    y[i] -= l * yj;
+                    // SAFETY: i < n = y.len() (see above).
+                    unsafe { *y.get_unchecked_mut(i) -= l * yj };
                 }
             }
         }
@@ -453,7 +466,8 @@ impl<T: LuScalar> SparseLu<T> {
             if yj != T::ZERO {
                 let range = self.u_ptr[j]..self.u_ptr[j + 1];
                 for (&k, &u) in self.u_idx[range.clone()].iter().zip(&self.u_val[range]) {
-                    y[k] -= u * yj;
+                    // SAFETY: k < n = y.len() (see above).
+                    unsafe { *y.get_unchecked_mut(k) -= u * yj };
                 }
             }
         }

@@ -176,11 +176,17 @@ impl ExciterModel for Esst4bParams {
     }
 
     fn derivatives(&self, x: &[f64], inputs: &ExciterInputs, dx: &mut [f64]) {
-        let (_, vrpi, vr, vm) = self.signals(x, inputs);
+        self.efd_and_derivatives(x, inputs, dx);
+    }
+
+    /// VB (rectifier loading, |VE|) and the KG loop once for both.
+    fn efd_and_derivatives(&self, x: &[f64], inputs: &ExciterInputs, dx: &mut [f64]) -> f64 {
+        let (efd, vrpi, vr, vm) = self.signals(x, inputs);
         dx[0] = lag(x[0], inputs.ecomp, 1.0, self.tr).dx;
         dx[1] = vrpi.dx;
         dx[2] = vr.dx;
         dx[3] = vm.dx;
+        efd
     }
 }
 

@@ -421,7 +421,23 @@ impl GovernorModel for Ggov1Params {
     }
 
     fn pmech(&self, x: &[f64], inputs: &GovernorInputs) -> f64 {
+        self.pmech_from(&self.signals(x, inputs), inputs)
+    }
+
+    fn derivatives(&self, x: &[f64], inputs: &GovernorInputs, dx: &mut [f64]) {
+        self.derivatives_from(&self.signals(x, inputs), x, dx);
+    }
+
+    /// The signals (with their FSR loop) once for both.
+    fn pmech_and_derivatives(&self, x: &[f64], inputs: &GovernorInputs, dx: &mut [f64]) -> f64 {
         let s = self.signals(x, inputs);
+        self.derivatives_from(&s, x, dx);
+        self.pmech_from(&s, inputs)
+    }
+}
+
+impl Ggov1Params {
+    fn pmech_from(&self, s: &Ggov1Signals, inputs: &GovernorInputs) -> f64 {
         let damping = if self.dm > 0.0 {
             self.dm * inputs.speed_dev
         } else {
@@ -430,8 +446,7 @@ impl GovernorModel for Ggov1Params {
         (s.tb.y - damping) / self.base_ratio(inputs.mbase_mva)
     }
 
-    fn derivatives(&self, x: &[f64], inputs: &GovernorInputs, dx: &mut [f64]) {
-        let s = self.signals(x, inputs);
+    fn derivatives_from(&self, s: &Ggov1Signals, x: &[f64], dx: &mut [f64]) {
         dx[PE] = s.pe.dx;
         dx[XD] = s.d.dx;
         dx[XI] = if self.kpgov != 0.0 {

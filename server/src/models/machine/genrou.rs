@@ -8,7 +8,7 @@ use crate::models::blocks::QuadraticSaturation;
 use crate::models::interface::{DynamicModel, MachineInit, MachineModel, MachineOutputs};
 use crate::models::params::dyr_params;
 
-use super::{from_dq, stator_outputs, to_dq, DELTA, SPEED_DEV};
+use super::{from_dq, rotor_frame, stator_outputs, to_dq, DELTA, SPEED_DEV};
 
 dyr_params! {
     /// GENROU: round-rotor synchronous machine with quadratic saturation (psse-models.md §1.3).
@@ -190,9 +190,11 @@ impl MachineModel for GenrouParams {
 
     fn outputs(&self, zsorce: c64, x: &[f64], v: c64) -> MachineOutputs {
         let c = self.consts();
-        let e = from_dq(Self::epp_dq(&c, x), x[DELTA]);
+        let rot = rotor_frame(x[DELTA]);
+        let e = Self::epp_dq(&c, x) * rot;
         let mut out = stator_outputs(e, self.source_impedance(zsorce), v, x);
-        let a = self.air(&c, x, to_dq(out.i, x[DELTA]));
+        out.i_dq = out.i * rot.conj();
+        let a = self.air(&c, x, out.i_dq);
         out.telec = a.telec;
         out.xadifd = a.xadifd;
         out
@@ -208,7 +210,7 @@ impl MachineModel for GenrouParams {
         dx: &mut [f64],
     ) {
         let c = self.consts();
-        let a = self.air(&c, x, to_dq(out.i, x[DELTA]));
+        let a = self.air(&c, x, out.i_dq);
         let (id, iq) = (a.i_dq.re, a.i_dq.im);
         let dw = x[SPEED_DEV];
         dx[DELTA] = omega0 * dw;

@@ -8,7 +8,7 @@ use crate::models::blocks::QuadraticSaturation;
 use crate::models::interface::{DynamicModel, MachineInit, MachineModel, MachineOutputs};
 use crate::models::params::dyr_params;
 
-use super::{from_dq, stator_outputs, to_dq, DELTA, SPEED_DEV};
+use super::{from_dq, rotor_frame, stator_outputs, to_dq, DELTA, SPEED_DEV};
 
 dyr_params! {
     /// GENSAL: salient-pole synchronous machine, quadratic saturation on the d axis
@@ -158,9 +158,11 @@ impl MachineModel for GensalParams {
     }
 
     fn outputs(&self, zsorce: c64, x: &[f64], v: c64) -> MachineOutputs {
-        let e = from_dq(self.epp_dq(x), x[DELTA]);
+        let rot = rotor_frame(x[DELTA]);
+        let e = self.epp_dq(x) * rot;
         let mut out = stator_outputs(e, self.source_impedance(zsorce), v, x);
-        let a = self.air(x, to_dq(out.i, x[DELTA]));
+        out.i_dq = out.i * rot.conj();
+        let a = self.air(x, out.i_dq);
         out.telec = a.telec;
         out.xadifd = a.xadifd;
         out
@@ -175,7 +177,7 @@ impl MachineModel for GensalParams {
         omega0: f64,
         dx: &mut [f64],
     ) {
-        let a = self.air(x, to_dq(out.i, x[DELTA]));
+        let a = self.air(x, out.i_dq);
         let (id, iq) = (a.i_dq.re, a.i_dq.im);
         let dw = x[SPEED_DEV];
         dx[DELTA] = omega0 * dw;

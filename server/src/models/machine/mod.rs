@@ -66,6 +66,12 @@ pub fn to_dq(x: c64, delta: f64) -> c64 {
     x * c64::from_polar(1.0, FRAC_PI_2 - delta)
 }
 
+/// The unit phasor `exp(j(δ − π/2))` that rotates the dq frame onto the network frame
+/// (`from_dq(x, δ) = x·r`, `to_dq(x, δ) = x·conj(r)`): one sin/cos for several rotations.
+pub fn rotor_frame(delta: f64) -> c64 {
+    c64::from_polar(1.0, delta - FRAC_PI_2)
+}
+
 /// Rotor dq frame → network frame: `X = (Xd + jXq)·exp(j(δ − π/2))`.
 pub fn from_dq(x_dq: c64, delta: f64) -> c64 {
     x_dq * c64::from_polar(1.0, delta - FRAC_PI_2)
@@ -85,6 +91,7 @@ pub(crate) fn stator_outputs(e: c64, zs: c64, v: c64, x: &[f64]) -> MachineOutpu
         xadifd: 0.0,
         speed_dev: x[SPEED_DEV],
         angle: x[DELTA],
+        i_dq: c64::new(0.0, 0.0),
     }
 }
 

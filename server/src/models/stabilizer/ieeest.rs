@@ -176,18 +176,31 @@ impl StabilizerModel for IeeestParams {
     }
 
     fn output(&self, x: &[f64], inputs: &StabilizerInputs) -> f64 {
-        let cut_high = self.vcu != 0.0 && inputs.ecomp > self.vcu;
-        let cut_low = self.vcl != 0.0 && inputs.ecomp < self.vcl;
-        if cut_high || cut_low {
-            return 0.0;
-        }
-        let (vss, _) = self.evaluate(x, inputs);
-        vss.clamp(self.lsmin.min(self.lsmax), self.lsmax.max(self.lsmin))
+        self.limited_output(self.evaluate(x, inputs).0, inputs)
     }
 
     fn derivatives(&self, x: &[f64], inputs: &StabilizerInputs, dx: &mut [f64]) {
         let (_, d) = self.evaluate(x, inputs);
         dx[..7].copy_from_slice(&d);
+    }
+
+    /// The filter chain once for both.
+    fn output_and_derivatives(&self, x: &[f64], inputs: &StabilizerInputs, dx: &mut [f64]) -> f64 {
+        let (vss, d) = self.evaluate(x, inputs);
+        dx[..7].copy_from_slice(&d);
+        self.limited_output(vss, inputs)
+    }
+}
+
+impl IeeestParams {
+    /// The output limits and the voltage cut-offs (VCU, VCL; 0 = not used).
+    fn limited_output(&self, vss: f64, inputs: &StabilizerInputs) -> f64 {
+        let cut_high = self.vcu != 0.0 && inputs.ecomp > self.vcu;
+        let cut_low = self.vcl != 0.0 && inputs.ecomp < self.vcl;
+        if cut_high || cut_low {
+            return 0.0;
+        }
+        vss.clamp(self.lsmin.min(self.lsmax), self.lsmax.max(self.lsmin))
     }
 }
 

@@ -1,0 +1,46 @@
+#!/usr/bin/env bash
+# Re-runs every training and evaluation of results/README.md (issue 7: the study's 9-bus cases
+# 1-4 and its Texas 2000-bus cases) and rewrites results/<case>/<run>/.
+#
+#   results/reproduce.sh              # everything (9-bus about 30 min, 2000-bus about 40 min here)
+#   results/reproduce.sh ieee9        # the 9-bus runs only
+#   results/reproduce.sh activsg2000  # the 2000-bus runs only (needs the ACTIVSg2000 data)
+#   results/reproduce.sh eval         # only re-run gridsim-eval on the committed checkpoints
+#
+# Needs the release build and the client (scripts/run.sh sets both up, or: cargo build --release;
+# client-py/scripts/install.sh). The 2000-bus case is read from $GRIDSIM_CASE_DIR (default
+# ../shared/cases, the folder holding ACTIVSg2000/).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+what=${1:-all}
+export GRIDSIM_CASE_DIR=${GRIDSIM_CASE_DIR:-$(cd .. && pwd)/shared/cases}
+train=.venv/bin/gridsim-train
+evaluate=.venv/bin/gridsim-eval
+
+run() { # CASE RUN EPISODES EVAL_DISTURBANCE TRAIN_ARGS...
+  local case=$1 name=$2 episodes=$3 dist=$4
+  shift 4
+  local out=results/$case/$name
+  if [[ $what != eval ]]; then
+    "$train" --case "$case" --episodes "$episodes" --no-progress --out "$out" "$@"
+  fi
+  "$evaluate" --checkpoint "$out/actor.pt" --disturbance "$dist" --out "$out/eval"
+}
+
+if [[ $what == all || $what == ieee9 || $what == eval ]]; then
+  # Training: the case's random reactive-load steps (3-5 % dips at bus 5, 6 or 8); test: +90 Mvar
+  # at bus 8 at 5 s (preset test90); case 4 trains and tests on the time-varying schedule.
+  run ieee9 case1-deviation 2000 test90 --reward deviation
+  run ieee9 case2-history 2000 test90 --reward history --obs-history-s 5
+  run ieee9 case3-rate 2000 test90 --reward rate --obs-history-s 5
+  run ieee9 case4-rate-timevarying 2000 case4 --reward rate --obs-history-s 5 --preset case4
+fi
+if [[ $what == all || $what == activsg2000 || $what == eval ]]; then
+  # Training: random reactive-load steps at four load buses near El Campo; test: +230 Mvar at
+  # 7069 at 5 s (preset test230). 300 episodes: the curves are flat well before (returns.csv).
+  run ACTIVSg2000 case1-deviation 300 test230 --reward deviation
+  run ACTIVSg2000 case2-history 300 test230 --reward history --obs-history-s 5
+  run ACTIVSg2000 case2-rate 300 test230 --reward rate --obs-history-s 5
+fi
+.venv/bin/python results/summarize.py > results/summary.md
+echo "results/reproduce.sh: wrote results/*/*/ and results/summary.md"
