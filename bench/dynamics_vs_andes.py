@@ -9,6 +9,15 @@ Scenarios (all at a fixed step, default dt = 1/120 s):
 * ``activsg2000_flat``: Texas 2000-bus (``$GRIDSIM_ACTIVSG2000_DIR`` or
   ``<repo>/../shared/cases/ACTIVSg2000``), 10 s, no event.  ANDES is expected
   not to initialise this one; its error is caught and recorded.
+* ``activsg2000_reduced_flat``: the same RAW with a DYR variant ANDES 2.0.0 can
+  run (``bench/activsg2000_andes_variant.py``, written to ``bench/out/``):
+  ESDC1A -> IEEET1 (ANDES's ESDC1A fails in TDS.init) and, in the default
+  ``matched`` mode, ANDES's own silent substitutions written out explicitly
+  (GGOV1 -> TGOV1, ESAC6A/EXPIC1/SCRX -> SEXS, GENSAL -> GENROU) so both tools
+  run the same models from the same files.  10 s, no event; flatness
+  (max |V(t) - V(0)|) is checked in both tools.
+* ``activsg2000_reduced_step`` (opt-in, ``--activsg-step``): the same variant,
+  55 s, +230 Mvar reactive load at bus 7069 at t = 5 s.
 
 gridsim runs as ``target/release/gridsim simulate ...``; its own reported wall
 time (last stderr line, ``simulated ... s in N steps, W s wall``) and the process
@@ -48,6 +57,9 @@ import tempfile
 import time
 import traceback
 from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import activsg2000_andes_variant as activsg_variant  # noqa: E402  (bench/, standard library only)
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_VENV = REPO_ROOT / ".venv-andes"
@@ -141,7 +153,8 @@ def andes_worker(args: argparse.Namespace) -> None:
         result["stage"] = "load"
         t0 = time.perf_counter()
         ss = andes.load(args.raw, addfile=args.dyr, setup=False, no_output=True,
-                        default_config=True)
+                        default_config=True, config_option=args.config_option or None)
+        result["config_option"] = list(args.config_option)
         if ss is None:
             raise RuntimeError("andes.load returned None (parse failure)")
         step = None
@@ -210,6 +223,8 @@ def andes_worker(args: argparse.Namespace) -> None:
         result["tds_ok"] = bool(ok) if ok is not None else None
         result["t_final"] = float(ss.dae.t)
         result["tds_exec_time"] = float(getattr(tds, "exec_time", float("nan")))
+        if result["t_final"] < args.t_end - 0.5 * args.dt:
+            result["tds_stopped_early"] = True
         buses = list(ss.Bus.idx.v)
         result["final_vm"] = {str(b): float(ss.Bus.v.v[buses.index(b)])
                               for b in args.report_bus if b in buses}
@@ -217,10 +232,20 @@ def andes_worker(args: argparse.Namespace) -> None:
             ts_t = np.asarray(ss.dae.ts.t)
             result["n_steps_stored"] = int(len(ts_t))
             result["vm_min"] = {}
+            result["vm_maxdev"] = {}
+            ys = np.asarray(ss.dae.ts.y)
             for b in args.report_bus:
                 if b in buses:
-                    col = np.asarray(ss.dae.ts.y)[:, ss.Bus.v.a[buses.index(b)]]
+                    col = ys[:, ss.Bus.v.a[buses.index(b)]]
                     result["vm_min"][str(b)] = float(col.min())
+                    result["vm_maxdev"][str(b)] = float(np.abs(col - col[0]).max())
+            # over all buses: the largest |V(t) - V(0)| and |theta(t) - theta(0)| (rad)
+            vall = ys[:, np.asarray(ss.Bus.v.a)]
+            dev = np.abs(vall - vall[0]).max(axis=0)
+            worst = int(dev.argmax())
+            result["vm_maxdev_all"] = {"value": float(dev[worst]), "bus": str(buses[worst])}
+            aall = ys[:, np.asarray(ss.Bus.a.a)]
+            result["va_maxdev_all_rad"] = float(np.abs(aall - aall[0]).max())
         except Exception as exc:  # trajectory stats are a nicety only
             result["ts_note"] = repr(exc)
         result["stage"] = "done"
@@ -252,6 +277,8 @@ def run_andes(args: argparse.Namespace, scenario: dict) -> dict:
                     "--step-dq-mvar", repr(event["dq_mvar"]), "--step-dp-mw", repr(event["dp_mw"])]
         for bus in scenario["report_bus"]:
             cmd += ["--report-bus", str(bus)]
+        for option in scenario.get("andes_config_option", []):
+            cmd += [f"--config-option={option}"]
         t0 = time.perf_counter()
         try:
             proc = subprocess.run(cmd, env=env, cwd=tmp, timeout=args.timeout,
@@ -308,7 +335,10 @@ def read_last_row(csv_path: Path) -> dict[str, float]:
     header, data = rows[0], [r for r in rows[1:] if r]
     last = {name: float(v) for name, v in zip(header, data[-1])}
     minima = {name: min(float(r[i]) for r in data) for i, name in enumerate(header)}
-    return {"last": last, "min": minima, "n_rows": len(data)}
+    first = [float(v) for v in data[0]]
+    maxdev = {name: max(abs(float(r[i]) - first[i]) for r in data)
+              for i, name in enumerate(header)}
+    return {"last": last, "min": minima, "maxdev": maxdev, "n_rows": len(data)}
 
 
 def run_gridsim(args: argparse.Namespace, binary: Path, scenario: dict) -> dict:
@@ -357,6 +387,10 @@ def run_gridsim(args: argparse.Namespace, binary: Path, scenario: dict) -> dict:
         result["t_final"] = table["last"].get("time")
         result["final_vm"] = {str(b): table["last"].get(f"vm:{b}") for b in scenario["report_bus"]}
         result["vm_min"] = {str(b): table["min"].get(f"vm:{b}") for b in scenario["report_bus"]}
+        result["vm_maxdev"] = {str(b): table["maxdev"].get(f"vm:{b}")
+                               for b in scenario["report_bus"]}
+        result["init_warnings"] = [line.strip() for line in proc.stderr.splitlines()
+                                   if "initial condition suspect" in line]
         result["n_rows"] = table["n_rows"]
         return result
 
@@ -383,6 +417,46 @@ def scenarios(args: argparse.Namespace) -> list[dict]:
                     "t_end": args.t_end_flat, "event": None, "report_bus": [1001, 7098],
                     "description": f"ACTIVSg2000, no event, {args.t_end_flat:g} s",
                     "missing": not (raw.exists() and dyr.exists())})
+        variant = None
+        andes_python = Path(args.andes_venv) / "bin" / "python"
+        andes_opts = list(args.andes_activsg_option)
+        if raw.exists() and dyr.exists():
+            if andes_python.exists() and not args.no_probe:
+                variant = activsg_variant.build_andes_variant(
+                    raw, dyr, andes_python, Path(args.variant_dir), args.activsg_variant,
+                    andes_opts, log=lambda m: print(m, flush=True))
+            else:
+                variant = activsg_variant.write_variant(dyr, Path(args.variant_dir),
+                                                        args.activsg_variant)
+                variant["note"] = ("written without the ANDES probe (ANDES venv missing or "
+                                   "--no-probe): ANDES may not initialise it")
+            print("[activsg2000] " + activsg_variant.describe(variant), flush=True)
+        vdyr = Path(variant["path"]) if variant else dyr
+        report = [7068, 7069, 7099, 7310, 1001]
+        out.append({"name": "activsg2000_reduced_flat", "raw": raw, "dyr": vdyr,
+                    "t_end": args.t_end_flat, "event": None, "report_bus": report,
+                    "variant": variant, "flat_check": True,
+                    "andes_config_option": andes_opts,
+                    "description": f"ACTIVSg2000, DYR variant '{args.activsg_variant}'"
+                                   + (" (ANDES-probed)" if variant and "probe_rounds" in variant
+                                      else " (not probed)")
+                                   + f", no event, {args.t_end_flat:g} s",
+                    "missing": variant is None})
+        if args.activsg_step:
+            out.append({"name": "activsg2000_reduced_step", "raw": raw, "dyr": vdyr,
+                        "t_end": args.t_end_step,
+                        "event": {"time": 5.0, "bus": 7069, "dp_mw": 0.0, "dq_mvar": 230.0},
+                        "report_bus": report, "variant": variant,
+                        "andes_config_option": andes_opts,
+                        "description": f"ACTIVSg2000, DYR variant '{args.activsg_variant}', "
+                                       f"+230 Mvar load at bus 7069 at t=5 s, "
+                                       f"{args.t_end_step:g} s",
+                        "missing": variant is None})
+    if args.only:
+        unknown = set(args.only) - {s["name"] for s in out}
+        if unknown:
+            raise SystemExit(f"--only: unknown scenario(s) {sorted(unknown)}")
+        out = [s for s in out if s["name"] in args.only]
     return out
 
 
@@ -403,6 +477,9 @@ def print_scenario(entry: dict) -> None:
     else:
         print(f"  ANDES:   TDS.run {fmt(an['tds_run_s'])} s (TDS.init {fmt(an['tds_init_s'])} s, "
               f"load {fmt(an['load_s'])} s, PFlow {fmt(an['pflow_s'])} s), t_end {an['t_final']:.4f}")
+        if an.get("tds_stopped_early"):
+            print(f"  ANDES:   WARNING: TDS.run stopped at t = {an['t_final']:.4f} s before "
+                  f"t_end = {entry['t_end']:g} s (see log_tail in the JSON)")
     cmp_ = entry.get("comparison", {})
     if cmp_.get("andes_over_gridsim_reported") is not None:
         print(f"  ratio ANDES TDS.run / gridsim: {cmp_['andes_over_gridsim_reported']:.1f}x "
@@ -415,6 +492,18 @@ def print_scenario(entry: dict) -> None:
         diff = None if g is None or a is None else g - a
         print(f"  V{bus} final: gridsim {fmt(g, '.5f')}  ANDES {fmt(a, '.5f')}  diff {fmt(diff, '+.5f')}"
               f"   min: gridsim {fmt(gmin, '.5f')}  ANDES {fmt(amin, '.5f')}")
+    if entry.get("flat_check"):
+        for bus in entry["report_bus"]:
+            g = gs.get("vm_maxdev", {}).get(str(bus))
+            a = an.get("vm_maxdev", {}).get(str(bus))
+            print(f"  flat V{bus}: max|V(t)-V(0)| gridsim {fmt(g, '.2e')}  ANDES {fmt(a, '.2e')}")
+        if "vm_maxdev_all" in an:
+            w = an["vm_maxdev_all"]
+            print(f"  flat, ANDES all buses: max|V(t)-V(0)| {w['value']:.2e} (bus {w['bus']}), "
+                  f"max|theta(t)-theta(0)| {an['va_maxdev_all_rad']:.2e} rad")
+    if gs.get("init_warnings"):
+        print(f"  gridsim initial-condition warnings: {len(gs['init_warnings'])} "
+              f"(e.g. {gs['init_warnings'][0]})")
 
 
 def main_benchmark(args: argparse.Namespace) -> int:
@@ -463,6 +552,17 @@ def main_benchmark(args: argparse.Namespace) -> int:
         if "devices" in activsg["andes"]:
             print(f"ACTIVSg2000 devices ANDES built: {activsg['andes']['devices']}")
 
+    reduced = next((r for r in results if r["name"] == "activsg2000_reduced_flat"), None)
+    if reduced and reduced.get("variant"):
+        v = reduced["variant"]
+        print(f"\nACTIVSg2000 DYR variant '{v['mode']}' ({v['path']}): records mapped "
+              + ", ".join(f"{k} x{n}" for k, n in v["mapped"].items())
+              + f"; dropped: {v['dropped'] or 'none'}")
+        for note in v["notes"]:
+            print(f"  note: {note}")
+        if "devices" in reduced.get("andes", {}):
+            print(f"ACTIVSg2000 variant, devices ANDES built: {reduced['andes']['devices']}")
+
     out = {
         "dt": args.dt,
         "load_model_gridsim": args.load_model,
@@ -495,6 +595,27 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                         help="ACTIVSg2000 case directory (default $GRIDSIM_ACTIVSG2000_DIR "
                              "or ../shared/cases/ACTIVSg2000)")
     parser.add_argument("--skip-activsg", action="store_true", help="IEEE 9-bus only")
+    parser.add_argument("--activsg-variant", choices=("matched", "minimal"), default="matched",
+                        help="DYR variant for the activsg2000_reduced_* scenarios: 'matched' "
+                             "(default) writes ANDES's own model substitutions into the file so "
+                             "both tools run the same models; 'minimal' replaces ESDC1A only")
+    parser.add_argument("--variant-dir", default=str(activsg_variant.DEFAULT_OUT_DIR),
+                        help="where the DYR variant is written (default %(default)s)")
+    parser.add_argument("--andes-activsg-option", action="append", default=None,
+                        metavar="OPT",
+                        help="ANDES config_option for the activsg2000_reduced_* runs and the "
+                             "variant probe (default PV.pv2pq=1: Q limits in ANDES's power flow; "
+                             "without them 199 generators end beyond their Q limits and 18 "
+                             "machines get a negative field voltage)")
+    parser.add_argument("--no-probe", action="store_true",
+                        help="write the DYR variant without probing ANDES for records it "
+                             "cannot initialise")
+    parser.add_argument("--activsg-step", action="store_true",
+                        help="also run activsg2000_reduced_step (55 s, +230 Mvar at bus 7069 "
+                             "at 5 s; ANDES needs minutes)")
+    parser.add_argument("--only", action="append", default=[], metavar="SCENARIO",
+                        help="run only this scenario (repeatable), e.g. "
+                             "--only activsg2000_reduced_flat")
     parser.add_argument("--skip-andes", action="store_true", help="do not run ANDES")
     parser.add_argument("--andes-venv", default=str(DEFAULT_VENV),
                         help="ANDES venv (default %(default)s)")
@@ -514,7 +635,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--step-dq-mvar", type=float, default=0.0, help=argparse.SUPPRESS)
     parser.add_argument("--step-dp-mw", type=float, default=0.0, help=argparse.SUPPRESS)
     parser.add_argument("--report-bus", type=int, action="append", default=[], help=argparse.SUPPRESS)
-    return parser.parse_args(argv)
+    parser.add_argument("--config-option", action="append", default=[], help=argparse.SUPPRESS)
+    args = parser.parse_args(argv)
+    if args.andes_activsg_option is None:
+        args.andes_activsg_option = ["PV.pv2pq=1"]
+    return args
 
 
 def main(argv: list[str] | None = None) -> int:
