@@ -86,6 +86,19 @@ pub trait LuScalar:
     /// A magnitude for pivot tests.
     fn magnitude(self) -> f64;
     fn finite(self) -> bool;
+
+    /// `y[idx[k]] -= vals[k] * a` for every k: the scatter of one factor column, where the
+    /// triangular solves spend their time.
+    ///
+    /// # Safety
+    /// Every `idx[k]` must be below `y.len()`, and `idx` and `vals` must have the same length.
+    #[inline(always)]
+    unsafe fn scatter_sub(y: &mut [Self], idx: &[usize], vals: &[Self], a: Self) {
+        for (&i, &v) in idx.iter().zip(vals) {
+            // SAFETY: the caller guarantees i < y.len().
+            unsafe { *y.get_unchecked_mut(i) -= v * a };
+        }
+    }
 }
 
 impl LuScalar for f64 {
@@ -107,6 +120,33 @@ impl LuScalar for faer::c64 {
     }
     fn finite(self) -> bool {
         self.re.is_finite() && self.im.is_finite()
+    }
+
+    /// The complex product in one SSE2 register per number (SSE2 is part of x86-64): the same
+    /// multiplications and additions as `Complex`'s `*` and `-=`, so the results are identical
+    /// bit for bit, in about half the instructions.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    unsafe fn scatter_sub(y: &mut [Self], idx: &[usize], vals: &[Self], a: Self) {
+        use std::arch::x86_64::*;
+        // SAFETY: SSE2 is always available on x86-64; c64 is two f64 (re, im) in that order
+        // (num_complex::Complex is repr(C)); the caller guarantees every index is below y.len().
+        unsafe {
+            let a_re = _mm_set1_pd(a.re);
+            let a_im = _mm_set1_pd(a.im);
+            // (v.re + j v.im)(a.re + j a.im) = [v.re a.re − v.im a.im, v.re a.im + v.im a.re]
+            let sign = _mm_set_pd(0.0, -0.0);
+            let yp = y.as_mut_ptr() as *mut f64;
+            for (&i, v) in idx.iter().zip(vals) {
+                let vv = _mm_loadu_pd(v as *const Self as *const f64); // [v.re, v.im]
+                let vs = _mm_shuffle_pd::<0b01>(vv, vv); // [v.im, v.re]
+                let p1 = _mm_mul_pd(vv, a_re); // [v.re a.re, v.im a.re]
+                let p2 = _mm_xor_pd(_mm_mul_pd(vs, a_im), sign); // [−v.im a.im, v.re a.im]
+                let prod = _mm_add_pd(p1, p2);
+                let dst = yp.add(2 * i);
+                _mm_storeu_pd(dst, _mm_sub_pd(_mm_loadu_pd(dst), prod));
+            }
+        }
     }
 }
 
@@ -453,10 +493,8 @@ impl<T: LuScalar> SparseLu<T> {
             let yj = y[j];
             if yj != T::ZERO {
                 let range = self.l_ptr[j]..self.l_ptr[j + 1];
-                for (&i, &l) in self.l_idx[range.clone()].iter().zip(&self.l_val[range]) {
-                    // SAFETY: i < n = y.len() (see above).
-                    unsafe { *y.get_unchecked_mut(i) -= l * yj };
-                }
+                // SAFETY: every index < n = y.len() (see above); the slices have equal lengths.
+                unsafe { T::scatter_sub(y, &self.l_idx[range.clone()], &self.l_val[range], yj) };
             }
         }
         // Back substitution with the upper factor.
@@ -465,10 +503,8 @@ impl<T: LuScalar> SparseLu<T> {
             y[j] = yj;
             if yj != T::ZERO {
                 let range = self.u_ptr[j]..self.u_ptr[j + 1];
-                for (&k, &u) in self.u_idx[range.clone()].iter().zip(&self.u_val[range]) {
-                    // SAFETY: k < n = y.len() (see above).
-                    unsafe { *y.get_unchecked_mut(k) -= u * yj };
-                }
+                // SAFETY: as above.
+                unsafe { T::scatter_sub(y, &self.u_idx[range.clone()], &self.u_val[range], yj) };
             }
         }
         for (yj, &c) in y.iter_mut().zip(&self.col_perm_fwd) {
