@@ -2,10 +2,11 @@
 # Re-runs every training and evaluation of results/README.md (issue 7: the study's 9-bus cases
 # 1-4 and its Texas 2000-bus cases) and rewrites results/<case>/<run>/.
 #
-#   results/reproduce.sh              # everything (9-bus about 30 min, 2000-bus about 40 min here)
+#   results/reproduce.sh              # everything (9-bus about 50 min, 2000-bus about 30 min here)
 #   results/reproduce.sh ieee9        # the 9-bus runs only
 #   results/reproduce.sh activsg2000  # the 2000-bus runs only (needs the ACTIVSg2000 data)
 #   results/reproduce.sh eval         # only re-run gridsim-eval on the committed checkpoints
+#   KEEP_TRAINED=1 results/reproduce.sh   # train only the runs that have no actor.pt yet
 #
 # Needs the release build and the client (scripts/run.sh sets both up, or: cargo build --release;
 # client-py/scripts/install.sh). The 2000-bus case is read from $GRIDSIM_CASE_DIR (default
@@ -21,7 +22,7 @@ run() { # CASE RUN EPISODES EVAL_DISTURBANCE TRAIN_ARGS...
   local case=$1 name=$2 episodes=$3 dist=$4
   shift 4
   local out=results/$case/$name
-  if [[ $what != eval ]]; then
+  if [[ $what != eval && ! ( -n ${KEEP_TRAINED:-} && -f $out/actor.pt ) ]]; then
     "$train" --case "$case" --episodes "$episodes" --no-progress --out "$out" "$@"
   fi
   "$evaluate" --checkpoint "$out/actor.pt" --disturbance "$dist" --out "$out/eval"
@@ -34,6 +35,10 @@ if [[ $what == all || $what == ieee9 || $what == eval ]]; then
   run ieee9 case2-history 2000 test90 --reward history --obs-history-s 5
   run ieee9 case3-rate 2000 test90 --reward rate --obs-history-s 5
   run ieee9 case4-rate-timevarying 2000 case4 --reward rate --obs-history-s 5 --preset case4
+  # The spread: seed 2 of cases 1 and 3, and case 3 with a ten times larger rate weight.
+  run ieee9 case1-deviation-s2 2000 test90 --reward deviation --seed 2
+  run ieee9 case3-rate-s2 2000 test90 --reward rate --obs-history-s 5 --seed 2
+  run ieee9 case3-rate-c4x10 2000 test90 --reward rate --obs-history-s 5 --c4 1.0
 fi
 if [[ $what == all || $what == activsg2000 || $what == eval ]]; then
   # Training: random reactive-load steps at four load buses near El Campo; test: +230 Mvar at
