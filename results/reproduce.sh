@@ -1,12 +1,13 @@
 #!/usr/bin/env bash
 # Re-runs every training and evaluation of results/README.md (issue 7: the study's 9-bus cases
-# 1-4 and its Texas 2000-bus cases) and rewrites results/<case>/<run>/.
+# 1-4 and its Texas 2000-bus cases) and rewrites results/<case>/<run>/ and results/summary.md.
 #
-#   results/reproduce.sh              # everything (9-bus about 50 min, 2000-bus about 30 min here)
+#   results/reproduce.sh              # everything, one run after the other (9-bus about 50 min, 2000-bus about 30 min here)
 #   results/reproduce.sh ieee9        # the 9-bus runs only
 #   results/reproduce.sh activsg2000  # the 2000-bus runs only (needs the ACTIVSg2000 data)
-#   results/reproduce.sh eval         # only re-run gridsim-eval on the committed checkpoints
-#   KEEP_TRAINED=1 results/reproduce.sh   # train only the runs that have no actor.pt yet
+#   results/reproduce.sh eval         # only re-run gridsim-eval on the committed actors (the
+#                                     # 2000-bus ones only when the data is there)
+#   KEEP_TRAINED=1 results/reproduce.sh   # train only the runs not finished yet (no train_summary.json)
 #
 # Needs the release build and the client (scripts/run.sh sets both up, or: cargo build --release;
 # client-py/scripts/install.sh). The 2000-bus case is read from $GRIDSIM_CASE_DIR (default
@@ -14,7 +15,12 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 what=${1:-all}
-export GRIDSIM_CASE_DIR=${GRIDSIM_CASE_DIR:-$(cd .. && pwd)/shared/cases}
+case $what in all | ieee9 | activsg2000 | eval) ;; *)
+  echo "usage: results/reproduce.sh [all|ieee9|activsg2000|eval]" >&2
+  exit 2
+  ;;
+esac
+case_dir=${GRIDSIM_CASE_DIR:-$(cd .. && pwd)/shared/cases}
 train=.venv/bin/gridsim-train
 evaluate=.venv/bin/gridsim-eval
 
@@ -22,7 +28,7 @@ run() { # CASE RUN EPISODES EVAL_DISTURBANCE TRAIN_ARGS...
   local case=$1 name=$2 episodes=$3 dist=$4
   shift 4
   local out=results/$case/$name
-  if [[ $what != eval && ! ( -n ${KEEP_TRAINED:-} && -f $out/actor.pt ) ]]; then
+  if [[ $what != eval ]] && ! [[ ${KEEP_TRAINED:-0} != 0 && -f $out/train_summary.json ]]; then
     "$train" --case "$case" --episodes "$episodes" --no-progress --out "$out" "$@"
   fi
   "$evaluate" --checkpoint "$out/actor.pt" --disturbance "$dist" --out "$out/eval"
@@ -40,12 +46,14 @@ if [[ $what == all || $what == ieee9 || $what == eval ]]; then
   run ieee9 case3-rate-s2 2000 test90 --reward rate --obs-history-s 5 --seed 2
   run ieee9 case3-rate-c4x10 2000 test90 --reward rate --obs-history-s 5 --c4 1.0
 fi
-if [[ $what == all || $what == activsg2000 || $what == eval ]]; then
+if [[ $what == all || $what == activsg2000 ]] || [[ $what == eval && -d $case_dir/ACTIVSg2000 ]]; then
   # Training: random reactive-load steps at four load buses near El Campo; test: +230 Mvar at
   # 7069 at 5 s (preset test230). 300 episodes: the curves are flat well before (returns.csv).
+  export GRIDSIM_CASE_DIR=$case_dir
   run ACTIVSg2000 case1-deviation 300 test230 --reward deviation
   run ACTIVSg2000 case2-history 300 test230 --reward history --obs-history-s 5
   run ACTIVSg2000 case2-rate 300 test230 --reward rate --obs-history-s 5
 fi
-.venv/bin/python results/summarize.py > results/summary.md
+.venv/bin/python results/summarize.py > results/summary.md.tmp
+mv results/summary.md.tmp results/summary.md
 echo "results/reproduce.sh: wrote results/*/*/ and results/summary.md"

@@ -145,8 +145,9 @@ def run(a: argparse.Namespace, target: str, log=print) -> dict[str, Any]:
                 raise ValueError(f"--{name} {given} differs from the checkpoint's ({meta[name]!r}); leave it out when resuming")
         case, preset = meta["case"], meta["preset"]
         scenario_override = dict(meta.get("scenario_override") or {})
-        if a.obs_history_s is not None and float(a.obs_history_s) != float(scenario_override.get("observation_history_s", a.obs_history_s)):
-            raise ValueError(f"--obs-history-s {a.obs_history_s} differs from the checkpoint's ({scenario_override.get('observation_history_s')}); leave it out when resuming")
+        trained_history = scenario_override.get("observation_history_s")  # None: the case's
+        if a.obs_history_s is not None and (trained_history is None or float(a.obs_history_s) != float(trained_history)):
+            raise ValueError(f"--obs-history-s {a.obs_history_s} differs from the checkpoint's ({'the case default' if trained_history is None else trained_history}); leave it out when resuming")
         reward = reward_from_args(a, meta["reward_override"])
         args = Args.from_dict({**resume_state["agent"]["args"], **{f.name: getattr(a, f.name) for f in fields(Args) if getattr(a, f.name) is not None}})
         history: list[dict[str, Any]] = list(resume_state["history"])
