@@ -88,7 +88,6 @@ pub struct NetworkSolver {
     current_buses: Vec<usize>,
     load_compensation: Vec<c64>,
     rhs: Vec<c64>,
-    previous: Vec<c64>,
     pub tolerance: f64,
     pub max_iterations: usize,
     /// Network solutions and factorisations since creation (diagnostics).
@@ -125,7 +124,6 @@ impl NetworkSolver {
             current_buses: Vec::new(),
             load_compensation: vec![zero; n],
             rhs: vec![zero; n],
-            previous: vec![zero; n],
             tolerance: 1e-6,
             max_iterations: 30,
             solves: 0,
@@ -190,7 +188,6 @@ impl NetworkSolver {
                 return Ok(it + 1);
             }
         }
-        self.previous.copy_from_slice(v);
         Err(NetworkError::NotConverged { iterations: self.max_iterations, change })
     }
 }

@@ -133,6 +133,12 @@ pub fn rectifier_load(kc: f64, ifd: f64, ve: f64) -> f64 {
     }
 }
 
+/// The rectifier's output `VE · FEX(KC·IFD/VE)` (§0.6): what a rectifier-fed field gets from an
+/// AC exciter voltage or a potential/compound source VE at field current IFD.
+pub fn rectified_voltage(ve: f64, kc: f64, ifd: f64) -> f64 {
+    ve * fex(rectifier_load(kc, ifd, ve))
+}
+
 /// Inverse of `EFD = VE · FEX(KC·IFD/VE)`: the VE that gives `efd0` at field current `ifd0` (§0.6).
 pub fn inverse_fex(efd0: f64, kc: f64, ifd0: f64) -> f64 {
     let kci = kc * ifd0;

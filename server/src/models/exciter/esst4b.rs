@@ -3,7 +3,7 @@
 
 use faer::c64;
 
-use crate::models::blocks::{fex, integrator_nonwindup, lag, rectifier_load, BlockOut};
+use crate::models::blocks::{integrator_nonwindup, lag, rectified_voltage, BlockOut};
 use crate::models::interface::{check_limit, check_limit_fields, LimitField, DynamicModel, ExciterInputs, ExciterModel, LimitViolation};
 use crate::models::params::dyr_params;
 
@@ -94,7 +94,7 @@ impl Esst4bParams {
     /// VB = min(VE·FEX(IN), VBMAX).
     fn vb(&self, inputs: &ExciterInputs) -> f64 {
         let ve = self.ve(inputs);
-        (ve * fex(rectifier_load(self.kc, inputs.xadifd, ve))).min(self.vbmax)
+        (rectified_voltage(ve, self.kc, inputs.xadifd)).min(self.vbmax)
     }
 
     /// Outer PI (output VRPI, integrator derivative).
@@ -193,6 +193,7 @@ impl ExciterModel for Esst4bParams {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::models::blocks::{fex, rectifier_load};
     use crate::models::params::test_util::parse_one;
     use crate::models::params::ParamError;
     use crate::models::{ExciterParams, ModelParams};

@@ -2,7 +2,7 @@
 //! limiter (psse-models.md §2.5).
 
 use crate::models::blocks::{
-    fex, integrator_nonwindup, inverse_fex, lag, lag_nonwindup, lead_lag, rectifier_load, washout, QuadraticSaturation,
+    integrator_nonwindup, inverse_fex, rectified_voltage, lag, lag_nonwindup, lead_lag, washout, QuadraticSaturation,
 };
 use crate::models::interface::{check_limit_fields, LimitField, DynamicModel, ExciterInputs, ExciterModel, LimitViolation};
 use crate::models::params::dyr_params;
@@ -133,7 +133,7 @@ impl ExciterModel for Exac2Params {
 
     fn efd(&self, x: &[f64], inputs: &ExciterInputs) -> f64 {
         let ve = x[3].max(0.0);
-        ve * fex(rectifier_load(self.kc, inputs.xadifd, ve))
+        rectified_voltage(ve, self.kc, inputs.xadifd)
     }
 
     fn derivatives(&self, x: &[f64], inputs: &ExciterInputs, dx: &mut [f64]) {

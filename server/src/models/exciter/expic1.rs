@@ -3,7 +3,7 @@
 use faer::c64;
 
 use crate::models::blocks::{
-    fex, integrator_nonwindup, lag, lead_lag, rectifier_load, saturation_excess, washout, BlockOut, QuadraticSaturation,
+    integrator_nonwindup, lag, rectified_voltage, lead_lag, saturation_excess, washout, BlockOut, QuadraticSaturation,
 };
 use crate::models::interface::{check_limit, check_limit_fields, LimitField, DynamicModel, ExciterInputs, ExciterModel, LimitViolation};
 use crate::models::params::dyr_params;
@@ -102,7 +102,7 @@ impl Expic1Params {
             return 1.0;
         }
         let ve = (self.kp * inputs.v + c64::new(0.0, self.ki) * inputs.i).norm();
-        ve * fex(rectifier_load(self.kc, inputs.xadifd, ve))
+        rectified_voltage(ve, self.kc, inputs.xadifd)
     }
 
     fn feedback(&self, x: &[f64], vr: f64) -> (BlockOut, BlockOut) {
