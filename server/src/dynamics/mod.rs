@@ -23,7 +23,7 @@ pub mod substep;
 use faer::c64;
 
 use crate::io::dyr::DyrData;
-use crate::models::interface::{ExciterInputs, GovernorInputs, LimitViolation, MachineOutputs, StabilizerInputs};
+use crate::models::interface::{ExciterInputs, GovernorInputs, LimitViolation, MachineOutputs, NortonSource, StabilizerInputs};
 use crate::models::{ExciterParams, GovernorParams, MachineParams, ModelParams, StabilizerParams};
 use crate::network::Network;
 use crate::powerflow::{PowerFlowOptions, PowerFlowSolution};
@@ -157,16 +157,26 @@ struct Unit {
     zsorce: c64,
     /// Source impedance (MBASE) of the Norton equivalent.
     z_source: c64,
+    /// Its admittance on the system base, MBASE/SBASE / z_source (the Norton current is E·y).
+    y_source: c64,
+    /// The machine's source voltage at the state of the last network solution, which the device
+    /// pass at the same state reuses.
+    source: NortonSource,
     /// None: a generator without a dynamic model, held as a constant voltage behind ZSORCE.
     machine: Option<MachineParams>,
     exciter: Option<ExciterParams>,
     governor: Option<GovernorParams>,
     stabilizer: Option<StabilizerParams>,
-    /// State offsets of each component in the global state vector.
+    /// State offsets of each component in the global state vector, and their state counts
+    /// (kept here so the step loop need not ask each model).
     at_machine: usize,
     at_exciter: usize,
     at_governor: usize,
     at_stabilizer: usize,
+    n_machine: usize,
+    n_exciter: usize,
+    n_governor: usize,
+    n_stabilizer: usize,
     frozen_voltage: c64,
     efd0: f64,
     pmech0: f64,
@@ -183,6 +193,21 @@ struct Unit {
     efd: f64,
     pmech: f64,
     vothsg: f64,
+}
+
+impl Unit {
+    fn machine_states(&self) -> std::ops::Range<usize> {
+        self.at_machine..self.at_machine + self.n_machine
+    }
+    fn exciter_states(&self) -> std::ops::Range<usize> {
+        self.at_exciter..self.at_exciter + self.n_exciter
+    }
+    fn governor_states(&self) -> std::ops::Range<usize> {
+        self.at_governor..self.at_governor + self.n_governor
+    }
+    fn stabilizer_states(&self) -> std::ops::Range<usize> {
+        self.at_stabilizer..self.at_stabilizer + self.n_stabilizer
+    }
 }
 
 /// What initialisation found (PSS/E's "initial condition suspect" report and more).
@@ -315,6 +340,8 @@ impl Simulation {
                 scale: g.mbase_mva / sbase,
                 zsorce,
                 z_source: zsorce,
+                y_source: zero,
+                source: NortonSource::default(),
                 machine: None,
                 exciter: None,
                 governor: None,
@@ -323,6 +350,10 @@ impl Simulation {
                 at_exciter: 0,
                 at_governor: 0,
                 at_stabilizer: 0,
+                n_machine: 0,
+                n_exciter: 0,
+                n_governor: 0,
+                n_stabilizer: 0,
                 frozen_voltage: zero,
                 efd0: 0.0,
                 pmech0: 0.0,
@@ -343,27 +374,32 @@ impl Simulation {
                 if (unit.z_source.im - zsorce.im).abs() > 1e-6 {
                     report.zsorce_mismatches.push((g.bus, g.id.clone(), zsorce.im, unit.z_source.im));
                 }
-                n_states += model.n_states();
+                unit.n_machine = model.n_states();
+                n_states += unit.n_machine;
                 unit.machine = Some(m);
             } else {
                 report.unmodelled_generators.push((g.bus, g.id.clone()));
             }
+            unit.y_source = unit.scale / unit.z_source;
             if let Some((e, _)) = exciter {
                 let model = e.model().map_err(unsupported)?;
                 unit.at_exciter = n_states;
-                n_states += model.n_states();
+                unit.n_exciter = model.n_states();
+                n_states += unit.n_exciter;
                 unit.exciter = Some(e);
             }
             if let Some((gv, _)) = governor {
                 let model = gv.model().map_err(unsupported)?;
                 unit.at_governor = n_states;
-                n_states += model.n_states();
+                unit.n_governor = model.n_states();
+                n_states += unit.n_governor;
                 unit.governor = Some(gv);
             }
             if let Some((s, _)) = stabilizer {
                 let model = s.model().map_err(unsupported)?;
                 unit.at_stabilizer = n_states;
-                n_states += model.n_states();
+                unit.n_stabilizer = model.n_states();
+                n_states += unit.n_stabilizer;
                 unit.stabilizer = Some(s);
             }
             units.push(unit);
@@ -504,7 +540,7 @@ impl Simulation {
         let x = std::mem::take(&mut self.x);
         self.compute_norton(&x);
         self.x = x;
-        self.solver.solve(&self.norton, &self.loads, &mut v)?;
+        self.solver.solve(&self.norton, &mut v)?;
         self.init_report.network_mismatch_pu = v.iter().zip(v0).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max);
         self.v = v;
         Ok(())
@@ -515,7 +551,7 @@ impl Simulation {
         let zero = c64::new(0.0, 0.0);
         self.source_shunt.iter_mut().for_each(|y| *y = zero);
         for u in self.units.iter().filter(|u| u.in_service) {
-            self.source_shunt[u.bus] += u.scale / u.z_source;
+            self.source_shunt[u.bus] += u.y_source;
         }
         for i in 0..self.shunt_total.len() {
             self.shunt_total[i] = self.source_shunt[i] + self.fault_shunt[i];
@@ -527,15 +563,15 @@ impl Simulation {
     fn compute_norton(&mut self, x: &[f64]) {
         let zero = c64::new(0.0, 0.0);
         self.norton.iter_mut().for_each(|i| *i = zero);
-        for u in self.units.iter().filter(|u| u.in_service) {
+        for u in self.units.iter_mut().filter(|u| u.in_service) {
             let e = match &u.machine {
                 Some(m) => {
-                    let model = m.model();
-                    model.norton_voltage(u.zsorce, &x[u.at_machine..u.at_machine + model.n_states()])
+                    u.source = m.norton_source(u.zsorce, &x[u.machine_states()]);
+                    u.source.e
                 }
                 None => u.frozen_voltage,
             };
-            self.norton[u.bus] += e / u.z_source * u.scale;
+            self.norton[u.bus] += e * u.y_source;
         }
     }
 
@@ -549,7 +585,7 @@ impl Simulation {
     /// Stage 2 of the pipeline: the network solution for the machine states in `x`.
     fn solve_network_at(&mut self, x: &[f64]) -> Result<(), SimError> {
         self.compute_norton(x);
-        self.solver.solve(&self.norton, &self.loads, &mut self.v)?;
+        self.solver.solve(&self.norton, &mut self.v)?;
         Ok(())
     }
 
@@ -576,60 +612,52 @@ impl Simulation {
     /// exciter and governor outputs, then every model's derivatives into `dx`.
     fn device_pass(&mut self, x: &[f64], dx: &mut [f64]) {
         dx.iter_mut().for_each(|d| *d = 0.0);
+        // The family enums' methods dispatch statically (the models were checked at build).
         for u in self.units.iter_mut() {
             let Some(machine) = &u.machine else { continue };
             if !u.in_service {
                 continue;
             }
-            let m = machine.model();
-            let rm = u.at_machine..u.at_machine + m.n_states();
-            u.out = m.outputs(u.zsorce, &x[rm.clone()], self.v[u.bus]);
+            let rm = u.machine_states();
+            // `u.source` is from the network solution at this same `x` (see `derivatives`).
+            u.out = machine.outputs_at(u.zsorce, &u.source, &x[rm.clone()], self.v[u.bus]);
             // Stabilizer, then exciter, then governor (psse-models.md §7).
             u.vothsg = 0.0;
             if let Some(s) = &u.stabilizer {
-                let model = s.model().expect("checked at build");
-                let r = u.at_stabilizer..u.at_stabilizer + model.n_states();
+                let r = u.stabilizer_states();
                 let inputs = stabilizer_inputs(&u.out, u.pmech);
-                u.vothsg = model.output_and_derivatives(&x[r.clone()], &inputs, &mut dx[r]);
+                u.vothsg = s.output_and_derivatives(&x[r.clone()], &inputs, &mut dx[r]);
             }
             u.efd = u.efd0;
             if let Some(e) = &u.exciter {
-                let model = e.model().expect("checked at build");
-                let r = u.at_exciter..u.at_exciter + model.n_states();
+                let r = u.exciter_states();
                 let inputs = exciter_inputs(&u.out, u.vothsg, u.vref);
                 u.ex_inputs = inputs;
-                u.efd = model.efd_and_derivatives(&x[r.clone()], &inputs, &mut dx[r]);
+                u.efd = e.efd_and_derivatives(&x[r.clone()], &inputs, &mut dx[r]);
             }
             u.pmech = u.pmech0;
             if let Some(g) = &u.governor {
-                let model = g.model().expect("checked at build");
-                let r = u.at_governor..u.at_governor + model.n_states();
+                let r = u.governor_states();
                 let inputs = GovernorInputs { speed_dev: u.out.speed_dev, pelec: u.out.pelec, mbase_mva: u.mbase, pref: u.pref };
-                u.pmech = model.pmech_and_derivatives(&x[r.clone()], &inputs, &mut dx[r]);
+                u.pmech = g.pmech_and_derivatives(&x[r.clone()], &inputs, &mut dx[r]);
             }
-            if !m.is_infinite_bus() {
-                m.derivatives(&x[rm.clone()], &u.out, u.efd, u.pmech, self.omega0, &mut dx[rm]);
-            }
+            machine.derivatives(&x[rm.clone()], &u.out, u.efd, u.pmech, self.omega0, &mut dx[rm]);
         }
     }
 
     fn enforce_limits(units: &[Unit], x: &mut [f64]) {
         for u in units.iter().filter(|u| u.in_service) {
             if let Some(m) = &u.machine {
-                let model = m.model();
-                model.enforce_limits(&mut x[u.at_machine..u.at_machine + model.n_states()]);
+                m.enforce_limits(&mut x[u.machine_states()]);
             }
             if let Some(e) = &u.exciter {
-                let model = e.model().expect("checked at build");
-                model.enforce_limits(&mut x[u.at_exciter..u.at_exciter + model.n_states()]);
+                e.enforce_limits(&mut x[u.exciter_states()]);
             }
             if let Some(g) = &u.governor {
-                let model = g.model().expect("checked at build");
-                model.enforce_limits(&mut x[u.at_governor..u.at_governor + model.n_states()]);
+                g.enforce_limits(&mut x[u.governor_states()]);
             }
             if let Some(s) = &u.stabilizer {
-                let model = s.model().expect("checked at build");
-                model.enforce_limits(&mut x[u.at_stabilizer..u.at_stabilizer + model.n_states()]);
+                s.enforce_limits(&mut x[u.stabilizer_states()]);
             }
         }
     }
@@ -758,8 +786,8 @@ impl Simulation {
             if !f0_valid {
                 self.derivatives(&x, &mut f0)?;
             }
-            for k in 0..x.len() {
-                xp[k] = x[k] + h * f0[k];
+            for ((p, &s), &d) in xp.iter_mut().zip(&x).zip(&f0) {
+                *p = s + h * d;
             }
             // Sub-stepped exciters: the predictor with their inputs held at the values at t.
             for &k in &self.substepped {
@@ -767,7 +795,7 @@ impl Simulation {
                 u.ex_inputs0 = u.ex_inputs;
                 if let (true, Some(e)) = (u.in_service, &u.exciter) {
                     let model = e.model().expect("checked at build");
-                    let r = u.at_exciter..u.at_exciter + model.n_states();
+                    let r = u.exciter_states();
                     xp[r.clone()].copy_from_slice(&x[r.clone()]);
                     substep::integrate_exciter(model, &mut xp[r], &u.ex_inputs0, &u.ex_inputs0, h, u.exciter_substeps);
                 }
@@ -792,18 +820,18 @@ impl Simulation {
                 let u = &self.units[k];
                 if let (true, Some(e)) = (u.in_service, &u.exciter) {
                     let model = e.model().expect("checked at build");
-                    let r = u.at_exciter..u.at_exciter + model.n_states();
+                    let r = u.exciter_states();
                     self.x_sub[r.clone()].copy_from_slice(&x[r.clone()]);
                     substep::integrate_exciter(model, &mut self.x_sub[r], &u.ex_inputs0, &u.ex_inputs, h, u.exciter_substeps);
                 }
             }
-            for k in 0..x.len() {
-                x[k] += 0.5 * h * (f0[k] + f1[k]);
+            for ((s, &d0), &d1) in x.iter_mut().zip(&f0).zip(&f1) {
+                *s += 0.5 * h * (d0 + d1);
             }
             for &k in &self.substepped {
                 let u = &self.units[k];
-                if let (true, Some(e)) = (u.in_service, &u.exciter) {
-                    let r = u.at_exciter..u.at_exciter + e.model().expect("checked at build").n_states();
+                if let (true, Some(_)) = (u.in_service, &u.exciter) {
+                    let r = u.exciter_states();
                     x[r.clone()].copy_from_slice(&self.x_sub[r]);
                 }
             }
@@ -836,14 +864,38 @@ impl Simulation {
     }
 
     fn check_divergence(&self) -> Option<String> {
-        if let Some(k) = self.x.iter().position(|v| !v.is_finite()) {
+        // Branch-free scans first (they run every step; the processor does them eight lanes at
+        // a time): `s − s` is 0 for a finite state and NaN otherwise, and the largest squared
+        // voltage magnitude (no square root per bus) is compared once. The offending entry is
+        // looked for only when a scan fails.
+        let mut lanes = [0.0f64; 8];
+        let mut chunks = self.x.chunks_exact(8);
+        for c in &mut chunks {
+            for (l, &s) in lanes.iter_mut().zip(c) {
+                *l += s - s;
+            }
+        }
+        let tail: f64 = chunks.remainder().iter().map(|&s| s - s).sum();
+        if !(lanes.iter().sum::<f64>() + tail).is_finite() {
+            let k = self.x.iter().position(|v| !v.is_finite()).unwrap_or(0);
             return Some(format!("state {k} is not finite"));
         }
-        for (i, v) in self.v.iter().enumerate() {
-            // Squared magnitude: no square root (or hypot) per bus per step.
-            let vm2 = v.norm_sqr();
-            if !vm2.is_finite() || vm2 > 4.0 {
-                return Some(format!("voltage at bus {} is {:.3} pu (outside [0, 2])", self.net.buses[i].number, vm2.sqrt()));
+        let mut vm2_max = [0.0f64; 8];
+        let mut chunks = self.v.chunks_exact(8);
+        for c in &mut chunks {
+            for (m, v) in vm2_max.iter_mut().zip(c) {
+                // NaN-propagating: a NaN magnitude fails the test below.
+                let vm2 = v.norm_sqr();
+                *m = if vm2 > *m || vm2.is_nan() { vm2 } else { *m };
+            }
+        }
+        let largest = chunks.remainder().iter().map(|v| v.norm_sqr()).chain(vm2_max).fold(0.0f64, |m, x| if x > m || x.is_nan() { x } else { m });
+        if !(largest <= 4.0) {
+            for (i, v) in self.v.iter().enumerate() {
+                let vm2 = v.norm_sqr();
+                if !vm2.is_finite() || vm2 > 4.0 {
+                    return Some(format!("voltage at bus {} is {:.3} pu (outside [0, 2])", self.net.buses[i].number, vm2.sqrt()));
+                }
             }
         }
         let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);

@@ -11,6 +11,7 @@ use crate::solver::{SolveError, SparseLu, SparsePattern};
 /// Voltage below which constant-power load is converted to constant admittance (PSS/E's PQBRAK
 /// default), pu. The transition is continuous at the breakpoint.
 pub const CONSTANT_POWER_BREAKPOINT_PU: f64 = 0.7;
+const INV_BREAKPOINT_SQ: f64 = 1.0 / (CONSTANT_POWER_BREAKPOINT_PU * CONSTANT_POWER_BREAKPOINT_PU);
 
 /// A bus load split into PSS/E's three components after the dynamic load conversion, pu on
 /// SBASE, consumption positive: S(V) = (p + jq) + |V|(ip + j iq) + |V|²(yp + j yq).
@@ -27,20 +28,20 @@ pub struct BusLoadModel {
 impl BusLoadModel {
     /// Current drawn by the non-admittance parts at voltage `v` (the admittance part is in Y).
     pub fn current(&self, v: c64) -> c64 {
-        // sqrt of the squared magnitude: exact enough and much cheaper than hypot.
-        let vm = v.norm_sqr().sqrt();
-        if vm < 1e-9 {
+        // One division per call (this runs for every load bus in every network iteration):
+        // V/|V| and conj(S/V) = conj(S)·V/|V|² both from 1/|V|; sqrt of the squared magnitude is
+        // exact enough and much cheaper than hypot.
+        let vm2 = v.norm_sqr();
+        if vm2 < 1e-18 {
             return c64::new(0.0, 0.0);
         }
+        let inv_vm = 1.0 / vm2.sqrt();
         // Constant current: magnitude and power-factor angle fixed relative to V.
-        let mut i = c64::new(self.ip, -self.iq) * (v / vm);
+        let mut i = c64::new(self.ip, -self.iq) * (v * inv_vm);
         if self.p != 0.0 || self.q != 0.0 {
-            let s = c64::new(self.p, self.q);
-            i += if vm >= CONSTANT_POWER_BREAKPOINT_PU {
-                (s / v).conj()
-            } else {
-                s.conj() * v / (CONSTANT_POWER_BREAKPOINT_PU * CONSTANT_POWER_BREAKPOINT_PU)
-            };
+            let s_conj = c64::new(self.p, -self.q);
+            let scale = if inv_vm * CONSTANT_POWER_BREAKPOINT_PU <= 1.0 { inv_vm * inv_vm } else { INV_BREAKPOINT_SQ };
+            i += s_conj * v * scale;
         }
         i
     }
@@ -66,6 +67,17 @@ impl BusLoadModel {
     }
 }
 
+/// A bus with a voltage-dependent load current, as the network iterations use it.
+#[derive(Debug, Clone, Copy)]
+struct CurrentLoad {
+    bus: usize,
+    /// Its position in the pivot-order solution.
+    at: usize,
+    load: BusLoadModel,
+    /// The admittance of the current part put in the matrix (`linearised_admittance`).
+    compensation: c64,
+}
+
 #[derive(Debug, thiserror::Error)]
 pub enum NetworkError {
     #[error(transparent)]
@@ -83,10 +95,13 @@ pub struct NetworkSolver {
     values: Vec<c64>,
     diag_pos: Vec<usize>,
     lu: SparseLu<c64>,
-    /// Buses with voltage-dependent load currents, and the admittance of each bus's current part
-    /// that was put in the matrix at the last refactorisation.
-    current_buses: Vec<usize>,
-    load_compensation: Vec<c64>,
+    /// The buses with voltage-dependent load currents, with the load model and the admittance of
+    /// its current part put in the matrix at the last refactorisation, side by side (the
+    /// iterations sweep them in order).
+    current_loads: Vec<CurrentLoad>,
+    /// Per bus: the load current not in the matrix (zero at buses without a current part).
+    load_current: Vec<c64>,
+    /// Right-hand side and solution, in the factors' pivot order.
     rhs: Vec<c64>,
     pub tolerance: f64,
     pub max_iterations: usize,
@@ -121,8 +136,8 @@ impl NetworkSolver {
             pattern,
             diag_pos,
             lu,
-            current_buses: Vec::new(),
-            load_compensation: vec![zero; n],
+            current_loads: Vec::new(),
+            load_current: vec![zero; n],
             rhs: vec![zero; n],
             tolerance: 1e-6,
             max_iterations: 30,
@@ -135,14 +150,21 @@ impl NetworkSolver {
     /// Rebuilds the matrix values: in-service branches and shunts of `net`, plus `extra_shunt`
     /// per bus (machine source admittances, faults), the loads' admittance parts, and the
     /// linearised admittance of their current parts at the voltages `v`; then refactorises.
+    /// The solutions until the next refactorisation use these loads.
     pub fn refactor(&mut self, net: &Network, extra_shunt: &[c64], loads: &[BusLoadModel], v: &[c64]) -> Result<(), NetworkError> {
         let zero = c64::new(0.0, 0.0);
         self.values.iter_mut().for_each(|v| *v = zero);
         let shunts = bus_shunts(net);
-        for i in 0..self.n {
-            let y_load = c64::new(loads[i].yp, -loads[i].yq);
-            self.load_compensation[i] = if loads[i].has_current_part() { loads[i].linearised_admittance(v[i].norm()) } else { zero };
-            self.values[self.diag_pos[i]] += shunts[i] + extra_shunt[i] + y_load + self.load_compensation[i];
+        self.current_loads.clear();
+        self.load_current.iter_mut().for_each(|c| *c = zero);
+        for (i, load) in loads.iter().enumerate().take(self.n) {
+            let y_load = c64::new(load.yp, -load.yq);
+            let mut compensation = zero;
+            if load.has_current_part() {
+                compensation = load.linearised_admittance(v[i].norm());
+                self.current_loads.push(CurrentLoad { bus: i, at: 0, load: *load, compensation });
+            }
+            self.values[self.diag_pos[i]] += shunts[i] + extra_shunt[i] + y_load + compensation;
         }
         let branches: Vec<BranchAdmittance> = branch_admittances(net);
         for b in &branches {
@@ -159,32 +181,59 @@ impl NetworkSolver {
                 self.values[self.diag_pos[i]] = c64::new(1.0, 0.0);
             }
         }
-        self.current_buses = (0..self.n).filter(|&i| loads[i].has_current_part()).collect();
         self.lu.refactor(&self.values)?;
+        // Where each load bus's voltage sits in the pivot-order solution (the order can change
+        // with a pivoting refactorisation).
+        let mut position = vec![0usize; self.n];
+        for (k, &bus) in self.lu.col_order().iter().enumerate() {
+            position[bus] = k;
+        }
+        for c in &mut self.current_loads {
+            c.at = position[c.bus];
+        }
         self.factorisations += 1;
         Ok(())
     }
 
-    /// Solves `Y V = I_norton − I_load(V)` for `v` (in: initial guess, out: solution).
-    pub fn solve(&mut self, norton: &[c64], loads: &[BusLoadModel], v: &mut [c64]) -> Result<usize, NetworkError> {
+    /// Solves `Y V = I_norton − I_load(V)` for `v` (in: initial guess, out: solution), with the
+    /// loads of the last refactorisation.
+    pub fn solve(&mut self, norton: &[c64], v: &mut [c64]) -> Result<usize, NetworkError> {
         self.solves += 1;
         let mut change = f64::INFINITY;
         for it in 0..self.max_iterations.max(1) {
-            self.rhs.copy_from_slice(norton);
-            for &b in &self.current_buses {
-                self.rhs[b] -= loads[b].current(v[b]) - self.load_compensation[b] * v[b];
+            // The right-hand side is built, and the solution read, in the factors' pivot order
+            // (`rhs` is that order): no permutation passes of their own.
+            for c in &self.current_loads {
+                let vb = v[c.bus];
+                self.load_current[c.bus] = c.load.current(vb) - c.compensation * vb;
             }
-            self.lu.solve_in_place(&mut self.rhs)?;
+            for (r, &bus) in self.rhs.iter_mut().zip(self.lu.row_order()) {
+                *r = norton[bus] - self.load_current[bus];
+            }
+            self.lu.solve_pivot_order(&mut self.rhs);
             self.iterations += 1;
             // The solution is linear in the load currents, so once the voltages at the load buses
-            // stop moving every voltage has converged.
-            let mut change_sq: f64 = 0.0;
-            for &b in &self.current_buses {
-                change_sq = change_sq.max((self.rhs[b] - v[b]).norm_sqr());
+            // stop moving every voltage has converged. Four running maxima: one would chain
+            // every comparison on the last.
+            let mut change_sq = [0.0f64; 4];
+            for (k, c) in self.current_loads.iter().enumerate() {
+                let d = (self.rhs[c.at] - v[c.bus]).norm_sqr();
+                let m = &mut change_sq[k % 4];
+                if d > *m {
+                    *m = d; // (a non-finite solution is caught by the test below)
+                }
             }
-            change = change_sq.sqrt();
-            v.copy_from_slice(&self.rhs);
-            if self.current_buses.is_empty() || change < self.tolerance {
+            // x − x is 0 for finite x and NaN otherwise: the sum is finite iff every entry is.
+            let mut finite_test = c64::new(0.0, 0.0);
+            for (&x, &bus) in self.rhs.iter().zip(self.lu.col_order()) {
+                finite_test += x - x;
+                v[bus] = x;
+            }
+            if !(finite_test.re.is_finite() && finite_test.im.is_finite()) {
+                return Err(SolveError::SingularValues.into());
+            }
+            change = change_sq[0].max(change_sq[1]).max(change_sq[2].max(change_sq[3])).sqrt();
+            if self.current_loads.is_empty() || change < self.tolerance {
                 return Ok(it + 1);
             }
         }

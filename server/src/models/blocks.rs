@@ -47,7 +47,9 @@ pub fn lead_lag(x: f64, u: f64, t1: f64, t2: f64) -> BlockOut {
     if t2 == 0.0 {
         return BlockOut { y: u, dx: 0.0 };
     }
-    BlockOut { y: x + (t1 / t2) * (u - x), dx: (u - x) / t2 }
+    // One division (the blocks run for every model in every evaluation).
+    let rate = (u - x) / t2;
+    BlockOut { y: x + t1 * rate, dx: rate }
 }
 
 /// Washout (rate feedback) `y = K s / (1 + sT) u`; at steady state x = u and y = 0. T must be > 0;
@@ -56,7 +58,9 @@ pub fn washout(x: f64, u: f64, k: f64, t: f64) -> BlockOut {
     if t == 0.0 {
         return BlockOut { y: 0.0, dx: 0.0 };
     }
-    BlockOut { y: (k / t) * (u - x), dx: (u - x) / t }
+    // One division (the blocks run for every model in every evaluation).
+    let rate = (u - x) / t;
+    BlockOut { y: k * rate, dx: rate }
 }
 
 /// PSS/E's quadratic saturation through two points (x1, S1), (x2, S2):

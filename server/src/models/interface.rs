@@ -104,6 +104,20 @@ pub struct MachineOutputs {
     /// Terminal current in the rotor dq frame (id + j·iq), pu on MBASE, for the machine's own
     /// derivatives (so they need not rotate again); zero for GENCLS, which has no rotor frame.
     pub i_dq: c64,
+    /// GENROU's q-axis counterpart of XADIFD (XaqI1q, pu), for its own derivatives; 0 for the
+    /// other machines.
+    pub xaqi1q: f64,
+}
+
+/// A machine's source voltage at one state ([`MachineModel::norton_source`]).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct NortonSource {
+    /// The voltage behind the source impedance, network frame, pu.
+    pub e: c64,
+    /// The same in the rotor dq frame (Ed + jEq; GENCLS, without a rotor frame: `e`).
+    pub e_dq: c64,
+    /// `exp(j(δ − π/2))`, which takes dq phasors to the network frame (GENCLS: 1).
+    pub rotor: c64,
 }
 
 /// Result of a machine's initialisation.
@@ -129,10 +143,21 @@ pub trait MachineModel: DynamicModel {
     /// Sets the states at equilibrium for terminal voltage `v` (network frame) and terminal current
     /// `i` (leaving the machine, pu on MBASE).
     fn init(&self, zsorce: c64, v: c64, i: c64, x: &mut [f64]) -> MachineInit;
+    /// The voltage behind the source impedance at state `x`, with the rotor-frame rotation it was
+    /// computed with. The network stage computes it and the device stage hands it back to
+    /// [`outputs_at`](Self::outputs_at) for the same `x`: one sin/cos per machine per evaluation.
+    fn norton_source(&self, zsorce: c64, x: &[f64]) -> NortonSource;
+    /// Terminal quantities at the terminal voltage `v` of the present network solution, from the
+    /// source `norton_source` gave for the same `x`.
+    fn outputs_at(&self, zsorce: c64, source: &NortonSource, x: &[f64], v: c64) -> MachineOutputs;
     /// The voltage behind the source impedance, network frame, pu (E'' for GENROU/GENSAL).
-    fn norton_voltage(&self, zsorce: c64, x: &[f64]) -> c64;
+    fn norton_voltage(&self, zsorce: c64, x: &[f64]) -> c64 {
+        self.norton_source(zsorce, x).e
+    }
     /// Terminal quantities given the terminal voltage of the present network solution.
-    fn outputs(&self, zsorce: c64, x: &[f64], v: c64) -> MachineOutputs;
+    fn outputs(&self, zsorce: c64, x: &[f64], v: c64) -> MachineOutputs {
+        self.outputs_at(zsorce, &self.norton_source(zsorce, x), x, v)
+    }
     /// State derivatives with field voltage `efd` (pu) and mechanical power `pmech` (pu on MBASE);
     /// `omega0` is the synchronous speed in rad/s.
     fn derivatives(&self, x: &[f64], out: &MachineOutputs, efd: f64, pmech: f64, omega0: f64, dx: &mut [f64]);

@@ -87,17 +87,30 @@ pub trait LuScalar:
     fn magnitude(self) -> f64;
     fn finite(self) -> bool;
 
-    /// `y[idx[k]] -= vals[k] * a` for every k: the scatter of one factor column, where the
-    /// triangular solves spend their time.
+    /// `a − Σ vals[k]·y[idx[k]]`: one row of a triangular solve in dot-product form, where the
+    /// solves spend their time.
     ///
     /// # Safety
     /// Every `idx[k]` must be below `y.len()`, and `idx` and `vals` must have the same length.
     #[inline(always)]
-    unsafe fn scatter_sub(y: &mut [Self], idx: &[usize], vals: &[Self], a: Self) {
+    unsafe fn sub_dot(a: Self, y: &[Self], idx: &[u32], vals: &[Self]) -> Self {
+        let mut s = a;
         for (&i, &v) in idx.iter().zip(vals) {
             // SAFETY: the caller guarantees i < y.len().
-            unsafe { *y.get_unchecked_mut(i) -= v * a };
+            s -= v * unsafe { *y.get_unchecked(i as usize) };
         }
+        s
+    }
+
+    /// One substitution sweep over `f` ([`RowFactor::substitute_with`] with [`Self::sub_dot`]);
+    /// the complex type picks the kernel for the processor it runs on.
+    ///
+    /// # Safety
+    /// Every row and column index of `f` must be below `y.len()`.
+    #[inline(always)]
+    unsafe fn substitute(f: &RowFactor<Self>, y: &mut [Self]) {
+        // SAFETY: passed on from the caller.
+        unsafe { f.substitute_with(y, |a, y, idx, vals| Self::sub_dot(a, y, idx, vals)) }
     }
 }
 
@@ -122,30 +135,132 @@ impl LuScalar for faer::c64 {
         self.re.is_finite() && self.im.is_finite()
     }
 
-    /// The complex product in one SSE2 register per number (SSE2 is part of x86-64): the same
-    /// multiplications and additions as `Complex`'s `*` and `-=`, so the results are identical
-    /// bit for bit, in about half the instructions.
+    /// The complex dot product in SSE2 registers (SSE2 is part of x86-64), with four partial
+    /// sums so consecutive products do not wait on each other's additions:
+    /// `Σ v·y = [Σ v.re y.re − Σ v.im y.im, Σ v.im y.re + Σ v.re y.im]`.
     #[cfg(target_arch = "x86_64")]
     #[inline(always)]
-    unsafe fn scatter_sub(y: &mut [Self], idx: &[usize], vals: &[Self], a: Self) {
+    unsafe fn sub_dot(a: Self, y: &[Self], idx: &[u32], vals: &[Self]) -> Self {
         use std::arch::x86_64::*;
         // SAFETY: SSE2 is always available on x86-64; c64 is two f64 (re, im) in that order
-        // (num_complex::Complex is repr(C)); the caller guarantees every index is below y.len().
+        // (num_complex::Complex is repr(C)); the caller guarantees every index is below y.len()
+        // and that idx and vals have the same length.
         unsafe {
-            let a_re = _mm_set1_pd(a.re);
-            let a_im = _mm_set1_pd(a.im);
-            // (v.re + j v.im)(a.re + j a.im) = [v.re a.re − v.im a.im, v.re a.im + v.im a.re]
-            let sign = _mm_set_pd(0.0, -0.0);
-            let yp = y.as_mut_ptr() as *mut f64;
-            for (&i, v) in idx.iter().zip(vals) {
-                let vv = _mm_loadu_pd(v as *const Self as *const f64); // [v.re, v.im]
-                let vs = _mm_shuffle_pd::<0b01>(vv, vv); // [v.im, v.re]
-                let p1 = _mm_mul_pd(vv, a_re); // [v.re a.re, v.im a.re]
-                let p2 = _mm_xor_pd(_mm_mul_pd(vs, a_im), sign); // [−v.im a.im, v.re a.im]
-                let prod = _mm_add_pd(p1, p2);
-                let dst = yp.add(2 * i);
-                _mm_storeu_pd(dst, _mm_sub_pd(_mm_loadu_pd(dst), prod));
+            let yp = y.as_ptr() as *const f64;
+            let vp = vals.as_ptr() as *const f64;
+            let n = idx.len();
+            // by_re: Σ [v.re y.re, v.im y.re]; by_im: Σ [v.re y.im, v.im y.im].
+            let (mut by_re0, mut by_im0) = (_mm_setzero_pd(), _mm_setzero_pd());
+            let (mut by_re1, mut by_im1) = (_mm_setzero_pd(), _mm_setzero_pd());
+            let mut k = 0;
+            while k + 2 <= n {
+                let v0 = _mm_loadu_pd(vp.add(2 * k));
+                let y0 = _mm_loadu_pd(yp.add(2 * *idx.get_unchecked(k) as usize));
+                let v1 = _mm_loadu_pd(vp.add(2 * k + 2));
+                let y1 = _mm_loadu_pd(yp.add(2 * *idx.get_unchecked(k + 1) as usize));
+                by_re0 = _mm_add_pd(by_re0, _mm_mul_pd(v0, _mm_unpacklo_pd(y0, y0)));
+                by_im0 = _mm_add_pd(by_im0, _mm_mul_pd(v0, _mm_unpackhi_pd(y0, y0)));
+                by_re1 = _mm_add_pd(by_re1, _mm_mul_pd(v1, _mm_unpacklo_pd(y1, y1)));
+                by_im1 = _mm_add_pd(by_im1, _mm_mul_pd(v1, _mm_unpackhi_pd(y1, y1)));
+                k += 2;
             }
+            if k < n {
+                let v0 = _mm_loadu_pd(vp.add(2 * k));
+                let y0 = _mm_loadu_pd(yp.add(2 * *idx.get_unchecked(k) as usize));
+                by_re0 = _mm_add_pd(by_re0, _mm_mul_pd(v0, _mm_unpacklo_pd(y0, y0)));
+                by_im0 = _mm_add_pd(by_im0, _mm_mul_pd(v0, _mm_unpackhi_pd(y0, y0)));
+            }
+            let mut by_re = [0.0f64; 2];
+            let mut by_im = [0.0f64; 2];
+            _mm_storeu_pd(by_re.as_mut_ptr(), _mm_add_pd(by_re0, by_re1));
+            _mm_storeu_pd(by_im.as_mut_ptr(), _mm_add_pd(by_im0, by_im1));
+            Self::new(a.re - (by_re[0] - by_im[1]), a.im - (by_re[1] + by_im[0]))
+        }
+    }
+
+    /// With AVX2 and FMA (checked once per solve; the answer is cached by the standard
+    /// library), two complex products per instruction; otherwise the SSE2 kernel above.
+    #[inline(always)]
+    unsafe fn substitute(f: &RowFactor<Self>, y: &mut [Self]) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+            // SAFETY: the features are present; the indices are the caller's guarantee.
+            return unsafe { avx2::substitute(f, y) };
+        }
+        // SAFETY: passed on from the caller.
+        unsafe { f.substitute_with(y, |a, y, idx, vals| Self::sub_dot(a, y, idx, vals)) }
+    }
+}
+
+/// The complex substitution kernels for processors with AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use super::RowFactor;
+    use faer::c64;
+    use std::arch::x86_64::*;
+
+    /// [`RowFactor::substitute_with`] compiled for AVX2 + FMA, with [`sub_dot`].
+    ///
+    /// # Safety
+    /// The processor must have AVX2 and FMA; every index of `f` must be below `y.len()`.
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn substitute(f: &RowFactor<c64>, y: &mut [c64]) {
+        // SAFETY: passed on from the caller (the closure runs with this function's features).
+        unsafe { f.substitute_with(y, |a, y, idx, vals| sub_dot(a, y, idx, vals)) }
+    }
+
+    /// `a − Σ vals[k]·y[idx[k]]`, two entries per 256-bit register, four in flight:
+    /// `by_re += v·[y.re, y.re]`, `by_im += v·[y.im, y.im]`, then
+    /// `Σ v·y = [Σ v.re y.re − Σ v.im y.im, Σ v.im y.re + Σ v.re y.im]`.
+    ///
+    /// # Safety
+    /// As [`substitute`]; `idx` and `vals` have the same length.
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    unsafe fn sub_dot(a: c64, y: &[c64], idx: &[u32], vals: &[c64]) -> c64 {
+        // SAFETY: c64 is two f64 (re, im) in that order (num_complex::Complex is repr(C)); the
+        // indices are below y.len() and k stays below idx.len() = vals.len().
+        unsafe {
+            let yp = y.as_ptr() as *const f64;
+            let vp = vals.as_ptr() as *const f64;
+            let load_y = |k: usize| _mm_loadu_pd(yp.add(2 * *idx.get_unchecked(k) as usize));
+            let n = idx.len();
+            let (mut by_re0, mut by_im0) = (_mm256_setzero_pd(), _mm256_setzero_pd());
+            let (mut by_re1, mut by_im1) = (_mm256_setzero_pd(), _mm256_setzero_pd());
+            let mut k = 0;
+            while k + 4 <= n {
+                let v01 = _mm256_loadu_pd(vp.add(2 * k));
+                let y01 = _mm256_set_m128d(load_y(k + 1), load_y(k));
+                let v23 = _mm256_loadu_pd(vp.add(2 * k + 4));
+                let y23 = _mm256_set_m128d(load_y(k + 3), load_y(k + 2));
+                by_re0 = _mm256_fmadd_pd(v01, _mm256_movedup_pd(y01), by_re0);
+                by_im0 = _mm256_fmadd_pd(v01, _mm256_permute_pd::<0b1111>(y01), by_im0);
+                by_re1 = _mm256_fmadd_pd(v23, _mm256_movedup_pd(y23), by_re1);
+                by_im1 = _mm256_fmadd_pd(v23, _mm256_permute_pd::<0b1111>(y23), by_im1);
+                k += 4;
+            }
+            if k + 2 <= n {
+                let v01 = _mm256_loadu_pd(vp.add(2 * k));
+                let y01 = _mm256_set_m128d(load_y(k + 1), load_y(k));
+                by_re0 = _mm256_fmadd_pd(v01, _mm256_movedup_pd(y01), by_re0);
+                by_im0 = _mm256_fmadd_pd(v01, _mm256_permute_pd::<0b1111>(y01), by_im0);
+                k += 2;
+            }
+            let by_re = _mm256_add_pd(by_re0, by_re1);
+            let by_im = _mm256_add_pd(by_im0, by_im1);
+            let mut re = _mm_add_pd(_mm256_castpd256_pd128(by_re), _mm256_extractf128_pd::<1>(by_re));
+            let mut im = _mm_add_pd(_mm256_castpd256_pd128(by_im), _mm256_extractf128_pd::<1>(by_im));
+            if k < n {
+                let v = _mm_loadu_pd(vp.add(2 * k));
+                let yk = load_y(k);
+                re = _mm_fmadd_pd(v, _mm_unpacklo_pd(yk, yk), re);
+                im = _mm_fmadd_pd(v, _mm_unpackhi_pd(yk, yk), im);
+            }
+            let mut by_re = [0.0f64; 2];
+            let mut by_im = [0.0f64; 2];
+            _mm_storeu_pd(by_re.as_mut_ptr(), re);
+            _mm_storeu_pd(by_im.as_mut_ptr(), im);
+            c64::new(a.re - (by_re[0] - by_im[1]), a.im - (by_re[1] + by_im[0]))
         }
     }
 }
@@ -184,6 +299,9 @@ pub struct SparseLu<T: LuScalar> {
     diag: Vec<T>,
     /// Reciprocals of the pivots (solves multiply instead of dividing).
     diag_inv: Vec<T>,
+    /// The same factors by rows, in the order the solves visit them (see [`RowFactor`]).
+    l_rows: RowFactor<T>,
+    u_rows: RowFactor<T>,
     /// Dense work vector, all zero between calls.
     work: Vec<T>,
     has_structure: bool,
@@ -211,6 +329,8 @@ impl<T: LuScalar> Clone for SparseLu<T> {
             u_val: self.u_val.clone(),
             diag: self.diag.clone(),
             diag_inv: self.diag_inv.clone(),
+            l_rows: self.l_rows.clone(),
+            u_rows: self.u_rows.clone(),
             work: self.work.clone(),
             has_structure: self.has_structure,
             pivoting_factorisations: self.pivoting_factorisations,
@@ -256,6 +376,8 @@ impl<T: LuScalar> SparseLu<T> {
             u_val: Vec::new(),
             diag: vec![T::ZERO; n],
             diag_inv: vec![T::ZERO; n],
+            l_rows: RowFactor::empty(),
+            u_rows: RowFactor::empty(),
             work: vec![T::ZERO; n],
             has_structure: false,
             pivoting_factorisations: 0,
@@ -351,15 +473,42 @@ impl<T: LuScalar> SparseLu<T> {
         self.u_val = vec![T::ZERO; self.u_idx.len()];
         self.row_perm_fwd.copy_from_slice(&self.col_perm_fwd);
         self.row_perm_inv.copy_from_slice(&self.col_perm_inv);
+        self.build_row_structure();
         self.check_factor_indices();
         self.has_structure = true;
     }
 
-    /// The solve's unchecked scatter relies on this: every factor row index is below n.
+    /// The by-row copies of the factor structure (see [`RowFactor`]).
+    fn build_row_structure(&mut self) {
+        let n = self.pattern.n;
+        assert!(u32::try_from(n).is_ok(), "matrix dimension {n} does not fit u32 indices");
+        self.l_rows = RowFactor::new(n, &self.l_ptr, &self.l_idx, Triangle::Lower);
+        self.u_rows = RowFactor::new(n, &self.u_ptr, &self.u_idx, Triangle::Upper);
+    }
+
+    /// Copies the factor values into the by-row layout the solves read; U's rows are scaled by
+    /// the reciprocal pivot, so the back substitution is `x = D⁻¹y − (D⁻¹U) x`.
+    fn copy_values_to_rows(&mut self) {
+        for (q, &r) in self.l_rows.to_row.iter().enumerate() {
+            self.l_rows.val[r] = self.l_val[q];
+        }
+        for j in 0..self.pattern.n {
+            for p in self.u_ptr[j]..self.u_ptr[j + 1] {
+                let i = self.u_idx[p];
+                self.u_rows.val[self.u_rows.to_row[p]] = self.u_val[p] * self.diag_inv[i];
+            }
+        }
+    }
+
+    /// The solve's unchecked loads rely on this: every factor index is below n.
     fn check_factor_indices(&self) {
         let n = self.pattern.n;
         assert!(self.l_idx.iter().chain(&self.u_idx).all(|&i| i < n), "factor row index out of range");
         assert!(self.l_ptr.len() == n + 1 && self.u_ptr.len() == n + 1 && self.work.len() == n);
+        for f in [&self.l_rows, &self.u_rows] {
+            assert!(f.row.iter().chain(&f.idx).all(|&i| (i as usize) < n), "factor row index out of range");
+            assert!(f.ptr.len() == f.row.len() + 1 && f.idx.len() == f.val.len() && f.ptr.last() == Some(&f.idx.len()));
+        }
     }
 
     pub fn pattern(&self) -> &SparsePattern {
@@ -423,6 +572,8 @@ impl<T: LuScalar> SparseLu<T> {
             }
             self.u_ptr[j + 1] = self.u_idx.len();
         }
+        self.build_row_structure();
+        self.copy_values_to_rows();
         self.check_factor_indices();
         self.has_structure = true;
         Ok(())
@@ -473,53 +624,229 @@ impl<T: LuScalar> SparseLu<T> {
                 x[i] = T::ZERO;
             }
         }
+        self.copy_values_to_rows();
         true
     }
 
     /// Solves `A x = rhs` with the last factorisation, overwriting `rhs` with `x`.
     pub fn solve_in_place(&mut self, rhs: &mut [T]) -> Result<(), SolveError> {
-        assert!(self.has_structure, "refactor must succeed before solve_in_place");
         let n = self.pattern.n;
         assert_eq!(rhs.len(), n);
-        let y = &mut self.work;
+        let mut y = std::mem::take(&mut self.work);
         for (yk, &r) in y.iter_mut().zip(&self.row_perm_fwd) {
             *yk = rhs[r];
         }
-        // The row indices of L and U are below n (`check_factor_indices`, run whenever the factor
-        // structure is built) and y has n entries: the scatter loops, where the solve spends its
-        // time, skip the bounds checks.
-        // Forward substitution with the unit lower factor, column by column.
-        for j in 0..n {
-            let yj = y[j];
-            if yj != T::ZERO {
-                let range = self.l_ptr[j]..self.l_ptr[j + 1];
-                // SAFETY: every index < n = y.len() (see above); the slices have equal lengths.
-                unsafe { T::scatter_sub(y, &self.l_idx[range.clone()], &self.l_val[range], yj) };
-            }
-        }
-        // Back substitution with the upper factor.
-        for j in (0..n).rev() {
-            let yj = y[j] * self.diag_inv[j];
-            y[j] = yj;
-            if yj != T::ZERO {
-                let range = self.u_ptr[j]..self.u_ptr[j + 1];
-                // SAFETY: as above.
-                unsafe { T::scatter_sub(y, &self.u_idx[range.clone()], &self.u_val[range], yj) };
-            }
-        }
+        self.solve_pivot_order(&mut y);
+        let mut finite = true;
         for (yj, &c) in y.iter_mut().zip(&self.col_perm_fwd) {
+            finite &= yj.finite();
             rhs[c] = *yj;
             *yj = T::ZERO;
         }
-        if rhs.iter().any(|x| !x.finite()) {
+        self.work = y;
+        if !finite {
             return Err(SolveError::SingularValues);
         }
         Ok(())
     }
 
+    /// The solve on vectors in pivot order: `y` holds `rhs[row_order()[k]]` on entry and
+    /// `x[col_order()[k]]` on return. For callers that build the right-hand side and read the
+    /// solution themselves (the network solution), saving the two permutation passes; the
+    /// caller checks the result for non-finite values.
+    pub fn solve_pivot_order(&self, y: &mut [T]) {
+        assert!(self.has_structure, "refactor must succeed before solving");
+        assert_eq!(y.len(), self.pattern.n);
+        // The indices of the by-row factors are below n (`check_factor_indices`, run whenever the
+        // factor structure is built) and y has n entries: the dot products, where the solve
+        // spends its time, skip the bounds checks.
+        // SAFETY (both calls): see above.
+        unsafe { T::substitute(&self.l_rows, y) };
+        for (yi, &d) in y.iter_mut().zip(&self.diag_inv) {
+            *yi = *yi * d;
+        }
+        unsafe { T::substitute(&self.u_rows, y) };
+    }
+
+    /// The original row each pivot-order entry of the right-hand side comes from.
+    pub fn row_order(&self) -> &[usize] {
+        &self.row_perm_fwd
+    }
+
+    /// The original column (unknown) each pivot-order entry of the solution goes to.
+    pub fn col_order(&self) -> &[usize] {
+        &self.col_perm_fwd
+    }
+
     /// Nonzeros of the L and U factors (fill diagnostics), diagonal included in U.
     pub fn factor_nnz(&self) -> (usize, usize) {
         (self.l_idx.len(), self.u_idx.len() + self.pattern.n)
+    }
+}
+
+#[derive(Clone, Copy, PartialEq)]
+enum Triangle {
+    Lower,
+    Upper,
+}
+
+/// A strictly triangular factor by rows, for the solves in dot-product form: each unknown is
+/// summed in registers and stored once, instead of scattering every product.
+///
+/// Rows with no entries are left out, and the others are visited by dependency level (a row
+/// comes after every row it reads), shortest first within a level. Rows of one level are
+/// independent, and runs of equal length keep the inner loop's branches predictable: with
+/// AMD-ordered network factors most rows hold 1–5 entries, so the per-row overhead, not the
+/// arithmetic, set the solve's time (about 4.7 cycles per entry before this order, on
+/// ACTIVSg2000).
+#[derive(Clone)]
+pub struct RowFactor<T> {
+    /// The unknown each visited row updates, in visiting order.
+    row: Vec<u32>,
+    /// Entries of visited row r: `ptr[r]..ptr[r + 1]` in `idx` (columns) and `val`.
+    ptr: Vec<usize>,
+    idx: Vec<u32>,
+    val: Vec<T>,
+    /// The by-row position of each by-column entry of the factor it was built from.
+    to_row: Vec<usize>,
+    /// Maximal runs of visited rows with one level and one length, in order.
+    runs: Vec<Run>,
+}
+
+/// Consecutive visited rows `first..first + count` of one dependency level, each with `len`
+/// entries, stored one after the other from `ptr[first]`.
+#[derive(Clone, Copy)]
+struct Run {
+    first: usize,
+    count: usize,
+    len: usize,
+}
+
+impl<T: LuScalar> RowFactor<T> {
+    fn empty() -> Self {
+        Self { row: Vec::new(), ptr: vec![0], idx: Vec::new(), val: Vec::new(), to_row: Vec::new(), runs: Vec::new() }
+    }
+
+    /// From a factor by columns (`col_ptr`, `row_idx`, rows strictly below or above the
+    /// diagonal as `triangle` says).
+    fn new(n: usize, col_ptr: &[usize], row_idx: &[usize], triangle: Triangle) -> Self {
+        // Transpose: the columns of each row, ascending.
+        let mut row_ptr = vec![0usize; n + 1];
+        for &i in row_idx {
+            row_ptr[i + 1] += 1;
+        }
+        for i in 0..n {
+            row_ptr[i + 1] += row_ptr[i];
+        }
+        let mut next = row_ptr.clone();
+        let mut cols = vec![0usize; row_idx.len()];
+        let mut source = vec![0usize; row_idx.len()];
+        for j in 0..n {
+            for q in col_ptr[j]..col_ptr[j + 1] {
+                let i = row_idx[q];
+                cols[next[i]] = j;
+                source[next[i]] = q;
+                next[i] += 1;
+            }
+        }
+        // Dependency levels, in the order a plain substitution would go.
+        let mut level = vec![0usize; n];
+        let order: Vec<usize> = match triangle {
+            Triangle::Lower => (0..n).collect(),
+            Triangle::Upper => (0..n).rev().collect(),
+        };
+        for &i in &order {
+            level[i] = cols[row_ptr[i]..row_ptr[i + 1]].iter().map(|&j| level[j] + 1).max().unwrap_or(0);
+        }
+        let len = |i: usize| row_ptr[i + 1] - row_ptr[i];
+        let mut visit: Vec<usize> = (0..n).filter(|&i| len(i) > 0).collect();
+        visit.sort_by_key(|&i| (level[i], len(i), i));
+        let mut f = Self {
+            row: Vec::with_capacity(visit.len()),
+            ptr: Vec::with_capacity(visit.len() + 1),
+            idx: Vec::with_capacity(row_idx.len()),
+            val: vec![T::ZERO; row_idx.len()],
+            to_row: vec![0; row_idx.len()],
+            runs: Vec::new(),
+        };
+        f.ptr.push(0);
+        for (r, &i) in visit.iter().enumerate() {
+            match f.runs.last_mut() {
+                Some(run) if level[visit[run.first]] == level[i] && run.len == len(i) => run.count += 1,
+                _ => f.runs.push(Run { first: r, count: 1, len: len(i) }),
+            }
+            f.row.push(i as u32);
+            for p in row_ptr[i]..row_ptr[i + 1] {
+                f.to_row[source[p]] = f.idx.len();
+                f.idx.push(cols[p] as u32);
+            }
+            f.ptr.push(f.idx.len());
+        }
+        f
+    }
+
+    /// `y[i] -= Σ val·y[idx]` for every visited row, in order, with `dot(a, y, idx, vals)`
+    /// computing `a − Σ vals·y[idx]` for the longer rows.
+    ///
+    /// # Safety
+    /// Every `row` and `idx` entry must be below `y.len()` (`check_factor_indices`), and `dot`
+    /// must be safe to call with such indices.
+    #[inline(always)]
+    unsafe fn substitute_with(&self, y: &mut [T], dot: impl Fn(T, &[T], &[u32], &[T]) -> T) {
+        for run in &self.runs {
+            // SAFETY: passed on from the caller.
+            unsafe {
+                match run.len {
+                    1 => self.substitute_fixed::<1>(y, run),
+                    2 => self.substitute_fixed::<2>(y, run),
+                    3 => self.substitute_fixed::<3>(y, run),
+                    4 => self.substitute_fixed::<4>(y, run),
+                    _ => self.substitute_rows(y, run, &dot),
+                }
+            }
+        }
+    }
+
+    /// A run of rows of `L` entries each, with the inner loop unrolled: the rows of a run do not
+    /// depend on each other, so the processor overlaps them.
+    ///
+    /// # Safety
+    /// As [`Self::substitute_with`].
+    #[inline(always)]
+    unsafe fn substitute_fixed<const L: usize>(&self, y: &mut [T], run: &Run) {
+        let start = self.ptr[run.first];
+        for r in 0..run.count {
+            let e = start + r * L;
+            // SAFETY: the indices are below y.len() (caller) and the run's entries exist by
+            // construction.
+            unsafe {
+                let i = *self.row.get_unchecked(run.first + r) as usize;
+                let mut s = *y.get_unchecked(i);
+                for k in 0..L {
+                    s -= *self.val.get_unchecked(e + k) * *y.get_unchecked(*self.idx.get_unchecked(e + k) as usize);
+                }
+                *y.get_unchecked_mut(i) = s;
+            }
+        }
+    }
+
+    /// A run of longer rows, each a `dot`.
+    ///
+    /// # Safety
+    /// As [`Self::substitute_with`].
+    #[inline(always)]
+    unsafe fn substitute_rows(&self, y: &mut [T], run: &Run, dot: &impl Fn(T, &[T], &[u32], &[T]) -> T) {
+        let start = self.ptr[run.first];
+        for r in 0..run.count {
+            let e = start + r * run.len;
+            // SAFETY: as in `substitute_fixed`.
+            unsafe {
+                let i = *self.row.get_unchecked(run.first + r) as usize;
+                let a = *y.get_unchecked(i);
+                let s = dot(a, y, self.idx.get_unchecked(e..e + run.len), self.val.get_unchecked(e..e + run.len));
+                *y.get_unchecked_mut(i) = s;
+            }
+        }
     }
 }
 

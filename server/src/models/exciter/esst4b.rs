@@ -86,9 +86,12 @@ impl Esst4bParams {
 
     /// Exciter source voltage VE from the terminal phasors.
     fn ve(&self, inputs: &ExciterInputs) -> f64 {
-        let kp = c64::from_polar(self.kp, self.thetap.to_radians());
+        // THETAP = 0 (every ACTIVSg2000 record) is the real KP exactly, without a sin/cos.
+        let kp = if self.thetap == 0.0 { c64::new(self.kp, 0.0) } else { c64::from_polar(self.kp, self.thetap.to_radians()) };
         let j = c64::new(0.0, 1.0);
-        (kp * inputs.v + j * (kp * self.xl + self.ki) * inputs.i).norm()
+        // |·| as the square root of the squared magnitude: no overflow is possible at these
+        // magnitudes, and it is several times cheaper than hypot.
+        (kp * inputs.v + j * (kp * self.xl + self.ki) * inputs.i).norm_sqr().sqrt()
     }
 
     /// VB = min(VE·FEX(IN), VBMAX).

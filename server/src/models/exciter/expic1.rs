@@ -101,7 +101,9 @@ impl Expic1Params {
         if self.kp == 0.0 && self.ki == 0.0 {
             return 1.0;
         }
-        let ve = (self.kp * inputs.v + c64::new(0.0, self.ki) * inputs.i).norm();
+        // |·| as the square root of the squared magnitude: no overflow is possible at these
+        // magnitudes, and it is several times cheaper than hypot.
+        let ve = (self.kp * inputs.v + c64::new(0.0, self.ki) * inputs.i).norm_sqr().sqrt();
         rectified_voltage(ve, self.kc, inputs.xadifd)
     }
 

@@ -69,27 +69,45 @@ family_enum! {
     }
 }
 
-use crate::models::interface::ExciterModel;
+use crate::models::interface::{DynamicModel, ExciterInputs, ExciterModel};
+
+/// `each_exciter!(params, p => expr)`: `expr` for the model inside, by static dispatch.
+macro_rules! each_exciter {
+    ($params:expr, $p:ident => $e:expr) => {
+        match $params {
+            ExciterParams::Ieeet1($p) => $e,
+            ExciterParams::Esdc1a($p) => $e,
+            ExciterParams::Esdc2a($p) => $e,
+            ExciterParams::Exac1($p) => $e,
+            ExciterParams::Exac2($p) => $e,
+            ExciterParams::Esac1a($p) => $e,
+            ExciterParams::Esac6a($p) => $e,
+            ExciterParams::Esst4b($p) => $e,
+            ExciterParams::Expic1($p) => $e,
+            ExciterParams::Scrx($p) => $e,
+            ExciterParams::Sexs($p) => $e,
+            ExciterParams::Exst1($p) => $e,
+        }
+    };
+}
 
 impl ExciterParams {
+    // The step loop's calls, by static dispatch (see `MachineParams::outputs_at`).
+
+    #[inline]
+    pub fn efd_and_derivatives(&self, x: &[f64], inputs: &ExciterInputs, dx: &mut [f64]) -> f64 {
+        each_exciter!(self, p => p.efd_and_derivatives(x, inputs, dx))
+    }
+    #[inline]
+    pub fn enforce_limits(&self, x: &mut [f64]) {
+        each_exciter!(self, p => p.enforce_limits(x))
+    }
+
     /// The model's dynamics. Every exciter in the family is implemented; a model added to the
     /// enum before its dynamics would return `Err(model name)` here (the engine reports it as
     /// "model X cannot be simulated yet").
     pub fn model(&self) -> Result<&dyn ExciterModel, &'static str> {
-        Ok(match self {
-            Self::Ieeet1(p) => p,
-            Self::Esdc1a(p) => p,
-            Self::Esdc2a(p) => p,
-            Self::Exac1(p) => p,
-            Self::Exac2(p) => p,
-            Self::Esac1a(p) => p,
-            Self::Esac6a(p) => p,
-            Self::Esst4b(p) => p,
-            Self::Expic1(p) => p,
-            Self::Scrx(p) => p,
-            Self::Sexs(p) => p,
-            Self::Exst1(p) => p,
-        })
+        Ok(each_exciter!(self, p => p as &dyn ExciterModel))
     }
 }
 

@@ -33,19 +33,37 @@ family_enum! {
 }
 
 use crate::models::blocks::{integrator_nonwindup, BlockOut};
-use crate::models::interface::GovernorModel;
+use crate::models::interface::{DynamicModel, GovernorInputs, GovernorModel};
+
+/// `each_governor!(params, p => expr)`: `expr` for the model inside, by static dispatch.
+macro_rules! each_governor {
+    ($params:expr, $p:ident => $e:expr) => {
+        match $params {
+            GovernorParams::Tgov1($p) => $e,
+            GovernorParams::Ieeeg1($p) => $e,
+            GovernorParams::Ieesgo($p) => $e,
+            GovernorParams::Hygov($p) => $e,
+            GovernorParams::Ggov1($p) => $e,
+        }
+    };
+}
 
 impl GovernorParams {
     /// The model's equations. Every governor of the family is implemented, so this never fails
     /// today; `Err(model name)` is kept for models added to the enum before their equations.
     pub fn model(&self) -> Result<&dyn GovernorModel, &'static str> {
-        match self {
-            Self::Tgov1(p) => Ok(p),
-            Self::Ieeeg1(p) => Ok(p),
-            Self::Ieesgo(p) => Ok(p),
-            Self::Hygov(p) => Ok(p),
-            Self::Ggov1(p) => Ok(p),
-        }
+        Ok(each_governor!(self, p => p as &dyn GovernorModel))
+    }
+
+    // The step loop's calls, by static dispatch (see `MachineParams::outputs_at`).
+
+    #[inline]
+    pub fn pmech_and_derivatives(&self, x: &[f64], inputs: &GovernorInputs, dx: &mut [f64]) -> f64 {
+        each_governor!(self, p => p.pmech_and_derivatives(x, inputs, dx))
+    }
+    #[inline]
+    pub fn enforce_limits(&self, x: &mut [f64]) {
+        each_governor!(self, p => p.enforce_limits(x))
     }
 }
 

@@ -4,7 +4,7 @@
 
 use faer::c64;
 
-use crate::models::interface::{DynamicModel, MachineInit, MachineModel, MachineOutputs};
+use crate::models::interface::{DynamicModel, MachineInit, MachineModel, MachineOutputs, NortonSource};
 use crate::models::params::dyr_params;
 
 use super::{stator_outputs, DELTA, SPEED_DEV};
@@ -72,12 +72,13 @@ impl MachineModel for GenclsParams {
         }
     }
 
-    fn norton_voltage(&self, _zsorce: c64, x: &[f64]) -> c64 {
-        c64::from_polar(x[E_MAG], x[DELTA])
+    fn norton_source(&self, _zsorce: c64, x: &[f64]) -> NortonSource {
+        let e = c64::from_polar(x[E_MAG], x[DELTA]);
+        NortonSource { e, e_dq: e, rotor: c64::new(1.0, 0.0) }
     }
 
-    fn outputs(&self, zsorce: c64, x: &[f64], v: c64) -> MachineOutputs {
-        let mut out = stator_outputs(self.norton_voltage(zsorce, x), zsorce, v, x);
+    fn outputs_at(&self, zsorce: c64, source: &NortonSource, x: &[f64], v: c64) -> MachineOutputs {
+        let mut out = stator_outputs(source.e, zsorce, v, x);
         out.telec = out.pelec;
         out
     }

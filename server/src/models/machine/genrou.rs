@@ -5,10 +5,10 @@
 use faer::c64;
 
 use crate::models::blocks::QuadraticSaturation;
-use crate::models::interface::{DynamicModel, MachineInit, MachineModel, MachineOutputs};
+use crate::models::interface::{DynamicModel, MachineInit, MachineModel, MachineOutputs, NortonSource};
 use crate::models::params::dyr_params;
 
-use super::{from_dq, rotor_frame, stator_outputs, to_dq, DELTA, SPEED_DEV};
+use super::{rotor_frame, stator_outputs, to_dq, DELTA, SPEED_DEV};
 
 dyr_params! {
     /// GENROU: round-rotor synchronous machine with quadratic saturation (psse-models.md §1.3).
@@ -68,8 +68,6 @@ struct Consts {
 
 /// The algebraic quantities at one point.
 struct Air {
-    /// id + j·iq.
-    i_dq: c64,
     xadifd: f64,
     xaqi1q: f64,
     telec: f64,
@@ -88,16 +86,19 @@ impl GenrouParams {
         }
     }
 
-    /// E''d + jE''q from the states.
-    fn epp_dq(c: &Consts, x: &[f64]) -> c64 {
-        c64::new(
-            c.gq1 * x[EPD] + (1.0 - c.gq1) * x[PSIKQ],
-            c.gd1 * x[EPQ] + (1.0 - c.gd1) * x[PSIKD],
-        )
+    /// γd1 and γq1 alone (what the source voltage needs).
+    fn gammas1(&self) -> (f64, f64) {
+        let xpp = self.xppd;
+        ((xpp - self.xl) / (self.xpd - self.xl), (xpp - self.xl) / (self.xpq - self.xl))
     }
 
-    fn air(&self, c: &Consts, x: &[f64], i_dq: c64) -> Air {
-        let epp = Self::epp_dq(c, x);
+    /// E''d + jE''q from the states, given (γd1, γq1).
+    fn epp_dq(&(gd1, gq1): &(f64, f64), x: &[f64]) -> c64 {
+        c64::new(gq1 * x[EPD] + (1.0 - gq1) * x[PSIKQ], gd1 * x[EPQ] + (1.0 - gd1) * x[PSIKD])
+    }
+
+    /// The algebraic quantities at state `x` with E'' = `epp` (from [`Self::epp_dq`]).
+    fn air(&self, c: &Consts, epp: c64, x: &[f64], i_dq: c64) -> Air {
         let (id, iq) = (i_dq.re, i_dq.im);
         let sat = c.sat.as_ref().map_or(0.0, |s| s.factor(epp.norm_sqr().sqrt()));
         let xadifd = x[EPQ]
@@ -107,7 +108,6 @@ impl GenrouParams {
             - (self.xq - self.xpq) * (iq - c.gq2 * (x[EPD] - x[PSIKQ] + (self.xpq - self.xl) * iq))
             + sat * c.gqd * epp.re;
         Air {
-            i_dq,
             xadifd,
             xaqi1q,
             telec: epp.im * iq + epp.re * id,
@@ -177,26 +177,26 @@ impl MachineModel for GenrouParams {
         x[EPQ] = psikd + (self.xpd - self.xl) * id;
         x[PSIKQ] = psikq;
         x[EPD] = psikq - (self.xpq - self.xl) * iq;
-        let a = self.air(&c, x, i_dq);
+        let a = self.air(&c, Self::epp_dq(&(c.gd1, c.gq1), x), x, i_dq);
         MachineInit {
             efd0: a.xadifd,
             pmech0: a.telec,
         }
     }
 
-    fn norton_voltage(&self, _zsorce: c64, x: &[f64]) -> c64 {
-        from_dq(Self::epp_dq(&self.consts(), x), x[DELTA])
+    fn norton_source(&self, _zsorce: c64, x: &[f64]) -> NortonSource {
+        let rotor = rotor_frame(x[DELTA]);
+        let e_dq = Self::epp_dq(&self.gammas1(), x);
+        NortonSource { e: e_dq * rotor, e_dq, rotor }
     }
 
-    fn outputs(&self, zsorce: c64, x: &[f64], v: c64) -> MachineOutputs {
-        let c = self.consts();
-        let rot = rotor_frame(x[DELTA]);
-        let e = Self::epp_dq(&c, x) * rot;
-        let mut out = stator_outputs(e, self.source_impedance(zsorce), v, x);
-        out.i_dq = out.i * rot.conj();
-        let a = self.air(&c, x, out.i_dq);
+    fn outputs_at(&self, zsorce: c64, source: &NortonSource, x: &[f64], v: c64) -> MachineOutputs {
+        let mut out = stator_outputs(source.e, self.source_impedance(zsorce), v, x);
+        out.i_dq = out.i * source.rotor.conj();
+        let a = self.air(&self.consts(), source.e_dq, x, out.i_dq);
         out.telec = a.telec;
         out.xadifd = a.xadifd;
+        out.xaqi1q = a.xaqi1q;
         out
     }
 
@@ -209,16 +209,15 @@ impl MachineModel for GenrouParams {
         omega0: f64,
         dx: &mut [f64],
     ) {
-        let c = self.consts();
-        let a = self.air(&c, x, out.i_dq);
-        let (id, iq) = (a.i_dq.re, a.i_dq.im);
+        // The air-gap quantities at this state are in `out` (from `outputs_at`).
+        let (id, iq) = (out.i_dq.re, out.i_dq.im);
         let dw = x[SPEED_DEV];
         dx[DELTA] = omega0 * dw;
-        dx[SPEED_DEV] = ((pmech - self.d * dw) / (1.0 + dw) - a.telec) / (2.0 * self.h);
-        dx[EPQ] = (efd - a.xadifd) / self.tpdo;
+        dx[SPEED_DEV] = ((pmech - self.d * dw) / (1.0 + dw) - out.telec) / (2.0 * self.h);
+        dx[EPQ] = (efd - out.xadifd) / self.tpdo;
         dx[PSIKD] = (x[EPQ] - x[PSIKD] - (self.xpd - self.xl) * id) / self.tppdo;
         dx[PSIKQ] = (x[EPD] - x[PSIKQ] + (self.xpq - self.xl) * iq) / self.tppqo;
-        dx[EPD] = -a.xaqi1q / self.tpqo;
+        dx[EPD] = -out.xaqi1q / self.tpqo;
     }
 }
 

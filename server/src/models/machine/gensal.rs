@@ -5,10 +5,10 @@
 use faer::c64;
 
 use crate::models::blocks::QuadraticSaturation;
-use crate::models::interface::{DynamicModel, MachineInit, MachineModel, MachineOutputs};
+use crate::models::interface::{DynamicModel, MachineInit, MachineModel, MachineOutputs, NortonSource};
 use crate::models::params::dyr_params;
 
-use super::{from_dq, rotor_frame, stator_outputs, to_dq, DELTA, SPEED_DEV};
+use super::{rotor_frame, stator_outputs, to_dq, DELTA, SPEED_DEV};
 
 dyr_params! {
     /// GENSAL: salient-pole synchronous machine, quadratic saturation on the d axis
@@ -53,10 +53,6 @@ const EPPD: usize = 4;
 
 /// The algebraic quantities at one point.
 struct Air {
-    /// E''d + jE''q.
-    epp: c64,
-    /// id + j·iq.
-    i_dq: c64,
     xadifd: f64,
     telec: f64,
 }
@@ -90,8 +86,6 @@ impl GensalParams {
             + (self.xd - self.xpd) * (id + gd2 * (x[EPQ] - x[PSIKD] - (self.xpd - self.xl) * id))
             + sat;
         Air {
-            epp,
-            i_dq,
             xadifd,
             telec: epp.im * iq + epp.re * id,
         }
@@ -153,15 +147,15 @@ impl MachineModel for GensalParams {
         }
     }
 
-    fn norton_voltage(&self, _zsorce: c64, x: &[f64]) -> c64 {
-        from_dq(self.epp_dq(x), x[DELTA])
+    fn norton_source(&self, _zsorce: c64, x: &[f64]) -> NortonSource {
+        let rotor = rotor_frame(x[DELTA]);
+        let e_dq = self.epp_dq(x);
+        NortonSource { e: e_dq * rotor, e_dq, rotor }
     }
 
-    fn outputs(&self, zsorce: c64, x: &[f64], v: c64) -> MachineOutputs {
-        let rot = rotor_frame(x[DELTA]);
-        let e = self.epp_dq(x) * rot;
-        let mut out = stator_outputs(e, self.source_impedance(zsorce), v, x);
-        out.i_dq = out.i * rot.conj();
+    fn outputs_at(&self, zsorce: c64, source: &NortonSource, x: &[f64], v: c64) -> MachineOutputs {
+        let mut out = stator_outputs(source.e, self.source_impedance(zsorce), v, x);
+        out.i_dq = out.i * source.rotor.conj();
         let a = self.air(x, out.i_dq);
         out.telec = a.telec;
         out.xadifd = a.xadifd;
@@ -177,14 +171,14 @@ impl MachineModel for GensalParams {
         omega0: f64,
         dx: &mut [f64],
     ) {
-        let a = self.air(x, out.i_dq);
-        let (id, iq) = (a.i_dq.re, a.i_dq.im);
+        // The air-gap quantities at this state are in `out` (from `outputs_at`).
+        let (id, iq) = (out.i_dq.re, out.i_dq.im);
         let dw = x[SPEED_DEV];
         dx[DELTA] = omega0 * dw;
-        dx[SPEED_DEV] = ((pmech - self.d * dw) / (1.0 + dw) - a.telec) / (2.0 * self.h);
-        dx[EPQ] = (efd - a.xadifd) / self.tpdo;
+        dx[SPEED_DEV] = ((pmech - self.d * dw) / (1.0 + dw) - out.telec) / (2.0 * self.h);
+        dx[EPQ] = (efd - out.xadifd) / self.tpdo;
         dx[PSIKD] = (x[EPQ] - x[PSIKD] - (self.xpd - self.xl) * id) / self.tppdo;
-        dx[EPPD] = (-a.epp.re + (self.xq - self.xppd) * iq) / self.tppqo;
+        dx[EPPD] = (-x[EPPD] + (self.xq - self.xppd) * iq) / self.tppqo;
     }
 }
 

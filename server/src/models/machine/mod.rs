@@ -30,7 +30,7 @@ use std::f64::consts::FRAC_PI_2;
 
 use faer::c64;
 
-use crate::models::interface::{MachineModel, MachineOutputs};
+use crate::models::interface::{DynamicModel, MachineModel, MachineOutputs, NortonSource};
 use crate::models::params::family_enum;
 
 family_enum! {
@@ -45,14 +45,41 @@ family_enum! {
     }
 }
 
+/// `each_machine!(params, p => expr)`: `expr` for the model inside, by static dispatch.
+macro_rules! each_machine {
+    ($params:expr, $p:ident => $e:expr) => {
+        match $params {
+            MachineParams::Gencls($p) => $e,
+            MachineParams::Genrou($p) => $e,
+            MachineParams::Gensal($p) => $e,
+        }
+    };
+}
+
 impl MachineParams {
     /// The model behind these parameters, as a trait object.
     pub fn model(&self) -> &dyn MachineModel {
-        match self {
-            Self::Gencls(p) => p,
-            Self::Genrou(p) => p,
-            Self::Gensal(p) => p,
-        }
+        each_machine!(self, p => p)
+    }
+
+    // The step loop's calls, by static dispatch: the match is one predictable branch and the
+    // model's code can inline into the loop, where a trait object costs an indirect call each.
+
+    #[inline]
+    pub fn norton_source(&self, zsorce: c64, x: &[f64]) -> NortonSource {
+        each_machine!(self, p => p.norton_source(zsorce, x))
+    }
+    #[inline]
+    pub fn outputs_at(&self, zsorce: c64, source: &NortonSource, x: &[f64], v: c64) -> MachineOutputs {
+        each_machine!(self, p => p.outputs_at(zsorce, source, x, v))
+    }
+    #[inline]
+    pub fn derivatives(&self, x: &[f64], out: &MachineOutputs, efd: f64, pmech: f64, omega0: f64, dx: &mut [f64]) {
+        each_machine!(self, p => if !p.is_infinite_bus() { p.derivatives(x, out, efd, pmech, omega0, dx) })
+    }
+    #[inline]
+    pub fn enforce_limits(&self, x: &mut [f64]) {
+        each_machine!(self, p => p.enforce_limits(x))
     }
 }
 
@@ -92,6 +119,7 @@ pub(crate) fn stator_outputs(e: c64, zs: c64, v: c64, x: &[f64]) -> MachineOutpu
         speed_dev: x[SPEED_DEV],
         angle: x[DELTA],
         i_dq: c64::new(0.0, 0.0),
+        xaqi1q: 0.0,
     }
 }
 

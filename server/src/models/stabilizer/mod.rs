@@ -16,7 +16,7 @@ family_enum! {
     }
 }
 
-use crate::models::interface::{DynamicModel, StabilizerModel};
+use crate::models::interface::{DynamicModel, StabilizerInputs, StabilizerModel};
 
 impl StabilizerParams {
     /// The model's equations, or `Err(model name)` where they are not implemented: IEEEST with
@@ -25,6 +25,22 @@ impl StabilizerParams {
         match self {
             Self::Ieeest(p) if p.input_supported() => Ok(p),
             Self::Ieeest(p) => Err(p.model_name()),
+        }
+    }
+
+    // The step loop's calls, by static dispatch (see `MachineParams::outputs_at`); only for
+    // parameters whose `model()` is Ok (the engine checks that when it builds the unit).
+
+    #[inline]
+    pub fn output_and_derivatives(&self, x: &[f64], inputs: &StabilizerInputs, dx: &mut [f64]) -> f64 {
+        match self {
+            Self::Ieeest(p) => p.output_and_derivatives(x, inputs, dx),
+        }
+    }
+    #[inline]
+    pub fn enforce_limits(&self, x: &mut [f64]) {
+        match self {
+            Self::Ieeest(p) => p.enforce_limits(x),
         }
     }
 }
