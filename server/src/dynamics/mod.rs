@@ -25,6 +25,7 @@ use faer::c64;
 use crate::io::dyr::DyrData;
 use crate::models::interface::{ExciterInputs, GovernorInputs, LimitViolation, MachineOutputs, NortonSource, StabilizerInputs};
 use crate::models::{ExciterParams, GovernorParams, MachineParams, ModelParams, StabilizerParams};
+use crate::models::machine::MachineConsts;
 use crate::network::Network;
 use crate::powerflow::{PowerFlowOptions, PowerFlowSolution};
 use events::{Event, EventKind};
@@ -164,6 +165,8 @@ struct Unit {
     source: NortonSource,
     /// None: a generator without a dynamic model, held as a constant voltage behind ZSORCE.
     machine: Option<MachineParams>,
+    /// Constants the machine model derives from its parameters, computed once.
+    machine_consts: MachineConsts,
     exciter: Option<ExciterParams>,
     governor: Option<GovernorParams>,
     stabilizer: Option<StabilizerParams>,
@@ -185,7 +188,8 @@ struct Unit {
     mbase: f64,
     /// Exciter sub-steps per network step (1: integrated with the other states; [`substep`]).
     exciter_substeps: usize,
-    /// Exciter inputs of the last evaluation, and those at the start of the present step.
+    /// Exciter inputs of the last evaluation, and those at the start of the present step (sub-
+    /// stepped exciters only).
     ex_inputs: ExciterInputs,
     ex_inputs0: ExciterInputs,
     /// Signals of the last evaluation.
@@ -195,7 +199,19 @@ struct Unit {
     vothsg: f64,
 }
 
+/// What debug builds put in the derivative vector before a device pass, to catch a model that
+/// leaves a derivative unwritten (a NaN with a payload no arithmetic produces).
+#[cfg(debug_assertions)]
+const UNWRITTEN_DERIVATIVE: f64 = f64::from_bits(0x7ff8_dead_beef_0001);
+
 impl Unit {
+    /// Zeroes the derivatives of every state of this unit (one that is not evaluated).
+    fn zero_derivatives(&self, dx: &mut [f64]) {
+        for r in [self.machine_states(), self.exciter_states(), self.governor_states(), self.stabilizer_states()] {
+            dx[r].iter_mut().for_each(|d| *d = 0.0);
+        }
+    }
+
     fn machine_states(&self) -> std::ops::Range<usize> {
         self.at_machine..self.at_machine + self.n_machine
     }
@@ -343,6 +359,7 @@ impl Simulation {
                 y_source: zero,
                 source: NortonSource::default(),
                 machine: None,
+                machine_consts: MachineConsts::None,
                 exciter: None,
                 governor: None,
                 stabilizer: None,
@@ -376,6 +393,7 @@ impl Simulation {
                 }
                 unit.n_machine = model.n_states();
                 n_states += unit.n_machine;
+                unit.machine_consts = m.consts();
                 unit.machine = Some(m);
             } else {
                 report.unmodelled_generators.push((g.bus, g.id.clone()));
@@ -566,7 +584,7 @@ impl Simulation {
         for u in self.units.iter_mut().filter(|u| u.in_service) {
             let e = match &u.machine {
                 Some(m) => {
-                    u.source = m.norton_source(u.zsorce, &x[u.machine_states()]);
+                    u.source = m.norton_source_with(&u.machine_consts, u.zsorce, &x[u.machine_states()]);
                     u.source.e
                 }
                 None => u.frozen_voltage,
@@ -611,16 +629,24 @@ impl Simulation {
     /// Stage 3 of the pipeline: machine outputs at the network solution, then stabilizer,
     /// exciter and governor outputs, then every model's derivatives into `dx`.
     fn device_pass(&mut self, x: &[f64], dx: &mut [f64]) {
-        dx.iter_mut().for_each(|d| *d = 0.0);
+        // Every model writes each of its states' derivatives (the models' contract; debug builds
+        // check it with a sentinel), so only the states of units that are not evaluated are
+        // zeroed here, not the whole vector.
+        #[cfg(debug_assertions)]
+        dx.fill(UNWRITTEN_DERIVATIVE);
         // The family enums' methods dispatch statically (the models were checked at build).
         for u in self.units.iter_mut() {
-            let Some(machine) = &u.machine else { continue };
+            let Some(machine) = &u.machine else {
+                u.zero_derivatives(dx);
+                continue;
+            };
             if !u.in_service {
+                u.zero_derivatives(dx);
                 continue;
             }
             let rm = u.machine_states();
             // `u.source` is from the network solution at this same `x` (see `derivatives`).
-            u.out = machine.outputs_at(u.zsorce, &u.source, &x[rm.clone()], self.v[u.bus]);
+            u.out = machine.outputs_at_with(&u.machine_consts, u.zsorce, &u.source, &x[rm.clone()], self.v[u.bus]);
             // Stabilizer, then exciter, then governor (psse-models.md §7).
             u.vothsg = 0.0;
             if let Some(s) = &u.stabilizer {
@@ -632,7 +658,11 @@ impl Simulation {
             if let Some(e) = &u.exciter {
                 let r = u.exciter_states();
                 let inputs = exciter_inputs(&u.out, u.vothsg, u.vref);
-                u.ex_inputs = inputs;
+                if u.exciter_substeps > 1 {
+                    // Kept only where the sub-stepping reads them (a store into every unit
+                    // costs a cache line each).
+                    u.ex_inputs = inputs;
+                }
                 u.efd = e.efd_and_derivatives(&x[r.clone()], &inputs, &mut dx[r]);
             }
             u.pmech = u.pmech0;
@@ -641,7 +671,12 @@ impl Simulation {
                 let inputs = GovernorInputs { speed_dev: u.out.speed_dev, pelec: u.out.pelec, mbase_mva: u.mbase, pref: u.pref };
                 u.pmech = g.pmech_and_derivatives(&x[r.clone()], &inputs, &mut dx[r]);
             }
-            machine.derivatives(&x[rm.clone()], &u.out, u.efd, u.pmech, self.omega0, &mut dx[rm]);
+            machine.derivatives_with(&u.machine_consts, &x[rm.clone()], &u.out, u.efd, u.pmech, self.omega0, &mut dx[rm]);
+        }
+        #[cfg(debug_assertions)]
+        if let Some(k) = dx.iter().position(|d| d.to_bits() == UNWRITTEN_DERIVATIVE.to_bits()) {
+            let u = self.units.iter().find(|u| [u.machine_states(), u.exciter_states(), u.governor_states(), u.stabilizer_states()].iter().any(|r| r.contains(&k)));
+            panic!("a model left the derivative of state {k} unwritten (unit {:?})", u.map(|u| (u.bus_number, &u.id)));
         }
     }
 
@@ -1086,7 +1121,7 @@ pub struct UnitSignals {
 
 /// The exciter inputs the engine builds from a machine's terminal quantities.
 pub fn exciter_inputs(out: &MachineOutputs, vothsg: f64, vref: f64) -> ExciterInputs {
-    let eterm = out.v.norm_sqr().sqrt();
+    let eterm = out.eterm;
     ExciterInputs {
         ecomp: eterm,
         eterm,
@@ -1102,7 +1137,7 @@ pub fn exciter_inputs(out: &MachineOutputs, vothsg: f64, vref: f64) -> ExciterIn
 
 /// The stabilizer inputs the engine builds from a machine's terminal quantities.
 pub fn stabilizer_inputs(out: &MachineOutputs, pmech: f64) -> StabilizerInputs {
-    let eterm = out.v.norm_sqr().sqrt();
+    let eterm = out.eterm;
     StabilizerInputs { speed_dev: out.speed_dev, pelec: out.pelec, pmech, eterm, ecomp: eterm, bus_freq_dev: out.speed_dev }
 }
 

@@ -71,7 +71,8 @@ impl BusLoadModel {
 #[derive(Debug, Clone, Copy)]
 struct CurrentLoad {
     bus: usize,
-    /// Its position in the pivot-order solution.
+    /// Its positions in the pivot-order right-hand side and solution.
+    row_at: usize,
     at: usize,
     load: BusLoadModel,
     /// The admittance of the current part put in the matrix (`linearised_admittance`).
@@ -99,8 +100,6 @@ pub struct NetworkSolver {
     /// its current part put in the matrix at the last refactorisation, side by side (the
     /// iterations sweep them in order).
     current_loads: Vec<CurrentLoad>,
-    /// Per bus: the load current not in the matrix (zero at buses without a current part).
-    load_current: Vec<c64>,
     /// Right-hand side and solution, in the factors' pivot order.
     rhs: Vec<c64>,
     pub tolerance: f64,
@@ -137,7 +136,6 @@ impl NetworkSolver {
             diag_pos,
             lu,
             current_loads: Vec::new(),
-            load_current: vec![zero; n],
             rhs: vec![zero; n],
             tolerance: 1e-6,
             max_iterations: 30,
@@ -156,13 +154,12 @@ impl NetworkSolver {
         self.values.iter_mut().for_each(|v| *v = zero);
         let shunts = bus_shunts(net);
         self.current_loads.clear();
-        self.load_current.iter_mut().for_each(|c| *c = zero);
         for (i, load) in loads.iter().enumerate().take(self.n) {
             let y_load = c64::new(load.yp, -load.yq);
             let mut compensation = zero;
             if load.has_current_part() {
                 compensation = load.linearised_admittance(v[i].norm());
-                self.current_loads.push(CurrentLoad { bus: i, at: 0, load: *load, compensation });
+                self.current_loads.push(CurrentLoad { bus: i, row_at: 0, at: 0, load: *load, compensation });
             }
             self.values[self.diag_pos[i]] += shunts[i] + extra_shunt[i] + y_load + compensation;
         }
@@ -182,14 +179,19 @@ impl NetworkSolver {
             }
         }
         self.lu.refactor(&self.values)?;
-        // Where each load bus's voltage sits in the pivot-order solution (the order can change
-        // with a pivoting refactorisation).
-        let mut position = vec![0usize; self.n];
+        // Where each load bus's current and voltage sit in the pivot-order right-hand side and
+        // solution (the orders can change with a pivoting refactorisation).
+        let mut row_position = vec![0usize; self.n];
+        for (k, &bus) in self.lu.row_order().iter().enumerate() {
+            row_position[bus] = k;
+        }
+        let mut col_position = vec![0usize; self.n];
         for (k, &bus) in self.lu.col_order().iter().enumerate() {
-            position[bus] = k;
+            col_position[bus] = k;
         }
         for c in &mut self.current_loads {
-            c.at = position[c.bus];
+            c.row_at = row_position[c.bus];
+            c.at = col_position[c.bus];
         }
         self.factorisations += 1;
         Ok(())
@@ -203,12 +205,12 @@ impl NetworkSolver {
         for it in 0..self.max_iterations.max(1) {
             // The right-hand side is built, and the solution read, in the factors' pivot order
             // (`rhs` is that order): no permutation passes of their own.
+            for (r, &bus) in self.rhs.iter_mut().zip(self.lu.row_order()) {
+                *r = norton[bus];
+            }
             for c in &self.current_loads {
                 let vb = v[c.bus];
-                self.load_current[c.bus] = c.load.current(vb) - c.compensation * vb;
-            }
-            for (r, &bus) in self.rhs.iter_mut().zip(self.lu.row_order()) {
-                *r = norton[bus] - self.load_current[bus];
+                self.rhs[c.row_at] -= c.load.current(vb) - c.compensation * vb;
             }
             self.lu.solve_pivot_order(&mut self.rhs);
             self.iterations += 1;

@@ -88,6 +88,8 @@ pub fn check_limit_fields(
 pub struct MachineOutputs {
     /// Terminal voltage phasor, network frame, pu.
     pub v: c64,
+    /// Its magnitude ETERM, pu (computed once for the exciter and the stabilizer).
+    pub eterm: f64,
     /// Terminal current phasor leaving the machine, network frame, pu on MBASE.
     pub i: c64,
     /// Electrical power output (P + jQ = V I*), pu on MBASE.

@@ -498,6 +498,9 @@ impl<T: LuScalar> SparseLu<T> {
                 self.u_rows.val[self.u_rows.to_row[p]] = self.u_val[p] * self.diag_inv[i];
             }
         }
+        for (scale, &i) in self.u_rows.scale.iter_mut().zip(&self.u_rows.row) {
+            *scale = self.diag_inv[i as usize];
+        }
     }
 
     /// The solve's unchecked loads rely on this: every factor index is below n.
@@ -508,6 +511,7 @@ impl<T: LuScalar> SparseLu<T> {
         for f in [&self.l_rows, &self.u_rows] {
             assert!(f.row.iter().chain(&f.idx).all(|&i| (i as usize) < n), "factor row index out of range");
             assert!(f.ptr.len() == f.row.len() + 1 && f.idx.len() == f.val.len() && f.ptr.last() == Some(&f.idx.len()));
+            assert!(f.scale.is_empty() || f.scale.len() == f.row.len());
         }
     }
 
@@ -662,9 +666,6 @@ impl<T: LuScalar> SparseLu<T> {
         // spends its time, skip the bounds checks.
         // SAFETY (both calls): see above.
         unsafe { T::substitute(&self.l_rows, y) };
-        for (yi, &d) in y.iter_mut().zip(&self.diag_inv) {
-            *yi = *yi * d;
-        }
         unsafe { T::substitute(&self.u_rows, y) };
     }
 
@@ -693,7 +694,8 @@ enum Triangle {
 /// A strictly triangular factor by rows, for the solves in dot-product form: each unknown is
 /// summed in registers and stored once, instead of scattering every product.
 ///
-/// Rows with no entries are left out, and the others are visited by dependency level (a row
+/// Rows with no entries are left out (of L; U visits every row for its pivot scaling), and the
+/// others are visited by dependency level (a row
 /// comes after every row it reads), shortest first within a level. Rows of one level are
 /// independent, and runs of equal length keep the inner loop's branches predictable: with
 /// AMD-ordered network factors most rows hold 1–5 entries, so the per-row overhead, not the
@@ -711,6 +713,10 @@ pub struct RowFactor<T> {
     to_row: Vec<usize>,
     /// Maximal runs of visited rows with one level and one length, in order.
     runs: Vec<Run>,
+    /// Per visited row, the factor its right-hand side is multiplied by first (U: the reciprocal
+    /// pivot, with U's values scaled to match, so `x = D⁻¹y − (D⁻¹U)x` in one sweep); empty for
+    /// L, whose diagonal is one.
+    scale: Vec<T>,
 }
 
 /// Consecutive visited rows `first..first + count` of one dependency level, each with `len`
@@ -724,7 +730,7 @@ struct Run {
 
 impl<T: LuScalar> RowFactor<T> {
     fn empty() -> Self {
-        Self { row: Vec::new(), ptr: vec![0], idx: Vec::new(), val: Vec::new(), to_row: Vec::new(), runs: Vec::new() }
+        Self { row: Vec::new(), ptr: vec![0], idx: Vec::new(), val: Vec::new(), to_row: Vec::new(), runs: Vec::new(), scale: Vec::new() }
     }
 
     /// From a factor by columns (`col_ptr`, `row_idx`, rows strictly below or above the
@@ -759,7 +765,8 @@ impl<T: LuScalar> RowFactor<T> {
             level[i] = cols[row_ptr[i]..row_ptr[i + 1]].iter().map(|&j| level[j] + 1).max().unwrap_or(0);
         }
         let len = |i: usize| row_ptr[i + 1] - row_ptr[i];
-        let mut visit: Vec<usize> = (0..n).filter(|&i| len(i) > 0).collect();
+        // U's rows carry the pivot scaling, so it visits every row; L skips the empty ones.
+        let mut visit: Vec<usize> = (0..n).filter(|&i| triangle == Triangle::Upper || len(i) > 0).collect();
         visit.sort_by_key(|&i| (level[i], len(i), i));
         let mut f = Self {
             row: Vec::with_capacity(visit.len()),
@@ -768,6 +775,7 @@ impl<T: LuScalar> RowFactor<T> {
             val: vec![T::ZERO; row_idx.len()],
             to_row: vec![0; row_idx.len()],
             runs: Vec::new(),
+            scale: if triangle == Triangle::Upper { vec![T::ZERO; visit.len()] } else { Vec::new() },
         };
         f.ptr.push(0);
         for (r, &i) in visit.iter().enumerate() {
@@ -797,6 +805,7 @@ impl<T: LuScalar> RowFactor<T> {
             // SAFETY: passed on from the caller.
             unsafe {
                 match run.len {
+                    0 => self.substitute_fixed::<0>(y, run),
                     1 => self.substitute_fixed::<1>(y, run),
                     2 => self.substitute_fixed::<2>(y, run),
                     3 => self.substitute_fixed::<3>(y, run),
@@ -821,11 +830,28 @@ impl<T: LuScalar> RowFactor<T> {
             // construction.
             unsafe {
                 let i = *self.row.get_unchecked(run.first + r) as usize;
-                let mut s = *y.get_unchecked(i);
+                let mut s = self.scaled(y, run.first + r, i);
                 for k in 0..L {
                     s -= *self.val.get_unchecked(e + k) * *y.get_unchecked(*self.idx.get_unchecked(e + k) as usize);
                 }
                 *y.get_unchecked_mut(i) = s;
+            }
+        }
+    }
+
+    /// `y[i]`, times the scale of visited row `r` if there is one.
+    ///
+    /// # Safety
+    /// `i < y.len()` and `r` a visited row.
+    #[inline(always)]
+    unsafe fn scaled(&self, y: &[T], r: usize, i: usize) -> T {
+        // SAFETY: the caller's guarantee; `scale` is empty or has one entry per visited row.
+        unsafe {
+            let yi = *y.get_unchecked(i);
+            if self.scale.is_empty() {
+                yi
+            } else {
+                yi * *self.scale.get_unchecked(r)
             }
         }
     }
@@ -842,7 +868,7 @@ impl<T: LuScalar> RowFactor<T> {
             // SAFETY: as in `substitute_fixed`.
             unsafe {
                 let i = *self.row.get_unchecked(run.first + r) as usize;
-                let a = *y.get_unchecked(i);
+                let a = self.scaled(y, run.first + r, i);
                 let s = dot(a, y, self.idx.get_unchecked(e..e + run.len), self.val.get_unchecked(e..e + run.len));
                 *y.get_unchecked_mut(i) = s;
             }

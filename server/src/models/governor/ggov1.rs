@@ -443,7 +443,12 @@ impl Ggov1Params {
         } else {
             0.0
         };
-        (s.tb.y - damping) / self.base_ratio(inputs.mbase_mva)
+        // ÷ base_ratio, written with one division.
+        if self.trate > 0.0 && inputs.mbase_mva > 0.0 {
+            (s.tb.y - damping) * self.trate / inputs.mbase_mva
+        } else {
+            s.tb.y - damping
+        }
     }
 
     fn derivatives_from(&self, s: &Ggov1Signals, x: &[f64], dx: &mut [f64]) {

@@ -56,14 +56,22 @@ const PSIKD: usize = 3;
 const PSIKQ: usize = 4;
 const EPD: usize = 5;
 
-/// Derived constants of §1.3.
-struct Consts {
+/// Constants derived from the parameters (§1.3, and the reciprocals of the time constants and
+/// of 2H). The trait methods compute them on every call; the engine computes them once per unit
+/// ([`GenrouParams::consts`]) and calls the `*_with` forms, the same equations.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GenrouConsts {
     gd1: f64,
     gq1: f64,
     gd2: f64,
     gq2: f64,
     gqd: f64,
     sat: Option<QuadraticSaturation>,
+    inv_tpdo: f64,
+    inv_tppdo: f64,
+    inv_tpqo: f64,
+    inv_tppqo: f64,
+    inv_2h: f64,
 }
 
 /// The algebraic quantities at one point.
@@ -74,19 +82,25 @@ struct Air {
 }
 
 impl GenrouParams {
-    fn consts(&self) -> Consts {
+    /// The derived constants (see [`GenrouConsts`]).
+    pub fn consts(&self) -> GenrouConsts {
         let xpp = self.xppd;
-        Consts {
+        GenrouConsts {
             gd1: (xpp - self.xl) / (self.xpd - self.xl),
             gq1: (xpp - self.xl) / (self.xpq - self.xl),
             gd2: (self.xpd - xpp) / (self.xpd - self.xl).powi(2),
             gq2: (self.xpq - xpp) / (self.xpq - self.xl).powi(2),
             gqd: (self.xq - self.xl) / (self.xd - self.xl),
             sat: QuadraticSaturation::from_points(1.0, self.s10, 1.2, self.s12),
+            inv_tpdo: 1.0 / self.tpdo,
+            inv_tppdo: 1.0 / self.tppdo,
+            inv_tpqo: 1.0 / self.tpqo,
+            inv_tppqo: 1.0 / self.tppqo,
+            inv_2h: 1.0 / (2.0 * self.h),
         }
     }
 
-    /// γd1 and γq1 alone (what the source voltage needs).
+    /// γd1 and γq1 alone (what the source voltage needs, when there are no stored constants).
     fn gammas1(&self) -> (f64, f64) {
         let xpp = self.xppd;
         ((xpp - self.xl) / (self.xpd - self.xl), (xpp - self.xl) / (self.xpq - self.xl))
@@ -97,8 +111,44 @@ impl GenrouParams {
         c64::new(gq1 * x[EPD] + (1.0 - gq1) * x[PSIKQ], gd1 * x[EPQ] + (1.0 - gd1) * x[PSIKD])
     }
 
+    fn source_from(gammas: &(f64, f64), x: &[f64]) -> NortonSource {
+        let rotor = rotor_frame(x[DELTA]);
+        let e_dq = Self::epp_dq(gammas, x);
+        NortonSource { e: e_dq * rotor, e_dq, rotor }
+    }
+
+    /// [`MachineModel::norton_source`] with stored constants.
+    pub fn norton_source_with(&self, c: &GenrouConsts, x: &[f64]) -> NortonSource {
+        Self::source_from(&(c.gd1, c.gq1), x)
+    }
+
+    /// [`MachineModel::outputs_at`] with stored constants.
+    pub fn outputs_at_with(&self, c: &GenrouConsts, zsorce: c64, source: &NortonSource, x: &[f64], v: c64) -> MachineOutputs {
+        let mut out = stator_outputs(source.e, self.source_impedance(zsorce), v, x);
+        out.i_dq = out.i * source.rotor.conj();
+        let a = self.air(c, source.e_dq, x, out.i_dq);
+        out.telec = a.telec;
+        out.xadifd = a.xadifd;
+        out.xaqi1q = a.xaqi1q;
+        out
+    }
+
+    /// [`MachineModel::derivatives`] with stored constants.
+    #[allow(clippy::too_many_arguments)]
+    pub fn derivatives_with(&self, c: &GenrouConsts, x: &[f64], out: &MachineOutputs, efd: f64, pmech: f64, omega0: f64, dx: &mut [f64]) {
+        // The air-gap quantities at this state are in `out` (from `outputs_at`).
+        let (id, iq) = (out.i_dq.re, out.i_dq.im);
+        let dw = x[SPEED_DEV];
+        dx[DELTA] = omega0 * dw;
+        dx[SPEED_DEV] = ((pmech - self.d * dw) / (1.0 + dw) - out.telec) * c.inv_2h;
+        dx[EPQ] = (efd - out.xadifd) * c.inv_tpdo;
+        dx[PSIKD] = (x[EPQ] - x[PSIKD] - (self.xpd - self.xl) * id) * c.inv_tppdo;
+        dx[PSIKQ] = (x[EPD] - x[PSIKQ] + (self.xpq - self.xl) * iq) * c.inv_tppqo;
+        dx[EPD] = -out.xaqi1q * c.inv_tpqo;
+    }
+
     /// The algebraic quantities at state `x` with E'' = `epp` (from [`Self::epp_dq`]).
-    fn air(&self, c: &Consts, epp: c64, x: &[f64], i_dq: c64) -> Air {
+    fn air(&self, c: &GenrouConsts, epp: c64, x: &[f64], i_dq: c64) -> Air {
         let (id, iq) = (i_dq.re, i_dq.im);
         let sat = c.sat.as_ref().map_or(0.0, |s| s.factor(epp.norm_sqr().sqrt()));
         let xadifd = x[EPQ]
@@ -185,19 +235,11 @@ impl MachineModel for GenrouParams {
     }
 
     fn norton_source(&self, _zsorce: c64, x: &[f64]) -> NortonSource {
-        let rotor = rotor_frame(x[DELTA]);
-        let e_dq = Self::epp_dq(&self.gammas1(), x);
-        NortonSource { e: e_dq * rotor, e_dq, rotor }
+        Self::source_from(&self.gammas1(), x)
     }
 
     fn outputs_at(&self, zsorce: c64, source: &NortonSource, x: &[f64], v: c64) -> MachineOutputs {
-        let mut out = stator_outputs(source.e, self.source_impedance(zsorce), v, x);
-        out.i_dq = out.i * source.rotor.conj();
-        let a = self.air(&self.consts(), source.e_dq, x, out.i_dq);
-        out.telec = a.telec;
-        out.xadifd = a.xadifd;
-        out.xaqi1q = a.xaqi1q;
-        out
+        self.outputs_at_with(&self.consts(), zsorce, source, x, v)
     }
 
     fn derivatives(
@@ -209,15 +251,7 @@ impl MachineModel for GenrouParams {
         omega0: f64,
         dx: &mut [f64],
     ) {
-        // The air-gap quantities at this state are in `out` (from `outputs_at`).
-        let (id, iq) = (out.i_dq.re, out.i_dq.im);
-        let dw = x[SPEED_DEV];
-        dx[DELTA] = omega0 * dw;
-        dx[SPEED_DEV] = ((pmech - self.d * dw) / (1.0 + dw) - out.telec) / (2.0 * self.h);
-        dx[EPQ] = (efd - out.xadifd) / self.tpdo;
-        dx[PSIKD] = (x[EPQ] - x[PSIKD] - (self.xpd - self.xl) * id) / self.tppdo;
-        dx[PSIKQ] = (x[EPD] - x[PSIKQ] + (self.xpq - self.xl) * iq) / self.tppqo;
-        dx[EPD] = -out.xaqi1q / self.tpqo;
+        self.derivatives_with(&self.consts(), x, out, efd, pmech, omega0, dx);
     }
 }
 

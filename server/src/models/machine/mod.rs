@@ -62,25 +62,54 @@ impl MachineParams {
         each_machine!(self, p => p)
     }
 
+    /// The constants the model derives from its parameters, for the `*_with` calls below (only
+    /// GENROU has any worth storing: it is most of the machines of large cases).
+    pub fn consts(&self) -> MachineConsts {
+        match self {
+            Self::Genrou(p) => MachineConsts::Genrou(p.consts()),
+            _ => MachineConsts::None,
+        }
+    }
+
     // The step loop's calls, by static dispatch: the match is one predictable branch and the
     // model's code can inline into the loop, where a trait object costs an indirect call each.
+    // `c` is `self.consts()`, computed once per unit.
 
     #[inline]
-    pub fn norton_source(&self, zsorce: c64, x: &[f64]) -> NortonSource {
-        each_machine!(self, p => p.norton_source(zsorce, x))
+    pub fn norton_source_with(&self, c: &MachineConsts, zsorce: c64, x: &[f64]) -> NortonSource {
+        match (self, c) {
+            (Self::Genrou(p), MachineConsts::Genrou(c)) => p.norton_source_with(c, x),
+            _ => each_machine!(self, p => p.norton_source(zsorce, x)),
+        }
     }
     #[inline]
-    pub fn outputs_at(&self, zsorce: c64, source: &NortonSource, x: &[f64], v: c64) -> MachineOutputs {
-        each_machine!(self, p => p.outputs_at(zsorce, source, x, v))
+    pub fn outputs_at_with(&self, c: &MachineConsts, zsorce: c64, source: &NortonSource, x: &[f64], v: c64) -> MachineOutputs {
+        match (self, c) {
+            (Self::Genrou(p), MachineConsts::Genrou(c)) => p.outputs_at_with(c, zsorce, source, x, v),
+            _ => each_machine!(self, p => p.outputs_at(zsorce, source, x, v)),
+        }
     }
     #[inline]
-    pub fn derivatives(&self, x: &[f64], out: &MachineOutputs, efd: f64, pmech: f64, omega0: f64, dx: &mut [f64]) {
-        each_machine!(self, p => if !p.is_infinite_bus() { p.derivatives(x, out, efd, pmech, omega0, dx) })
+    #[allow(clippy::too_many_arguments)]
+    pub fn derivatives_with(&self, c: &MachineConsts, x: &[f64], out: &MachineOutputs, efd: f64, pmech: f64, omega0: f64, dx: &mut [f64]) {
+        match (self, c) {
+            (Self::Genrou(p), MachineConsts::Genrou(c)) => p.derivatives_with(c, x, out, efd, pmech, omega0, dx),
+            // (GENCLS as an infinite bus writes zero derivatives itself.)
+            _ => each_machine!(self, p => p.derivatives(x, out, efd, pmech, omega0, dx)),
+        }
     }
     #[inline]
     pub fn enforce_limits(&self, x: &mut [f64]) {
         each_machine!(self, p => p.enforce_limits(x))
     }
+}
+
+/// Constants derived from a machine's parameters once ([`MachineParams::consts`]).
+#[derive(Debug, Clone, PartialEq)]
+#[allow(clippy::large_enum_variant)] // one per unit, beside parameters of that size
+pub enum MachineConsts {
+    None,
+    Genrou(genrou::GenrouConsts),
 }
 
 /// Index of the rotor angle δ (rad) in every machine's state slice.
@@ -111,6 +140,7 @@ pub(crate) fn stator_outputs(e: c64, zs: c64, v: c64, x: &[f64]) -> MachineOutpu
     let s = v * i.conj();
     MachineOutputs {
         v,
+        eterm: v.norm_sqr().sqrt(),
         i,
         pelec: s.re,
         qelec: s.im,
