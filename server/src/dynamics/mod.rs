@@ -25,6 +25,7 @@ use faer::c64;
 use crate::io::dyr::DyrData;
 use crate::models::interface::{ExciterInputs, GovernorInputs, LimitViolation, MachineOutputs, NortonSource, StabilizerInputs};
 use crate::models::{ExciterParams, GovernorParams, MachineParams, ModelParams, StabilizerParams};
+use crate::models::governor::GovernorConsts;
 use crate::models::machine::MachineConsts;
 use crate::network::Network;
 use crate::powerflow::{PowerFlowOptions, PowerFlowSolution};
@@ -169,6 +170,8 @@ struct Unit {
     machine_consts: MachineConsts,
     exciter: Option<ExciterParams>,
     governor: Option<GovernorParams>,
+    /// Constants the governor model derives from its parameters, computed once.
+    governor_consts: GovernorConsts,
     stabilizer: Option<StabilizerParams>,
     /// State offsets of each component in the global state vector, and their state counts
     /// (kept here so the step loop need not ask each model).
@@ -362,6 +365,7 @@ impl Simulation {
                 machine_consts: MachineConsts::None,
                 exciter: None,
                 governor: None,
+                governor_consts: GovernorConsts::None,
                 stabilizer: None,
                 at_machine: n_states,
                 at_exciter: 0,
@@ -411,6 +415,7 @@ impl Simulation {
                 unit.at_governor = n_states;
                 unit.n_governor = model.n_states();
                 n_states += unit.n_governor;
+                unit.governor_consts = gv.consts();
                 unit.governor = Some(gv);
             }
             if let Some((s, _)) = stabilizer {
@@ -669,7 +674,7 @@ impl Simulation {
             if let Some(g) = &u.governor {
                 let r = u.governor_states();
                 let inputs = GovernorInputs { speed_dev: u.out.speed_dev, pelec: u.out.pelec, mbase_mva: u.mbase, pref: u.pref };
-                u.pmech = g.pmech_and_derivatives(&x[r.clone()], &inputs, &mut dx[r]);
+                u.pmech = g.pmech_and_derivatives_with(&u.governor_consts, &x[r.clone()], &inputs, &mut dx[r]);
             }
             machine.derivatives_with(&u.machine_consts, &x[rm.clone()], &u.out, u.efd, u.pmech, self.omega0, &mut dx[rm]);
         }

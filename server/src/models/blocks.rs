@@ -11,12 +11,33 @@ pub struct BlockOut {
     pub dx: f64,
 }
 
+/// A time constant with its reciprocal, for models that compute their constants once
+/// (a division costs as much as a dozen multiplications, and the blocks run in every evaluation).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TimeConstant {
+    pub t: f64,
+    /// 1/T, or 0 when T = 0 (the block is bypassed).
+    pub inv: f64,
+}
+
+impl TimeConstant {
+    pub fn new(t: f64) -> Self {
+        Self { t, inv: if t == 0.0 { 0.0 } else { 1.0 / t } }
+    }
+}
+
 /// `y = K / (1 + sT) u`; the state is the output.
 pub fn lag(x: f64, u: f64, k: f64, t: f64) -> BlockOut {
-    if t == 0.0 {
+    lag_tc(x, u, k, TimeConstant::new(t))
+}
+
+/// [`lag`] with a precomputed time constant.
+#[inline]
+pub fn lag_tc(x: f64, u: f64, k: f64, t: TimeConstant) -> BlockOut {
+    if t.t == 0.0 {
         return BlockOut { y: k * u, dx: 0.0 };
     }
-    BlockOut { y: x, dx: (k * u - x) / t }
+    BlockOut { y: x, dx: (k * u - x) * t.inv }
 }
 
 /// Lag with non-windup limits [lo, hi]: the state is held inside the limits and leaves a limit as
@@ -44,22 +65,32 @@ pub fn integrator_nonwindup(x: f64, u: f64, k: f64, lo: f64, hi: f64) -> BlockOu
 /// `y = (1 + sT1) / (1 + sT2) u`. T2 = 0 bypasses the block (y = u). The state is the lag part;
 /// at steady state x = u = y.
 pub fn lead_lag(x: f64, u: f64, t1: f64, t2: f64) -> BlockOut {
-    if t2 == 0.0 {
+    lead_lag_tc(x, u, t1, TimeConstant::new(t2))
+}
+
+/// [`lead_lag`] with a precomputed lag time constant.
+#[inline]
+pub fn lead_lag_tc(x: f64, u: f64, t1: f64, t2: TimeConstant) -> BlockOut {
+    if t2.t == 0.0 {
         return BlockOut { y: u, dx: 0.0 };
     }
-    // One division (the blocks run for every model in every evaluation).
-    let rate = (u - x) / t2;
+    let rate = (u - x) * t2.inv;
     BlockOut { y: x + t1 * rate, dx: rate }
 }
 
 /// Washout (rate feedback) `y = K s / (1 + sT) u`; at steady state x = u and y = 0. T must be > 0;
 /// T = 0 gives y = 0.
 pub fn washout(x: f64, u: f64, k: f64, t: f64) -> BlockOut {
-    if t == 0.0 {
+    washout_tc(x, u, k, TimeConstant::new(t))
+}
+
+/// [`washout`] with a precomputed time constant.
+#[inline]
+pub fn washout_tc(x: f64, u: f64, k: f64, t: TimeConstant) -> BlockOut {
+    if t.t == 0.0 {
         return BlockOut { y: 0.0, dx: 0.0 };
     }
-    // One division (the blocks run for every model in every evaluation).
-    let rate = (u - x) / t;
+    let rate = (u - x) * t.inv;
     BlockOut { y: k * rate, dx: rate }
 }
 

@@ -5,7 +5,7 @@
 //! the `DynamicModel` implementation).
 
 use super::clamp_state;
-use crate::models::blocks::{integrator_nonwindup, lag, lead_lag, washout, BlockOut};
+use crate::models::blocks::{integrator_nonwindup, lag_tc, lead_lag_tc, washout_tc, BlockOut, TimeConstant};
 use crate::models::interface::{
     check_limit_fields, DynamicModel, GovernorInputs, GovernorModel, LimitField,
     LimitViolation,
@@ -241,11 +241,58 @@ fn deadband(u: f64, db: f64) -> f64 {
     }
 }
 
+/// Constants derived from the parameters: the block time constants with their reciprocals and
+/// the ratios the equations divide by. The trait methods compute them on every call; the engine
+/// computes them once per unit ([`Ggov1Params::consts`]) and calls
+/// [`Ggov1Params::pmech_and_derivatives_with`], the same equations.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Ggov1Consts {
+    inv_trate: f64,
+    tpelec: TimeConstant,
+    ta: TimeConstant,
+    tsb: TimeConstant,
+    tfload: TimeConstant,
+    tdgov: TimeConstant,
+    tb: TimeConstant,
+    inv_tact: f64,
+    /// Ldref/Kturb (0 when Kturb = 0).
+    ld: f64,
+    kigov_over_kpgov: f64,
+    kiload_over_kpload: f64,
+}
+
 impl Ggov1Params {
+    /// The derived constants (see [`Ggov1Consts`]).
+    pub fn consts(&self) -> Ggov1Consts {
+        let ratio = |a: f64, b: f64| if b != 0.0 { a / b } else { 0.0 };
+        Ggov1Consts {
+            inv_trate: ratio(1.0, self.trate),
+            tpelec: TimeConstant::new(self.tpelec),
+            ta: TimeConstant::new(self.ta),
+            tsb: TimeConstant::new(self.tsb),
+            tfload: TimeConstant::new(self.tfload),
+            tdgov: TimeConstant::new(self.tdgov),
+            tb: TimeConstant::new(self.tb),
+            inv_tact: ratio(1.0, self.tact),
+            ld: ratio(self.ldref, self.kturb),
+            kigov_over_kpgov: ratio(self.kigov, self.kpgov),
+            kiload_over_kpload: ratio(self.kiload, self.kpload),
+        }
+    }
+
     /// MBASE/Trate: PELEC_t = PELEC·k, PMECH = PMECH_t/k.
     fn base_ratio(&self, mbase_mva: f64) -> f64 {
         if self.trate > 0.0 && mbase_mva > 0.0 {
             mbase_mva / self.trate
+        } else {
+            1.0
+        }
+    }
+
+    /// [`Self::base_ratio`] without the division.
+    fn base_ratio_with(&self, c: &Ggov1Consts, mbase_mva: f64) -> f64 {
+        if self.trate > 0.0 && mbase_mva > 0.0 {
+            mbase_mva * c.inv_trate
         } else {
             1.0
         }
@@ -262,13 +309,13 @@ impl Ggov1Params {
     }
 
     /// The signals given a guess of FSR for the algebraic loop (unused without one).
-    fn signals_with(&self, x: &[f64], inputs: &GovernorInputs, fsr_guess: f64) -> Ggov1Signals {
+    fn signals_with(&self, c: &Ggov1Consts, x: &[f64], inputs: &GovernorInputs, fsr_guess: f64) -> Ggov1Signals {
         let dw = inputs.speed_dev;
-        let k = self.base_ratio(inputs.mbase_mva);
-        let pe = lag(x[PE], inputs.pelec * k, 1.0, self.tpelec);
+        let k = self.base_ratio_with(c, inputs.mbase_mva);
+        let pe = lag_tc(x[PE], inputs.pelec * k, 1.0, c.tpelec);
         let lim = 1.1 * self.r.abs();
         let mw = integrator_nonwindup(x[MW], x[PMWSET] - pe.y, self.kimw, -lim, lim);
-        let acc = washout(x[ACC], dw, 1.0, self.ta);
+        let acc = washout_tc(x[ACC], dw, 1.0, c.ta);
 
         let act = if self.tact == 0.0 { fsr_guess } else { x[ACT] };
         let wf = if self.flag == 1 {
@@ -281,14 +328,9 @@ impl Ggov1Params {
         } else {
             1.0
         };
-        let ts = lead_lag(x[TS], wf * m_d, self.tsa, self.tsb);
-        let texm = lag(x[TEXM], ts.y, 1.0, self.tfload);
-        let ld = if self.kturb != 0.0 {
-            self.ldref / self.kturb
-        } else {
-            0.0
-        };
-        let load_err = ld + self.wfnl - texm.y;
+        let ts = lead_lag_tc(x[TS], wf * m_d, self.tsa, c.tsb);
+        let texm = lag_tc(x[TEXM], ts.y, 1.0, c.tfload);
+        let load_err = c.ld + self.wfnl - texm.y;
         let fsrt = (self.kpload * load_err + x[XL]).min(self.load_limit_cap());
 
         let fb = match self.rselect {
@@ -299,7 +341,7 @@ impl Ggov1Params {
         };
         let e0 = deadband(inputs.pref + mw.y - dw - self.r * fb, self.db);
         let err = e0.clamp(self.minerr.min(self.maxerr), self.maxerr.max(self.minerr));
-        let d = washout(x[XD], err, self.kdgov, self.tdgov);
+        let d = washout_tc(x[XD], err, self.kdgov, c.tdgov);
         let fsrn = self.kpgov * err + x[XI] + d.y;
 
         let fsra = if self.ka != 0.0 {
@@ -318,7 +360,7 @@ impl Ggov1Params {
         } else {
             act
         };
-        let tb = lead_lag(x[TB], self.kturb * (wf - self.wfnl), self.tc, self.tb);
+        let tb = lead_lag_tc(x[TB], self.kturb * (wf - self.wfnl), self.tc, c.tb);
         Ggov1Signals {
             pe,
             mw,
@@ -335,13 +377,13 @@ impl Ggov1Params {
         }
     }
 
-    fn signals(&self, x: &[f64], inputs: &GovernorInputs) -> Ggov1Signals {
+    fn signals(&self, c: &Ggov1Consts, x: &[f64], inputs: &GovernorInputs) -> Ggov1Signals {
         let start = if self.tact == 0.0 { x[XI] } else { x[ACT] };
-        let mut s = self.signals_with(x, inputs, start);
+        let mut s = self.signals_with(c, x, inputs, start);
         if self.has_loop() {
             for _ in 0..LOOP_ITERATIONS {
                 let guess = s.fsr;
-                s = self.signals_with(x, inputs, guess);
+                s = self.signals_with(c, x, inputs, guess);
                 if (s.fsr - guess).abs() < 1e-13 {
                     break;
                 }
@@ -421,22 +463,28 @@ impl GovernorModel for Ggov1Params {
     }
 
     fn pmech(&self, x: &[f64], inputs: &GovernorInputs) -> f64 {
-        self.pmech_from(&self.signals(x, inputs), inputs)
+        self.pmech_from(&self.signals(&self.consts(), x, inputs), inputs)
     }
 
     fn derivatives(&self, x: &[f64], inputs: &GovernorInputs, dx: &mut [f64]) {
-        self.derivatives_from(&self.signals(x, inputs), x, dx);
+        let c = self.consts();
+        self.derivatives_from(&c, &self.signals(&c, x, inputs), x, dx);
     }
 
     /// The signals (with their FSR loop) once for both.
     fn pmech_and_derivatives(&self, x: &[f64], inputs: &GovernorInputs, dx: &mut [f64]) -> f64 {
-        let s = self.signals(x, inputs);
-        self.derivatives_from(&s, x, dx);
-        self.pmech_from(&s, inputs)
+        self.pmech_and_derivatives_with(&self.consts(), x, inputs, dx)
     }
 }
 
 impl Ggov1Params {
+    /// [`GovernorModel::pmech_and_derivatives`] with stored constants.
+    pub fn pmech_and_derivatives_with(&self, c: &Ggov1Consts, x: &[f64], inputs: &GovernorInputs, dx: &mut [f64]) -> f64 {
+        let s = self.signals(c, x, inputs);
+        self.derivatives_from(c, &s, x, dx);
+        self.pmech_from(&s, inputs)
+    }
+
     fn pmech_from(&self, s: &Ggov1Signals, inputs: &GovernorInputs) -> f64 {
         let damping = if self.dm > 0.0 {
             self.dm * inputs.speed_dev
@@ -451,16 +499,16 @@ impl Ggov1Params {
         }
     }
 
-    fn derivatives_from(&self, s: &Ggov1Signals, x: &[f64], dx: &mut [f64]) {
+    fn derivatives_from(&self, c: &Ggov1Consts, s: &Ggov1Signals, x: &[f64], dx: &mut [f64]) {
         dx[PE] = s.pe.dx;
         dx[XD] = s.d.dx;
         dx[XI] = if self.kpgov != 0.0 {
-            self.kigov * s.err + (self.kigov / self.kpgov) * (s.fsr - s.fsrn)
+            self.kigov * s.err + c.kigov_over_kpgov * (s.fsr - s.fsrn)
         } else {
             self.kigov * s.err
         };
         dx[ACT] = if self.tact != 0.0 {
-            ((s.fsr - s.act) / self.tact)
+            ((s.fsr - s.act) * c.inv_tact)
                 .clamp(self.rclose.min(self.ropen), self.ropen.max(self.rclose))
         } else {
             0.0
@@ -469,7 +517,7 @@ impl Ggov1Params {
         dx[TS] = s.ts.dx;
         dx[TEXM] = s.texm.dx;
         dx[XL] = if self.kpload != 0.0 {
-            (self.kiload / self.kpload) * (s.fsr - x[XL])
+            c.kiload_over_kpload * (s.fsr - x[XL])
         } else {
             self.kiload * s.load_err
         };

@@ -57,14 +57,35 @@ impl GovernorParams {
 
     // The step loop's calls, by static dispatch (see `MachineParams::outputs_at`).
 
+    /// The constants the model derives from its parameters, for
+    /// [`Self::pmech_and_derivatives_with`] (GGOV1's, the most common governor of large cases).
+    pub fn consts(&self) -> GovernorConsts {
+        match self {
+            Self::Ggov1(p) => GovernorConsts::Ggov1(p.consts()),
+            _ => GovernorConsts::None,
+        }
+    }
+
+    /// `c` is `self.consts()`, computed once per unit.
     #[inline]
-    pub fn pmech_and_derivatives(&self, x: &[f64], inputs: &GovernorInputs, dx: &mut [f64]) -> f64 {
-        each_governor!(self, p => p.pmech_and_derivatives(x, inputs, dx))
+    pub fn pmech_and_derivatives_with(&self, c: &GovernorConsts, x: &[f64], inputs: &GovernorInputs, dx: &mut [f64]) -> f64 {
+        match (self, c) {
+            (Self::Ggov1(p), GovernorConsts::Ggov1(c)) => p.pmech_and_derivatives_with(c, x, inputs, dx),
+            _ => each_governor!(self, p => p.pmech_and_derivatives(x, inputs, dx)),
+        }
     }
     #[inline]
     pub fn enforce_limits(&self, x: &mut [f64]) {
         each_governor!(self, p => p.enforce_limits(x))
     }
+}
+
+/// Constants derived from a governor's parameters once ([`GovernorParams::consts`]).
+#[derive(Debug, Clone, PartialEq)]
+#[allow(clippy::large_enum_variant)] // one per unit, beside parameters of that size
+pub enum GovernorConsts {
+    None,
+    Ggov1(ggov1::Ggov1Consts),
 }
 
 /// Rate- and position-limited integrator (psse-models.md §0.4 "rate limit" on a NW integrator):
