@@ -27,6 +27,7 @@ use crate::models::interface::{ExciterInputs, GovernorInputs, LimitViolation, Ma
 use crate::models::{ExciterParams, GovernorParams, MachineParams, ModelParams, StabilizerParams};
 use crate::models::governor::GovernorConsts;
 use crate::models::machine::MachineConsts;
+use crate::models::stabilizer::StabilizerConsts;
 use crate::network::Network;
 use crate::powerflow::{PowerFlowOptions, PowerFlowSolution};
 use events::{Event, EventKind};
@@ -173,6 +174,8 @@ struct Unit {
     /// Constants the governor model derives from its parameters, computed once.
     governor_consts: GovernorConsts,
     stabilizer: Option<StabilizerParams>,
+    /// Constants the stabilizer model derives from its parameters, computed once.
+    stabilizer_consts: StabilizerConsts,
     /// State offsets of each component in the global state vector, and their state counts
     /// (kept here so the step loop need not ask each model).
     at_machine: usize,
@@ -367,6 +370,7 @@ impl Simulation {
                 governor: None,
                 governor_consts: GovernorConsts::None,
                 stabilizer: None,
+                stabilizer_consts: StabilizerConsts::None,
                 at_machine: n_states,
                 at_exciter: 0,
                 at_governor: 0,
@@ -423,6 +427,7 @@ impl Simulation {
                 unit.at_stabilizer = n_states;
                 unit.n_stabilizer = model.n_states();
                 n_states += unit.n_stabilizer;
+                unit.stabilizer_consts = s.consts();
                 unit.stabilizer = Some(s);
             }
             units.push(unit);
@@ -657,7 +662,7 @@ impl Simulation {
             if let Some(s) = &u.stabilizer {
                 let r = u.stabilizer_states();
                 let inputs = stabilizer_inputs(&u.out, u.pmech);
-                u.vothsg = s.output_and_derivatives(&x[r.clone()], &inputs, &mut dx[r]);
+                u.vothsg = s.output_and_derivatives_with(&u.stabilizer_consts, &x[r.clone()], &inputs, &mut dx[r]);
             }
             u.efd = u.efd0;
             if let Some(e) = &u.exciter {

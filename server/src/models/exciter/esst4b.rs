@@ -117,7 +117,8 @@ impl Esst4bParams {
         let vb = self.vb(inputs);
         let xm = if self.kim == 0.0 { 0.0 } else { x[3] };
         // Solve the KG loop: VM = clamp(KPM·(VR − KG·VB·VM) + xM).
-        let vm_free = (self.kpm * vr.y + xm) / (1.0 + self.kpm * self.kg * vb);
+        // (KG = 0, every ACTIVSg2000 record: no loop, and no division by exactly 1.)
+        let vm_free = if self.kg == 0.0 { self.kpm * vr.y + xm } else { (self.kpm * vr.y + xm) / (1.0 + self.kpm * self.kg * vb) };
         let efd_loop = vb * vm_free.clamp(self.vmmin.min(self.vmmax), self.vmmax.max(self.vmmin));
         let um = vr.y - self.kg * efd_loop;
         let p = self.kpm * um;

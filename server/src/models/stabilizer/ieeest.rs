@@ -3,7 +3,7 @@
 //! The DYR parameters, then the states, initialisation and equations (see the doc comment on
 //! the `DynamicModel` implementation).
 
-use crate::models::blocks::{lead_lag, washout};
+use crate::models::blocks::{lead_lag_tc, washout_tc, TimeConstant};
 use crate::models::interface::{DynamicModel, StabilizerInputs, StabilizerModel};
 use crate::models::params::dyr_params;
 
@@ -124,6 +124,19 @@ impl IeeestParams {
         }
     }
 
+    /// The derived constants (see [`IeeestConsts`]).
+    pub fn consts(&self) -> IeeestConsts {
+        let (d, n) = self.filter_denominator();
+        IeeestConsts {
+            d,
+            n,
+            inv_dn: if n == 0 { 0.0 } else { 1.0 / d[n] },
+            t2: TimeConstant::new(self.t2),
+            t4: TimeConstant::new(self.t4),
+            t6: TimeConstant::new(self.t6),
+        }
+    }
+
     /// Denominator coefficients [1, d1, d2, d3, d4] of F(s) and its order.
     fn filter_denominator(&self) -> ([f64; 5], usize) {
         let d = [
@@ -138,14 +151,14 @@ impl IeeestParams {
     }
 
     /// Output of F(s) and the derivatives of its four states.
-    fn filter(&self, z: &[f64], u: f64) -> (f64, [f64; 4]) {
-        let (d, n) = self.filter_denominator();
+    fn filter(&self, c: &IeeestConsts, z: &[f64], u: f64) -> (f64, [f64; 4]) {
+        let (d, n) = (&c.d, c.n);
         let mut dz = [0.0; 4];
         if n == 0 {
             return (u, dz);
         }
         // The n-th derivative of z from the differential equation.
-        let top = (u - (0..n).map(|k| d[k] * z[k]).sum::<f64>()) / d[n];
+        let top = (u - (0..n).map(|k| d[k] * z[k]).sum::<f64>()) * c.inv_dn;
         let deriv = |k: usize| match k.cmp(&n) {
             std::cmp::Ordering::Less => z[k],
             std::cmp::Ordering::Equal => top,
@@ -157,13 +170,34 @@ impl IeeestParams {
     }
 
     /// Unlimited stabilizer signal VSS' and all state derivatives.
-    fn evaluate(&self, x: &[f64], inputs: &StabilizerInputs) -> (f64, [f64; 7]) {
-        let (yf, dz) = self.filter(&x[..4], self.input(inputs));
-        let ll1 = lead_lag(x[LL1], yf, self.t1, self.t2);
-        let ll2 = lead_lag(x[LL2], ll1.y, self.t3, self.t4);
-        let wo = washout(x[WO], ll2.y, self.ks * self.t5, self.t6);
+    fn evaluate(&self, c: &IeeestConsts, x: &[f64], inputs: &StabilizerInputs) -> (f64, [f64; 7]) {
+        let (yf, dz) = self.filter(c, &x[..4], self.input(inputs));
+        let ll1 = lead_lag_tc(x[LL1], yf, self.t1, c.t2);
+        let ll2 = lead_lag_tc(x[LL2], ll1.y, self.t3, c.t4);
+        let wo = washout_tc(x[WO], ll2.y, self.ks * self.t5, c.t6);
         (wo.y, [dz[0], dz[1], dz[2], dz[3], ll1.dx, ll2.dx, wo.dx])
     }
+
+    /// [`StabilizerModel::output_and_derivatives`] with stored constants.
+    pub fn output_and_derivatives_with(&self, c: &IeeestConsts, x: &[f64], inputs: &StabilizerInputs, dx: &mut [f64]) -> f64 {
+        let (vss, d) = self.evaluate(c, x, inputs);
+        dx[..7].copy_from_slice(&d);
+        self.limited_output(vss, inputs)
+    }
+}
+
+/// Constants derived from the parameters: the filter's denominator, its order and the
+/// reciprocal of its leading coefficient, and the lag time constants with their reciprocals. The
+/// trait methods compute them on every call; the engine computes them once per unit
+/// ([`IeeestParams::consts`]) and calls [`IeeestParams::output_and_derivatives_with`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct IeeestConsts {
+    d: [f64; 5],
+    n: usize,
+    inv_dn: f64,
+    t2: TimeConstant,
+    t4: TimeConstant,
+    t6: TimeConstant,
 }
 
 impl StabilizerModel for IeeestParams {
@@ -176,19 +210,17 @@ impl StabilizerModel for IeeestParams {
     }
 
     fn output(&self, x: &[f64], inputs: &StabilizerInputs) -> f64 {
-        self.limited_output(self.evaluate(x, inputs).0, inputs)
+        self.limited_output(self.evaluate(&self.consts(), x, inputs).0, inputs)
     }
 
     fn derivatives(&self, x: &[f64], inputs: &StabilizerInputs, dx: &mut [f64]) {
-        let (_, d) = self.evaluate(x, inputs);
+        let (_, d) = self.evaluate(&self.consts(), x, inputs);
         dx[..7].copy_from_slice(&d);
     }
 
     /// The filter chain once for both.
     fn output_and_derivatives(&self, x: &[f64], inputs: &StabilizerInputs, dx: &mut [f64]) -> f64 {
-        let (vss, d) = self.evaluate(x, inputs);
-        dx[..7].copy_from_slice(&d);
-        self.limited_output(vss, inputs)
+        self.output_and_derivatives_with(&self.consts(), x, inputs, dx)
     }
 }
 
@@ -443,7 +475,7 @@ mod tests {
         let u = 1.0;
         let mut worst = 0.0f64;
         for _ in 0..300_000 {
-            let (yf, dz) = p.filter(&z, u);
+            let (yf, dz) = p.filter(&p.consts(), &z, u);
             let top1 = (u - s1[0] - a1 * s1[1]) / a2;
             let y1 = s1[0] + a5 * s1[1] + a6 * top1;
             let top2 = (y1 - s2[0] - a3 * s2[1]) / a4;

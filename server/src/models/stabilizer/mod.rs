@@ -18,6 +18,13 @@ family_enum! {
 
 use crate::models::interface::{DynamicModel, StabilizerInputs, StabilizerModel};
 
+/// Constants derived from a stabilizer's parameters once ([`StabilizerParams::consts`]).
+#[derive(Debug, Clone, PartialEq)]
+pub enum StabilizerConsts {
+    None,
+    Ieeest(ieeest::IeeestConsts),
+}
+
 impl StabilizerParams {
     /// The model's equations, or `Err(model name)` where they are not implemented: IEEEST with
     /// MODE 6 (derivative of bus voltage), MODE 5 on a remote bus, or an unknown MODE.
@@ -31,10 +38,21 @@ impl StabilizerParams {
     // The step loop's calls, by static dispatch (see `MachineParams::outputs_at`); only for
     // parameters whose `model()` is Ok (the engine checks that when it builds the unit).
 
-    #[inline]
-    pub fn output_and_derivatives(&self, x: &[f64], inputs: &StabilizerInputs, dx: &mut [f64]) -> f64 {
+    /// The constants the model derives from its parameters, for
+    /// [`Self::output_and_derivatives_with`].
+    pub fn consts(&self) -> StabilizerConsts {
         match self {
-            Self::Ieeest(p) => p.output_and_derivatives(x, inputs, dx),
+            Self::Ieeest(p) => StabilizerConsts::Ieeest(p.consts()),
+        }
+    }
+
+    /// `c` is `self.consts()`, computed once per unit.
+    #[inline]
+    pub fn output_and_derivatives_with(&self, c: &StabilizerConsts, x: &[f64], inputs: &StabilizerInputs, dx: &mut [f64]) -> f64 {
+        match (self, c) {
+            (Self::Ieeest(p), StabilizerConsts::Ieeest(c)) => p.output_and_derivatives_with(c, x, inputs, dx),
+            #[allow(unreachable_patterns)] // (for a second model)
+            (Self::Ieeest(p), _) => p.output_and_derivatives(x, inputs, dx),
         }
     }
     #[inline]
