@@ -32,10 +32,16 @@ impl BusLoadModel {
         // V/|V| and conj(S/V) = conj(S)·V/|V|² both from 1/|V|; sqrt of the squared magnitude is
         // exact enough and much cheaper than hypot.
         let vm2 = v.norm_sqr();
+        self.current_with(v, vm2, 1.0 / vm2.sqrt())
+    }
+
+    /// [`Self::current`] given `|V|²` and `1/|V|` (the network iterations compute those two
+    /// loads at a time).
+    #[inline]
+    fn current_with(&self, v: c64, vm2: f64, inv_vm: f64) -> c64 {
         if vm2 < 1e-18 {
             return c64::new(0.0, 0.0);
         }
-        let inv_vm = 1.0 / vm2.sqrt();
         // Constant current: magnitude and power-factor angle fixed relative to V.
         let mut i = c64::new(self.ip, -self.iq) * (v * inv_vm);
         if self.p != 0.0 || self.q != 0.0 {
@@ -64,6 +70,27 @@ impl BusLoadModel {
     pub fn power(&self, v: c64) -> c64 {
         let y = c64::new(self.yp, -self.yq);
         v * (self.current(v) + y * v).conj()
+    }
+}
+
+/// `[1/√a, 1/√b]`, in one SSE2 square root and one division on x86-64 (the same IEEE operations
+/// as the scalar form, so the same results).
+#[inline(always)]
+fn inverse_square_roots(x: [f64; 2]) -> [f64; 2] {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::*;
+        // SAFETY: SSE2 is part of x86-64; the loads and stores are of local arrays.
+        unsafe {
+            let r = _mm_div_pd(_mm_set1_pd(1.0), _mm_sqrt_pd(_mm_loadu_pd(x.as_ptr())));
+            let mut out = [0.0; 2];
+            _mm_storeu_pd(out.as_mut_ptr(), r);
+            out
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        [1.0 / x[0].sqrt(), 1.0 / x[1].sqrt()]
     }
 }
 
@@ -208,7 +235,18 @@ impl NetworkSolver {
             for (r, &bus) in self.rhs.iter_mut().zip(self.lu.row_order()) {
                 *r = norton[bus];
             }
-            for c in &self.current_loads {
+            // Two loads at a time: their square roots and divisions share one instruction each
+            // (the divider, not the arithmetic, sets this loop's pace).
+            let mut pairs = self.current_loads.chunks_exact(2);
+            for pair in &mut pairs {
+                let (a, b) = (&pair[0], &pair[1]);
+                let (va, vb) = (v[a.bus], v[b.bus]);
+                let (vm2a, vm2b) = (va.norm_sqr(), vb.norm_sqr());
+                let [inv_a, inv_b] = inverse_square_roots([vm2a, vm2b]);
+                self.rhs[a.row_at] -= a.load.current_with(va, vm2a, inv_a) - a.compensation * va;
+                self.rhs[b.row_at] -= b.load.current_with(vb, vm2b, inv_b) - b.compensation * vb;
+            }
+            for c in pairs.remainder() {
                 let vb = v[c.bus];
                 self.rhs[c.row_at] -= c.load.current(vb) - c.compensation * vb;
             }
