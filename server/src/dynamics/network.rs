@@ -263,13 +263,15 @@ impl NetworkSolver {
                     *m = d; // (a non-finite solution is caught by the test below)
                 }
             }
-            // x − x is 0 for finite x and NaN otherwise: the sum is finite iff every entry is.
-            let mut finite_test = c64::new(0.0, 0.0);
-            for (&x, &bus) in self.rhs.iter().zip(self.lu.col_order()) {
-                finite_test += x - x;
+            // x − x is 0 for finite x and NaN otherwise: the sums are finite iff every entry is
+            // (four of them, so the additions do not wait on each other).
+            let mut finite_test = [c64::new(0.0, 0.0); 4];
+            for (k, (&x, &bus)) in self.rhs.iter().zip(self.lu.col_order()).enumerate() {
+                finite_test[k % 4] += x - x;
                 v[bus] = x;
             }
-            if !(finite_test.re.is_finite() && finite_test.im.is_finite()) {
+            let total = (finite_test[0] + finite_test[1]) + (finite_test[2] + finite_test[3]);
+            if !(total.re.is_finite() && total.im.is_finite()) {
                 return Err(SolveError::SingularValues.into());
             }
             change = change_sq[0].max(change_sq[1]).max(change_sq[2].max(change_sq[3])).sqrt();

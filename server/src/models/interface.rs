@@ -6,6 +6,12 @@
 //! length, in the order of [`DynamicModel::state_names`]). Models are pure: the parameters are
 //! the only thing they hold, so the same `Params` value can be shared by many simulations.
 //!
+//! Models whose equations divide by constants of their parameters (GENROU, GGOV1, IEEEST) also
+//! have `consts()` and `*_with(consts, ..)` forms of their trait methods: the same equations with
+//! the derived constants passed in, which the engine computes once per unit (the family enums'
+//! `consts()`, e.g. [`crate::models::machine::MachineConsts`]); the trait methods compute them
+//! on every call.
+//!
 //! Evaluation order in one step (the engine in [`crate::dynamics`]):
 //! network solution → [`MachineModel::outputs`] → stabilizer output → exciter output (EFD) →
 //! governor output (PMECH) → every model's `derivatives` → integrate → every model's
