@@ -135,51 +135,9 @@ impl LuScalar for faer::c64 {
         self.re.is_finite() && self.im.is_finite()
     }
 
-    /// The complex dot product in SSE2 registers (SSE2 is part of x86-64), with four partial
-    /// sums so consecutive products do not wait on each other's additions:
-    /// `Σ v·y = [Σ v.re y.re − Σ v.im y.im, Σ v.im y.re + Σ v.re y.im]`.
-    #[cfg(target_arch = "x86_64")]
-    #[inline(always)]
-    unsafe fn sub_dot(a: Self, y: &[Self], idx: &[u32], vals: &[Self]) -> Self {
-        use std::arch::x86_64::*;
-        // SAFETY: SSE2 is always available on x86-64; c64 is two f64 (re, im) in that order
-        // (num_complex::Complex is repr(C)); the caller guarantees every index is below y.len()
-        // and that idx and vals have the same length.
-        unsafe {
-            let yp = y.as_ptr() as *const f64;
-            let vp = vals.as_ptr() as *const f64;
-            let n = idx.len();
-            // by_re: Σ [v.re y.re, v.im y.re]; by_im: Σ [v.re y.im, v.im y.im].
-            let (mut by_re0, mut by_im0) = (_mm_setzero_pd(), _mm_setzero_pd());
-            let (mut by_re1, mut by_im1) = (_mm_setzero_pd(), _mm_setzero_pd());
-            let mut k = 0;
-            while k + 2 <= n {
-                let v0 = _mm_loadu_pd(vp.add(2 * k));
-                let y0 = _mm_loadu_pd(yp.add(2 * *idx.get_unchecked(k) as usize));
-                let v1 = _mm_loadu_pd(vp.add(2 * k + 2));
-                let y1 = _mm_loadu_pd(yp.add(2 * *idx.get_unchecked(k + 1) as usize));
-                by_re0 = _mm_add_pd(by_re0, _mm_mul_pd(v0, _mm_unpacklo_pd(y0, y0)));
-                by_im0 = _mm_add_pd(by_im0, _mm_mul_pd(v0, _mm_unpackhi_pd(y0, y0)));
-                by_re1 = _mm_add_pd(by_re1, _mm_mul_pd(v1, _mm_unpacklo_pd(y1, y1)));
-                by_im1 = _mm_add_pd(by_im1, _mm_mul_pd(v1, _mm_unpackhi_pd(y1, y1)));
-                k += 2;
-            }
-            if k < n {
-                let v0 = _mm_loadu_pd(vp.add(2 * k));
-                let y0 = _mm_loadu_pd(yp.add(2 * *idx.get_unchecked(k) as usize));
-                by_re0 = _mm_add_pd(by_re0, _mm_mul_pd(v0, _mm_unpacklo_pd(y0, y0)));
-                by_im0 = _mm_add_pd(by_im0, _mm_mul_pd(v0, _mm_unpackhi_pd(y0, y0)));
-            }
-            let mut by_re = [0.0f64; 2];
-            let mut by_im = [0.0f64; 2];
-            _mm_storeu_pd(by_re.as_mut_ptr(), _mm_add_pd(by_re0, by_re1));
-            _mm_storeu_pd(by_im.as_mut_ptr(), _mm_add_pd(by_im0, by_im1));
-            Self::new(a.re - (by_re[0] - by_im[1]), a.im - (by_re[1] + by_im[0]))
-        }
-    }
-
     /// With AVX2 and FMA (checked once per solve; the answer is cached by the standard
-    /// library), two complex products per instruction; otherwise the SSE2 kernel above.
+    /// library), two complex products per instruction; otherwise the generic kernel (the one
+    /// the real power-flow solves use, so it is tested on every machine).
     #[inline(always)]
     unsafe fn substitute(f: &RowFactor<Self>, y: &mut [Self]) {
         #[cfg(target_arch = "x86_64")]

@@ -280,17 +280,8 @@ impl Ggov1Params {
         }
     }
 
-    /// MBASE/Trate: PELEC_t = PELEC·k, PMECH = PMECH_t/k.
-    fn base_ratio(&self, mbase_mva: f64) -> f64 {
-        if self.trate > 0.0 && mbase_mva > 0.0 {
-            mbase_mva / self.trate
-        } else {
-            1.0
-        }
-    }
-
-    /// [`Self::base_ratio`] without the division.
-    fn base_ratio_with(&self, c: &Ggov1Consts, mbase_mva: f64) -> f64 {
+    /// MBASE/Trate: PELEC_t = PELEC·k, PMECH = PMECH_t/k (1 without a rating).
+    fn base_ratio(&self, c: &Ggov1Consts, mbase_mva: f64) -> f64 {
         if self.trate > 0.0 && mbase_mva > 0.0 {
             mbase_mva * c.inv_trate
         } else {
@@ -311,7 +302,7 @@ impl Ggov1Params {
     /// The signals given a guess of FSR for the algebraic loop (unused without one).
     fn signals_with(&self, c: &Ggov1Consts, x: &[f64], inputs: &GovernorInputs, fsr_guess: f64) -> Ggov1Signals {
         let dw = inputs.speed_dev;
-        let k = self.base_ratio_with(c, inputs.mbase_mva);
+        let k = self.base_ratio(c, inputs.mbase_mva);
         let pe = lag_tc(x[PE], inputs.pelec * k, 1.0, c.tpelec);
         let lim = 1.1 * self.r.abs();
         let mw = integrator_nonwindup(x[MW], x[PMWSET] - pe.y, self.kimw, -lim, lim);
@@ -401,7 +392,7 @@ impl GovernorModel for Ggov1Params {
         x: &mut [f64],
         violations: &mut Vec<LimitViolation>,
     ) -> f64 {
-        let k = self.base_ratio(inputs.mbase_mva);
+        let k = self.base_ratio(&self.consts(), inputs.mbase_mva);
         let pmech_t0 = pmech0 * k;
         let pe0 = inputs.pelec * k;
         let fsr0 = if self.kturb != 0.0 {
@@ -463,7 +454,8 @@ impl GovernorModel for Ggov1Params {
     }
 
     fn pmech(&self, x: &[f64], inputs: &GovernorInputs) -> f64 {
-        self.pmech_from(&self.signals(&self.consts(), x, inputs), inputs)
+        let c = self.consts();
+        self.pmech_from(&c, &self.signals(&c, x, inputs), inputs)
     }
 
     fn derivatives(&self, x: &[f64], inputs: &GovernorInputs, dx: &mut [f64]) {
@@ -482,21 +474,16 @@ impl Ggov1Params {
     pub fn pmech_and_derivatives_with(&self, c: &Ggov1Consts, x: &[f64], inputs: &GovernorInputs, dx: &mut [f64]) -> f64 {
         let s = self.signals(c, x, inputs);
         self.derivatives_from(c, &s, x, dx);
-        self.pmech_from(&s, inputs)
+        self.pmech_from(c, &s, inputs)
     }
 
-    fn pmech_from(&self, s: &Ggov1Signals, inputs: &GovernorInputs) -> f64 {
+    fn pmech_from(&self, c: &Ggov1Consts, s: &Ggov1Signals, inputs: &GovernorInputs) -> f64 {
         let damping = if self.dm > 0.0 {
             self.dm * inputs.speed_dev
         } else {
             0.0
         };
-        // ÷ base_ratio, written with one division.
-        if self.trate > 0.0 && inputs.mbase_mva > 0.0 {
-            (s.tb.y - damping) * self.trate / inputs.mbase_mva
-        } else {
-            s.tb.y - damping
-        }
+        (s.tb.y - damping) / self.base_ratio(c, inputs.mbase_mva)
     }
 
     fn derivatives_from(&self, c: &Ggov1Consts, s: &Ggov1Signals, x: &[f64], dx: &mut [f64]) {

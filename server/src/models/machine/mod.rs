@@ -11,7 +11,7 @@
 //!
 //! **Rotor frame** (psse-models.md §0.3): the q axis sits at δ in the network frame, so a network
 //! phasor X has dq components `Xd + jXq = X·exp(−j(δ − π/2))` ([`to_dq`]) and back
-//! `X = (Xd + jXq)·exp(j(δ − π/2))` ([`from_dq`]). GENCLS is the exception: its E' sits at δ
+//! `X = (Xd + jXq)·exp(j(δ − π/2))` ([`rotor_frame`]). GENCLS is the exception: its E' sits at δ
 //! itself (§1.5).
 //!
 //! **Source impedance.** `zsorce` is the RAW ZR + jZX on MBASE. Ra = ZR for every model; GENROU and
@@ -123,14 +123,9 @@ pub fn to_dq(x: c64, delta: f64) -> c64 {
 }
 
 /// The unit phasor `exp(j(δ − π/2))` that rotates the dq frame onto the network frame
-/// (`from_dq(x, δ) = x·r`, `to_dq(x, δ) = x·conj(r)`): one sin/cos for several rotations.
+/// (dq → network: `x·r`; `to_dq(x, δ) = x·conj(r)`): one sin/cos for several rotations.
 pub fn rotor_frame(delta: f64) -> c64 {
     c64::from_polar(1.0, delta - FRAC_PI_2)
-}
-
-/// Rotor dq frame → network frame: `X = (Xd + jXq)·exp(j(δ − π/2))`.
-pub fn from_dq(x_dq: c64, delta: f64) -> c64 {
-    x_dq * c64::from_polar(1.0, delta - FRAC_PI_2)
 }
 
 /// Terminal current and power of a source `e` behind `zs` at terminal voltage `v`:
