@@ -1,8 +1,9 @@
 """Fixtures: the real gridsim-server binary on a free loopback port, for the whole session.
 
-The binary is $GRIDSIM_SERVER_BIN if set; otherwise `cargo build --release -p gridsim --bin
-gridsim-server` is run at the repository root (a no-op when it is up to date; when it fails and
-an older binary exists, that one is used with a warning) and target/release/gridsim-server is
+The binary is $GRIDSIM_SERVER_BIN if set; otherwise `cargo build -p gridsim --bin gridsim-server`
+(the dev profile, optimised: the binary `cargo test` already built, so after the Rust suite this is
+a no-op, and no second, LTO release build is needed) is run at the repository root (when it fails
+and an older binary exists, that one is used with a warning) and target/debug/gridsim-server is
 started with `--listen 127.0.0.1:0`.
 """
 
@@ -20,7 +21,7 @@ import pytest
 from gridsim_client._server import LocalServer
 
 REPO = Path(__file__).resolve().parents[2]
-RELEASE_BIN = REPO / "target" / "release" / "gridsim-server"
+SERVER_BIN = REPO / "target" / "debug" / "gridsim-server"
 
 
 def _server_binary() -> Path:
@@ -29,16 +30,16 @@ def _server_binary() -> Path:
         return Path(env)
     cargo = shutil.which("cargo")
     if cargo is None:
-        if RELEASE_BIN.is_file():
-            return RELEASE_BIN
+        if SERVER_BIN.is_file():
+            return SERVER_BIN
         pytest.fail("gridsim-server is not built and cargo is not on PATH (set GRIDSIM_SERVER_BIN)")
-    r = subprocess.run([cargo, "build", "--release", "-p", "gridsim", "--bin", "gridsim-server"], cwd=REPO, capture_output=True, text=True)
+    r = subprocess.run([cargo, "build", "-p", "gridsim", "--bin", "gridsim-server"], cwd=REPO, capture_output=True, text=True)
     if r.returncode != 0:
-        if RELEASE_BIN.is_file():
-            warnings.warn(f"cargo build of gridsim-server failed; testing the existing {RELEASE_BIN}:\n{r.stderr[-2000:]}")
+        if SERVER_BIN.is_file():
+            warnings.warn(f"cargo build of gridsim-server failed; testing the existing {SERVER_BIN}:\n{r.stderr[-2000:]}")
         else:
             pytest.fail(f"cargo build of gridsim-server failed:\n{r.stderr[-4000:]}")
-    return RELEASE_BIN
+    return SERVER_BIN
 
 
 @pytest.fixture(scope="session")
