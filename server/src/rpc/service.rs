@@ -235,4 +235,17 @@ impl pb::grid_sim_server::GridSim for GridSimService {
         tracing::debug!("session closed");
         Ok(Response::new(pb::CloseSessionResponse {}))
     }
+
+    // Declared in the protocol; implemented by the batched-step / snapshot work (issue 12).
+    async fn step_batch(&self, _request: Request<pb::StepBatchRequest>) -> Result<Response<pb::StepBatchResponse>, Status> {
+        Err(Status::unimplemented("StepBatch is not implemented yet"))
+    }
+
+    async fn snapshot(&self, _request: Request<pb::SnapshotRequest>) -> Result<Response<pb::SnapshotResponse>, Status> {
+        Err(Status::unimplemented("Snapshot is not implemented yet"))
+    }
+
+    async fn delete_snapshot(&self, _request: Request<pb::DeleteSnapshotRequest>) -> Result<Response<pb::DeleteSnapshotResponse>, Status> {
+        Err(Status::unimplemented("DeleteSnapshot is not implemented yet"))
+    }
 }

@@ -23,14 +23,22 @@ class ListCasesRequest(_message.Message):
     def __init__(self) -> None: ...
 
 class ListCasesResponse(_message.Message):
-    __slots__ = ("cases", "sessions", "max_sessions")
+    __slots__ = ("cases", "sessions", "max_sessions", "snapshots", "max_snapshots", "snapshot_memory_bytes", "threads")
     CASES_FIELD_NUMBER: _ClassVar[int]
     SESSIONS_FIELD_NUMBER: _ClassVar[int]
     MAX_SESSIONS_FIELD_NUMBER: _ClassVar[int]
+    SNAPSHOTS_FIELD_NUMBER: _ClassVar[int]
+    MAX_SNAPSHOTS_FIELD_NUMBER: _ClassVar[int]
+    SNAPSHOT_MEMORY_BYTES_FIELD_NUMBER: _ClassVar[int]
+    THREADS_FIELD_NUMBER: _ClassVar[int]
     cases: _containers.RepeatedCompositeFieldContainer[CaseInfo]
     sessions: int
     max_sessions: int
-    def __init__(self, cases: _Optional[_Iterable[_Union[CaseInfo, _Mapping]]] = ..., sessions: _Optional[int] = ..., max_sessions: _Optional[int] = ...) -> None: ...
+    snapshots: int
+    max_snapshots: int
+    snapshot_memory_bytes: int
+    threads: int
+    def __init__(self, cases: _Optional[_Iterable[_Union[CaseInfo, _Mapping]]] = ..., sessions: _Optional[int] = ..., max_sessions: _Optional[int] = ..., snapshots: _Optional[int] = ..., max_snapshots: _Optional[int] = ..., snapshot_memory_bytes: _Optional[int] = ..., threads: _Optional[int] = ...) -> None: ...
 
 class CaseInfo(_message.Message):
     __slots__ = ("name", "source", "available", "unavailable_reason", "n_buses", "n_generators", "n_actions", "observation_size", "observation_labels", "action_bounds", "default_scenario", "presets")
@@ -171,20 +179,22 @@ class RewardConfig(_message.Message):
     def __init__(self, kind: _Optional[_Union[RewardKind, str]] = ..., vref_pu: _Optional[float] = ..., c1: _Optional[float] = ..., c2: _Optional[float] = ..., c3: _Optional[float] = ..., c4: _Optional[float] = ..., window_s: _Optional[float] = ..., divergence_penalty: _Optional[float] = ...) -> None: ...
 
 class ResetRequest(_message.Message):
-    __slots__ = ("case", "seed", "session_id", "preset", "scenario", "reward")
+    __slots__ = ("case", "seed", "session_id", "preset", "scenario", "reward", "snapshot_id")
     CASE_FIELD_NUMBER: _ClassVar[int]
     SEED_FIELD_NUMBER: _ClassVar[int]
     SESSION_ID_FIELD_NUMBER: _ClassVar[int]
     PRESET_FIELD_NUMBER: _ClassVar[int]
     SCENARIO_FIELD_NUMBER: _ClassVar[int]
     REWARD_FIELD_NUMBER: _ClassVar[int]
+    SNAPSHOT_ID_FIELD_NUMBER: _ClassVar[int]
     case: str
     seed: int
     session_id: str
     preset: str
     scenario: Scenario
     reward: RewardConfig
-    def __init__(self, case: _Optional[str] = ..., seed: _Optional[int] = ..., session_id: _Optional[str] = ..., preset: _Optional[str] = ..., scenario: _Optional[_Union[Scenario, _Mapping]] = ..., reward: _Optional[_Union[RewardConfig, _Mapping]] = ...) -> None: ...
+    snapshot_id: str
+    def __init__(self, case: _Optional[str] = ..., seed: _Optional[int] = ..., session_id: _Optional[str] = ..., preset: _Optional[str] = ..., scenario: _Optional[_Union[Scenario, _Mapping]] = ..., reward: _Optional[_Union[RewardConfig, _Mapping]] = ..., snapshot_id: _Optional[str] = ...) -> None: ...
 
 class ResetResponse(_message.Message):
     __slots__ = ("session_id", "observation", "scenario", "reward", "disturbances", "action_bounds", "observation_labels", "terminated", "termination_reason", "wall_ms")
@@ -345,5 +355,55 @@ class CloseSessionRequest(_message.Message):
     def __init__(self, session_id: _Optional[str] = ...) -> None: ...
 
 class CloseSessionResponse(_message.Message):
+    __slots__ = ()
+    def __init__(self) -> None: ...
+
+class StepBatchRequest(_message.Message):
+    __slots__ = ("steps",)
+    STEPS_FIELD_NUMBER: _ClassVar[int]
+    steps: _containers.RepeatedCompositeFieldContainer[StepRequest]
+    def __init__(self, steps: _Optional[_Iterable[_Union[StepRequest, _Mapping]]] = ...) -> None: ...
+
+class StepBatchResponse(_message.Message):
+    __slots__ = ("results",)
+    RESULTS_FIELD_NUMBER: _ClassVar[int]
+    results: _containers.RepeatedCompositeFieldContainer[StepBatchResult]
+    def __init__(self, results: _Optional[_Iterable[_Union[StepBatchResult, _Mapping]]] = ...) -> None: ...
+
+class StepBatchResult(_message.Message):
+    __slots__ = ("response", "code", "message")
+    RESPONSE_FIELD_NUMBER: _ClassVar[int]
+    CODE_FIELD_NUMBER: _ClassVar[int]
+    MESSAGE_FIELD_NUMBER: _ClassVar[int]
+    response: StepResponse
+    code: int
+    message: str
+    def __init__(self, response: _Optional[_Union[StepResponse, _Mapping]] = ..., code: _Optional[int] = ..., message: _Optional[str] = ...) -> None: ...
+
+class SnapshotRequest(_message.Message):
+    __slots__ = ("session_id",)
+    SESSION_ID_FIELD_NUMBER: _ClassVar[int]
+    session_id: str
+    def __init__(self, session_id: _Optional[str] = ...) -> None: ...
+
+class SnapshotResponse(_message.Message):
+    __slots__ = ("snapshot_id", "time_s", "step", "memory_bytes")
+    SNAPSHOT_ID_FIELD_NUMBER: _ClassVar[int]
+    TIME_S_FIELD_NUMBER: _ClassVar[int]
+    STEP_FIELD_NUMBER: _ClassVar[int]
+    MEMORY_BYTES_FIELD_NUMBER: _ClassVar[int]
+    snapshot_id: str
+    time_s: float
+    step: int
+    memory_bytes: int
+    def __init__(self, snapshot_id: _Optional[str] = ..., time_s: _Optional[float] = ..., step: _Optional[int] = ..., memory_bytes: _Optional[int] = ...) -> None: ...
+
+class DeleteSnapshotRequest(_message.Message):
+    __slots__ = ("snapshot_id",)
+    SNAPSHOT_ID_FIELD_NUMBER: _ClassVar[int]
+    snapshot_id: str
+    def __init__(self, snapshot_id: _Optional[str] = ...) -> None: ...
+
+class DeleteSnapshotResponse(_message.Message):
     __slots__ = ()
     def __init__(self) -> None: ...

@@ -59,6 +59,21 @@ class GridSimStub:
                 request_serializer=gridsim_dot_v1_dot_gridsim__pb2.CloseSessionRequest.SerializeToString,
                 response_deserializer=gridsim_dot_v1_dot_gridsim__pb2.CloseSessionResponse.FromString,
                 _registered_method=True)
+        self.StepBatch = channel.unary_unary(
+                '/gridsim.v1.GridSim/StepBatch',
+                request_serializer=gridsim_dot_v1_dot_gridsim__pb2.StepBatchRequest.SerializeToString,
+                response_deserializer=gridsim_dot_v1_dot_gridsim__pb2.StepBatchResponse.FromString,
+                _registered_method=True)
+        self.Snapshot = channel.unary_unary(
+                '/gridsim.v1.GridSim/Snapshot',
+                request_serializer=gridsim_dot_v1_dot_gridsim__pb2.SnapshotRequest.SerializeToString,
+                response_deserializer=gridsim_dot_v1_dot_gridsim__pb2.SnapshotResponse.FromString,
+                _registered_method=True)
+        self.DeleteSnapshot = channel.unary_unary(
+                '/gridsim.v1.GridSim/DeleteSnapshot',
+                request_serializer=gridsim_dot_v1_dot_gridsim__pb2.DeleteSnapshotRequest.SerializeToString,
+                response_deserializer=gridsim_dot_v1_dot_gridsim__pb2.DeleteSnapshotResponse.FromString,
+                _registered_method=True)
 
 
 class GridSimServicer:
@@ -101,6 +116,34 @@ class GridSimServicer:
         context.set_details('Method not implemented!')
         raise NotImplementedError('Method not implemented!')
 
+    def StepBatch(self, request, context):
+        """Steps many sessions in one call (one vector-environment step). The sessions are stepped in
+        parallel on the server's worker threads (gridsim-server --threads). Each item succeeds or
+        fails on its own: one bad item (unknown session, wrong action length, NaN, a session named
+        twice in the batch: INVALID_ARGUMENT) fails that item only; the call itself fails only when
+        the whole request is refused (e.g. more items than the server's batch limit).
+        """
+        context.set_code(grpc.StatusCode.UNIMPLEMENTED)
+        context.set_details('Method not implemented!')
+        raise NotImplementedError('Method not implemented!')
+
+    def Snapshot(self, request, context):
+        """Saves a copy of a session's whole state (PSS/E's "snap"): simulation, history, disturbances
+        still to come, step count and status. ResetRequest.snapshot_id starts a session that
+        continues exactly from it: the same actions give the same trajectory as the original.
+        RESOURCE_EXHAUSTED when the server holds --max-snapshots snapshots.
+        """
+        context.set_code(grpc.StatusCode.UNIMPLEMENTED)
+        context.set_details('Method not implemented!')
+        raise NotImplementedError('Method not implemented!')
+
+    def DeleteSnapshot(self, request, context):
+        """Frees a snapshot (NOT_FOUND if there is none of that id).
+        """
+        context.set_code(grpc.StatusCode.UNIMPLEMENTED)
+        context.set_details('Method not implemented!')
+        raise NotImplementedError('Method not implemented!')
+
 
 def add_GridSimServicer_to_server(servicer, server):
     rpc_method_handlers = {
@@ -128,6 +171,21 @@ def add_GridSimServicer_to_server(servicer, server):
                     servicer.CloseSession,
                     request_deserializer=gridsim_dot_v1_dot_gridsim__pb2.CloseSessionRequest.FromString,
                     response_serializer=gridsim_dot_v1_dot_gridsim__pb2.CloseSessionResponse.SerializeToString,
+            ),
+            'StepBatch': grpc.unary_unary_rpc_method_handler(
+                    servicer.StepBatch,
+                    request_deserializer=gridsim_dot_v1_dot_gridsim__pb2.StepBatchRequest.FromString,
+                    response_serializer=gridsim_dot_v1_dot_gridsim__pb2.StepBatchResponse.SerializeToString,
+            ),
+            'Snapshot': grpc.unary_unary_rpc_method_handler(
+                    servicer.Snapshot,
+                    request_deserializer=gridsim_dot_v1_dot_gridsim__pb2.SnapshotRequest.FromString,
+                    response_serializer=gridsim_dot_v1_dot_gridsim__pb2.SnapshotResponse.SerializeToString,
+            ),
+            'DeleteSnapshot': grpc.unary_unary_rpc_method_handler(
+                    servicer.DeleteSnapshot,
+                    request_deserializer=gridsim_dot_v1_dot_gridsim__pb2.DeleteSnapshotRequest.FromString,
+                    response_serializer=gridsim_dot_v1_dot_gridsim__pb2.DeleteSnapshotResponse.SerializeToString,
             ),
     }
     generic_handler = grpc.method_handlers_generic_handler(
@@ -265,6 +323,87 @@ class GridSim:
             '/gridsim.v1.GridSim/CloseSession',
             gridsim_dot_v1_dot_gridsim__pb2.CloseSessionRequest.SerializeToString,
             gridsim_dot_v1_dot_gridsim__pb2.CloseSessionResponse.FromString,
+            options,
+            channel_credentials,
+            insecure,
+            call_credentials,
+            compression,
+            wait_for_ready,
+            timeout,
+            metadata,
+            _registered_method=True)
+
+    @staticmethod
+    def StepBatch(request,
+            target,
+            options=(),
+            channel_credentials=None,
+            call_credentials=None,
+            insecure=False,
+            compression=None,
+            wait_for_ready=None,
+            timeout=None,
+            metadata=None):
+        return grpc.experimental.unary_unary(
+            request,
+            target,
+            '/gridsim.v1.GridSim/StepBatch',
+            gridsim_dot_v1_dot_gridsim__pb2.StepBatchRequest.SerializeToString,
+            gridsim_dot_v1_dot_gridsim__pb2.StepBatchResponse.FromString,
+            options,
+            channel_credentials,
+            insecure,
+            call_credentials,
+            compression,
+            wait_for_ready,
+            timeout,
+            metadata,
+            _registered_method=True)
+
+    @staticmethod
+    def Snapshot(request,
+            target,
+            options=(),
+            channel_credentials=None,
+            call_credentials=None,
+            insecure=False,
+            compression=None,
+            wait_for_ready=None,
+            timeout=None,
+            metadata=None):
+        return grpc.experimental.unary_unary(
+            request,
+            target,
+            '/gridsim.v1.GridSim/Snapshot',
+            gridsim_dot_v1_dot_gridsim__pb2.SnapshotRequest.SerializeToString,
+            gridsim_dot_v1_dot_gridsim__pb2.SnapshotResponse.FromString,
+            options,
+            channel_credentials,
+            insecure,
+            call_credentials,
+            compression,
+            wait_for_ready,
+            timeout,
+            metadata,
+            _registered_method=True)
+
+    @staticmethod
+    def DeleteSnapshot(request,
+            target,
+            options=(),
+            channel_credentials=None,
+            call_credentials=None,
+            insecure=False,
+            compression=None,
+            wait_for_ready=None,
+            timeout=None,
+            metadata=None):
+        return grpc.experimental.unary_unary(
+            request,
+            target,
+            '/gridsim.v1.GridSim/DeleteSnapshot',
+            gridsim_dot_v1_dot_gridsim__pb2.DeleteSnapshotRequest.SerializeToString,
+            gridsim_dot_v1_dot_gridsim__pb2.DeleteSnapshotResponse.FromString,
             options,
             channel_credentials,
             insecure,
