@@ -13,6 +13,7 @@ import os
 import shutil
 import signal
 import subprocess
+import sys
 import tempfile
 import threading
 from pathlib import Path
@@ -63,16 +64,30 @@ def find_server_binary() -> Path:
     )
 
 
+def _exit_with_parent() -> None:
+    """In the forked child, before exec: ask Linux for SIGTERM when the parent dies (prctl
+    PR_SET_PDEATHSIG, which survives exec)."""
+    import ctypes
+
+    PR_SET_PDEATHSIG = 1
+    ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+
+
 class LocalServer:
     """A gridsim-server child process on a free loopback port. Use as a context manager:
 
         with LocalServer() as srv:
             env = GridSimEnv(srv.target)
+
+    die_with_parent: on Linux, the server is sent SIGTERM when the process (precisely: the thread)
+    that started it dies, even by SIGKILL; the Ray env runners use it so that a killed worker leaves
+    no orphaned server behind.
     """
 
-    def __init__(self, binary: str | Path | None = None, *, args: list[str] | None = None, startup_timeout: float = 30.0, log_level: str = "warn"):
+    def __init__(self, binary: str | Path | None = None, *, args: list[str] | None = None, startup_timeout: float = 30.0, log_level: str = "warn", die_with_parent: bool = False):
         self.binary = Path(binary) if binary else find_server_binary()
         self.args = list(args or [])
+        self.die_with_parent = die_with_parent and sys.platform.startswith("linux")
         self.startup_timeout = startup_timeout
         self.log_level = log_level
         self.proc: subprocess.Popen | None = None
@@ -84,7 +99,7 @@ class LocalServer:
         env = dict(os.environ)
         env.setdefault("RUST_LOG", self.log_level)
         cmd = [str(self.binary), "--listen", "127.0.0.1:0", *self.args]
-        self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=self._log, stdin=subprocess.DEVNULL, env=env, text=True, start_new_session=True)
+        self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=self._log, stdin=subprocess.DEVNULL, env=env, text=True, start_new_session=True, preexec_fn=_exit_with_parent if self.die_with_parent else None)
         found: list[str] = []
         ready = threading.Event()
         stdout = self.proc.stdout

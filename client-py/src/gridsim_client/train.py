@@ -91,6 +91,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--preset", default=None, help="scenario preset of the case for training (default: the case's scenario, a random load step)")
     p.add_argument("--obs-history-s", type=float, default=None, metavar="SECONDS", help="observe the monitored voltages over this many seconds (one sample per agent step; the study's 5 s history) instead of the present ones alone (default: the case's)")
     p.add_argument("--episodes", type=int, default=300, help="episodes in all, with --resume including those already done (default 300)")
+    p.add_argument("--num-envs", type=int, default=None, metavar="N", help="environments stepped together (with --ray: by each worker; default 1)")
     p.add_argument("--out", default=None, help="output folder (default runs/ddpg-CASE-REWARD-sSEED)")
     p.add_argument("--resume", default=None, metavar="CHECKPOINT", help="continue the run saved in this checkpoint.pt")
     p.add_argument("--checkpoint-every", type=int, default=10, help="write checkpoint.pt every this many episodes (default 10)")
@@ -99,6 +100,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--case-dir", action="append", default=None, metavar="DIR", help="case folder for the local server (repeatable; e.g. ../shared/cases for ACTIVSg2000; default: $GRIDSIM_CASE_DIR; ignored with --target)")
     p.add_argument("--token", default=None, help="bearer token of a server started with --auth-token (default: $GRIDSIM_AUTH_TOKEN)")
     p.add_argument("--wait-for-server", type=float, default=0.0, metavar="SECONDS", help="keep retrying the connection this long (a server still starting; default 0: fail at once)")
+    g = p.add_argument_group("Ray (gridsim_client.ray_train; needs the `ray` extra)")
+    g.add_argument("--ray", nargs="?", const="local", default=None, metavar="ADDRESS", help="collect on Ray actors: without ADDRESS a local Ray is started; ADDRESS joins a cluster (auto, HOST:6379 or ray://HOST:10001)")
+    g.add_argument("--workers", type=int, default=2, metavar="K", help="Ray actors stepping environments, each with its own local gridsim-server unless --target is given (default 2)")
+    g.add_argument("--max-restarts", type=int, default=3, help="times Ray restarts a worker that dies (default 3; -1: always)")
     add_reward_arguments(p)
     docs = field_docs(Args)
     g = p.add_argument_group("DDPG (defaults: the study's; on --resume, the checkpoint's)")
@@ -129,6 +134,66 @@ def _atomic_save(obj: Any, path: Path) -> None:
     tmp = path.with_name(path.name + ".tmp")
     torch.save(obj, tmp)
     os.replace(tmp, path)
+
+
+def run_meta(env, case: str, preset: str, scenario_override: dict[str, Any], reward: dict[str, Any]) -> dict[str, Any]:
+    """What actor.pt and checkpoint.pt record about the run's environment (gridsim-eval rebuilds
+    the environment from it). `env`: a GridSimEnv, or anything with its description attributes."""
+    return {
+        "case": case,
+        "preset": preset,
+        "scenario_override": scenario_override,
+        "reward_override": reward,
+        "reward": json_format.MessageToDict(env.reward_in_force, preserving_proto_field_name=True),
+        "observation_labels": env.observation_labels,
+        "monitored_buses": env.monitored_buses,
+        "controlled_generators": [[b, i] for b, i in env.controlled],
+        "vref_min": env.vref_min.tolist(),
+        "vref_max": env.vref_max.tolist(),
+        "initial_vref": env.initial_vref.tolist(),
+        "agent_step_s": env.agent_step_s,
+        "max_steps": env.max_steps,
+    }
+
+
+def save_run(out: Path, agent: DDPG, history: list[dict[str, Any]], meta: dict[str, Any], ma_window: int, final: bool = False) -> None:
+    """Writes checkpoint.pt, actor.pt and returns.csv of the episodes so far (and, when `final`,
+    reward.png)."""
+    _atomic_save({"format": CKPT_FORMAT, "agent": agent.state_dict(), "history": history, "meta": {**meta, "episodes": len(history)}}, out / "checkpoint.pt")
+    save_actor(out / "actor.pt", agent.actor, {**meta, "episodes": len(history), "train_args": asdict(agent.args)})
+    _write_csv(out / "returns.csv", history, ma_window)
+    if final:
+        plot_training([h["ret"] for h in history], out / "reward.png", ma_window, title=f"DDPG on {meta['case']}, reward {reward_name(meta['reward'].get('kind'))}")
+
+
+def run_summary(history: list[dict[str, Any]], start: int, wall: float, agent: DDPG, meta: dict[str, Any], ma_window: int) -> dict[str, Any]:
+    """train_summary.json: the totals of episodes start.. of `history`, with the time split."""
+    new = history[start:]
+    sim_s = sum(h["sim_s"] for h in new)
+    server_s = sum(h["server_s"] for h in new)
+    learn_s = sum(h["learn_s"] for h in new)
+    returns = [h["ret"] for h in history]
+    return {
+        "case": meta["case"],
+        "preset": meta["preset"],
+        "reward": meta["reward"],
+        "episodes": len(history),
+        "episodes_this_run": len(new),
+        "steps_this_run": sum(h["length"] for h in new),
+        "final_return": returns[-1] if returns else None,
+        "final_moving_avg": float(moving_average(returns, ma_window)[-1]) if returns else None,
+        "ma_window": ma_window,
+        "args": asdict(agent.args),
+        "time_s": {
+            "total": wall,
+            "simulation": sim_s,
+            "of_which_server_simulating": server_s,
+            "of_which_rpc_and_env": sim_s - server_s,
+            "learning": learn_s,
+            "other": wall - sim_s - learn_s,
+        },
+        "files": ["actor.pt", "checkpoint.pt", "returns.csv", "reward.png", "train_summary.json"],
+    }
 
 
 def run(a: argparse.Namespace, target: str, log=print) -> dict[str, Any]:
@@ -274,6 +339,13 @@ def main(argv: list[str] | None = None) -> int:
 
     a = build_parser().parse_args(argv)
     log = lambda m: print(m, file=sys.stderr, flush=True)  # noqa: E731
+    if a.ray is not None:  # the Ray workers start their own servers (or use --target)
+        from .ray_train import run_on_ray
+
+        run_on_ray(a, log=log)
+        return 0
+    if a.num_envs not in (None, 1):
+        raise ValueError("--num-envs other than 1 needs --ray (one process stepping several environments is not built yet)")
     with target_or_local(a.target, log=log, args=local_server_args(a.case_dir)) as target:
         run(a, target, log=log)
     return 0
