@@ -13,6 +13,7 @@ import json
 import os
 import signal
 import subprocess
+import sys
 
 import pytest
 
@@ -124,3 +125,11 @@ def test_ray_run_survives_a_killed_worker(local_ray, server_bin, tmp_path):
     assert any("worker 1 died" in m and "restarted by Ray" in m for m in logs), logs
     # The killed worker's server went with it (die_with_parent), the others were stopped.
     assert _server_pids(server_bin) <= before
+
+
+def test_plain_paths_do_not_import_ray():
+    # Ray is imported by --ray runs only: the package, gridsim-train's parser and ray_train itself
+    # load without it.
+    code = "import sys, gridsim_client, gridsim_client.train as t, gridsim_client.ray_train; t.build_parser().parse_args(['--ray']); assert 'ray' not in sys.modules, 'ray imported'"
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr

@@ -207,7 +207,7 @@ class Worker:
     alive: bool = True
 
 
-def _init_ray(address: str, workers: int, log: Callable[[str], None]) -> bool:
+def _init_ray(address: str, workers: int) -> bool:
     """Starts or joins Ray; True when this call started it (and so shuts it down)."""
     import ray
 
@@ -251,7 +251,7 @@ def run_on_ray(a: argparse.Namespace, log: Callable[[str], None] = print, on_res
     out.mkdir(parents=True, exist_ok=True)
     seed_everything(args.seed, args.torch_deterministic, args.torch_threads)
 
-    started_ray = _init_ray(a.ray, a.workers, log)
+    started_ray = _init_ray(a.ray, a.workers)
     try:
         resources = ray.cluster_resources()
         nodes = [n for n in ray.nodes() if n.get("Alive")]
@@ -386,8 +386,12 @@ def run_on_ray(a: argparse.Namespace, log: Callable[[str], None] = print, on_res
                 bar.close()
         wall = time.perf_counter() - t0
         save_run(out, agent, history, meta, a.ma_window, final=True)
-        # Stop the runners' servers before their processes go (the servers would exit with them).
-        ray.get([w.handle.close.remote() for w in workers if w.alive], timeout=30)
+        # Stop the runners' servers before their processes go (they would exit with them anyway:
+        # die_with_parent), so that a runner that cannot answer does not fail a finished run.
+        try:
+            ray.get([w.handle.close.remote() for w in workers if w.alive], timeout=30)
+        except (RayActorError, ray.exceptions.GetTimeoutError) as e:
+            log(f"gridsim-train: a worker did not close cleanly ({type(e).__name__}); its server exits with its process")
         for w in workers:
             ray.kill(w.handle, no_restart=True)
     finally:
