@@ -130,7 +130,7 @@ impl pb::grid_sim_server::GridSim for GridSimService {
                 .collect())
         })
         .await?;
-        Ok(Response::new(pb::ListCasesResponse { cases: out, sessions: self.sessions.len() as u32, max_sessions: self.sessions.max_sessions() as u32 }))
+        Ok(Response::new(pb::ListCasesResponse { cases: out, sessions: self.sessions.len() as u32, max_sessions: self.sessions.max_sessions() as u32, ..Default::default() }))
     }
 
     #[instrument(name = "Reset", skip_all, fields(case = field::Empty, session = field::Empty))]
