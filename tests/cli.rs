@@ -204,6 +204,49 @@ fn pf_ieee9_json_to_file_prints_summary_on_stdout() {
 }
 
 #[test]
+fn pf_repeat_reports_best_and_median() {
+    let raw = ieee9_raw();
+    let o = gridsim(&["pf", "--raw", path_str(&raw), "--flat-start", "--repeat", "4"]);
+    assert_code(&o, 0, "pf --repeat 4");
+    let out = stdout(&o);
+    let ms = |key: &str| -> f64 {
+        let rest = out.split(key).nth(1).unwrap_or_else(|| panic!("no '{key}' in the summary:\n{out}"));
+        rest.trim_start().split(' ').next().unwrap().parse().unwrap_or_else(|e| panic!("{key}: {e}:\n{out}"))
+    };
+    let (best, median) = (ms("solve best"), ms("median"));
+    assert!(best > 0.0 && best <= median, "best {best} ms, median {median} ms:\n{out}");
+    assert!(out.contains("ms of 4"), "{out}");
+    // One solve: one time.
+    let o = gridsim(&["pf", "--raw", path_str(&raw), "--flat-start"]);
+    let out = stdout(&o);
+    assert!(out.contains(", solve ") && !out.contains("median"), "{out}");
+}
+
+#[test]
+fn simulate_help_describes_its_files_and_the_events_format() {
+    let o = gridsim(&["simulate", "--help"]);
+    assert_code(&o, 0, "simulate --help");
+    let help = stdout(&o);
+    // --raw and --dyr have help text, and the events file is described with an example that parses.
+    for part in ["--raw <RAW>\n          PSS/E RAW file", "--dyr <DYR>\n          PSS/E DYR file", "[[event]]", "change_load", "trip_branch", "bus_fault", "set_vref"] {
+        assert!(help.contains(part), "'{part}' missing from simulate --help:\n{help}");
+    }
+    let example: String = help
+        .split("Example")
+        .nth(1)
+        .expect("an example")
+        .lines()
+        .skip(1)
+        .take_while(|l| l.trim().is_empty() || l.trim_start().starts_with(['[', 't', 'k', 'b', 'x', 'd']))
+        .map(|l| format!("{}\n", l.trim()))
+        .collect();
+    let dir = TempDir::new("events-help");
+    let events = dir.write("example.events.toml", &example);
+    let o = gridsim(&["simulate", "--raw", path_str(&ieee9_raw()), "--dyr", path_str(&ieee9_dyr()), "--events", path_str(&events), "--t-end", "5.1"]);
+    assert_code(&o, 0, &format!("the help's events example:\n{example}"));
+}
+
+#[test]
 fn pf_ieee9_from_stored_voltages_converges_at_once() {
     // The RAW holds the solved voltages: starting from them the case is solved in at most one step.
     let raw = ieee9_raw();
@@ -425,7 +468,13 @@ fn bad_dyr_unknown_model_fails_unless_skipped() {
     let raw = ieee9_raw();
 
     let err = expect_input_error(&["info", "--raw", path_str(&raw), "--dyr", path_str(&dyr)], "unknown DYR model");
-    assert_mentions(&err, &[&at(&dyr, first_exciter), "XYZEXC"]);
+    // The DYR's path (not only its name), the model, and how to go on without it.
+    assert_mentions(&err, &[&format!("{}:{first_exciter}:", dyr.display()), "XYZEXC", "--skip-unknown-models"]);
+    assert!(!err.contains("did you mean"), "XYZEXC is no typo of a known model: {err}");
+    // A typo of a known model name gets the nearest one.
+    let typo = dir.write("typo.dyr", &read(&ieee9_dyr()).replacen("'IEEET1'", "'IEET1'", 1));
+    let err = expect_input_error(&["simulate", "--raw", path_str(&raw), "--dyr", path_str(&typo), "--t-end", "0"], "typo in a DYR model name");
+    assert_mentions(&err, &[&format!("{}:{first_exciter}:", typo.display()), "'IEET1'", "did you mean 'IEEET1'?", "--skip-unknown-models"]);
 
     let o = gridsim(&["info", "--raw", path_str(&raw), "--dyr", path_str(&dyr), "--skip-unknown-models"]);
     assert_code(&o, 0, "unknown DYR model with --skip-unknown-models");

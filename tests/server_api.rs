@@ -11,6 +11,13 @@ fn code<T: std::fmt::Debug>(r: Result<T, tonic::Status>) -> (Code, String) {
     (s.code(), s.message().to_string())
 }
 
+/// The code and the `gridsim-error-reason` metadata of an error status.
+fn code_reason<T: std::fmt::Debug>(r: Result<T, tonic::Status>) -> (Code, String) {
+    let s = r.expect_err("expected an error status");
+    let reason = s.metadata().get("gridsim-error-reason").map(|v| v.to_str().unwrap().to_string()).unwrap_or_default();
+    (s.code(), reason)
+}
+
 #[tokio::test]
 async fn whole_api_on_ieee9() {
     let server = TestServer::start(&[]);
@@ -207,22 +214,26 @@ async fn every_error_code() {
     assert_eq!(code(c.reset(req).await).0, Code::InvalidArgument);
     assert_eq!(code(c.reset(reset_request("", 0)).await).0, Code::InvalidArgument);
 
-    // NOT_FOUND: unknown session, unknown case.
+    // NOT_FOUND: unknown session, unknown case, told apart by the reason metadata.
+    let unknown_session = (Code::NotFound, "UNKNOWN_SESSION".to_string());
     let (cd, msg) = code(c.step(pb::StepRequest { session_id: "nope".into(), action: aref.clone() }).await);
     assert_eq!(cd, Code::NotFound);
     assert!(msg.contains("nope"));
-    assert_eq!(code(c.observe(pb::ObserveRequest { session_id: "nope".into() }).await).0, Code::NotFound);
-    assert_eq!(code(c.close_session(pb::CloseSessionRequest { session_id: "nope".into() }).await).0, Code::NotFound);
+    assert_eq!(code_reason(c.step(pb::StepRequest { session_id: "nope".into(), action: aref.clone() }).await), unknown_session);
+    assert_eq!(code_reason(c.observe(pb::ObserveRequest { session_id: "nope".into() }).await), unknown_session);
+    assert_eq!(code_reason(c.close_session(pb::CloseSessionRequest { session_id: "nope".into() }).await), unknown_session);
     let (cd, msg) = code(c.reset(reset_request("ieee14", 0)).await);
     assert_eq!(cd, Code::NotFound);
     assert!(msg.contains("ieee9"), "the message lists the cases: {msg}");
+    assert_eq!(code_reason(c.reset(reset_request("ieee14", 0)).await), (Code::NotFound, "UNKNOWN_CASE".to_string()));
     let req = pb::ResetRequest { case: "ieee9".into(), session_id: "nope".into(), ..Default::default() };
-    assert_eq!(code(c.reset(req).await).0, Code::NotFound);
+    assert_eq!(code_reason(c.reset(req).await), unknown_session);
 
     // RESOURCE_EXHAUSTED at the third session.
     let (id2, _) = reset_ieee9(&mut c, 2).await;
     let (cd, msg) = code(c.reset(reset_request("ieee9", 3)).await);
     assert_eq!(cd, Code::ResourceExhausted, "{msg}");
+    assert_eq!(code_reason(c.reset(reset_request("ieee9", 3)).await).1, "TOO_MANY_SESSIONS");
     // Resetting an existing session is still allowed, and closing frees a slot.
     let req = pb::ResetRequest { session_id: id2.clone(), ..Default::default() };
     c.reset(req).await.unwrap();
@@ -258,6 +269,7 @@ async fn every_error_code() {
     let (cd, msg) = code(c.step(pb::StepRequest { session_id: id3.clone(), action: aref.clone() }).await);
     assert_eq!(cd, Code::FailedPrecondition);
     assert!(msg.contains("terminated"), "{msg}");
+    assert_eq!(code_reason(c.step(pb::StepRequest { session_id: id3.clone(), action: aref.clone() }).await).1, "EPISODE_OVER");
     let o = c.observe(pb::ObserveRequest { session_id: id3 }).await.unwrap().into_inner();
     assert!(o.terminated && o.done);
     // The other session is untouched.
@@ -352,8 +364,9 @@ async fn tls() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// A case folder whose RAW cannot be parsed is listed as unavailable and its Reset is UNAVAILABLE
-/// with the parser's message; a bad scenario file stops the server at start.
+/// A case folder whose RAW cannot be parsed is listed as unavailable and its Reset is
+/// FAILED_PRECONDITION (not UNAVAILABLE, which clients read as "no server") with the parser's
+/// message; a bad scenario file stops the server at start.
 #[tokio::test]
 async fn unreadable_case_folder() {
     let root = std::env::temp_dir().join(format!("gridsim-cases-{}", std::process::id()));
@@ -365,8 +378,9 @@ async fn unreadable_case_folder() {
     let server = TestServer::start(&["--case-dir", root.to_str().unwrap()]);
     let mut c = server.client().await;
     let (cd, msg) = code(c.reset(reset_request("broken", 0)).await);
-    assert_eq!(cd, Code::Unavailable, "{msg}");
+    assert_eq!(cd, Code::FailedPrecondition, "{msg}");
     assert!(msg.contains("broken.raw"), "{msg}");
+    assert_eq!(code_reason(c.reset(reset_request("broken", 0)).await).1, "CASE_LOAD_FAILED");
     let cases = c.list_cases(pb::ListCasesRequest {}).await.unwrap().into_inner().cases;
     let b = cases.iter().find(|k| k.name == "Broken").unwrap();
     assert!(!b.available && b.unavailable_reason.contains("broken.raw"));
@@ -380,5 +394,142 @@ async fn unreadable_case_folder() {
         .unwrap();
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("bogus_field"));
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+/// A case whose DYR has a typo in a model name (the new user's mistake) is the case's fault:
+/// FAILED_PRECONDITION with the loader's message (the DYR's path and line, the model, the nearest
+/// known name), not UNAVAILABLE; the other cases keep working.
+#[tokio::test]
+async fn case_with_a_dyr_typo() {
+    let root = std::env::temp_dir().join(format!("gridsim-typo-{}", std::process::id()));
+    let dir = root.join("Typo9");
+    std::fs::create_dir_all(&dir).unwrap();
+    let ieee9 = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../cases/ieee9");
+    std::fs::copy(ieee9.join("ieee9.raw"), dir.join("ieee9.raw")).unwrap();
+    std::fs::copy(ieee9.join("scenario.toml"), dir.join("scenario.toml")).unwrap();
+    let dyr = std::fs::read_to_string(ieee9.join("ieee9.dyr")).unwrap();
+    assert!(dyr.contains("'IEEET1'"));
+    std::fs::write(dir.join("ieee9.dyr"), dyr.replacen("'IEEET1'", "'IEET1'", 1)).unwrap();
+    let server = TestServer::start(&["--case-dir", root.to_str().unwrap()]);
+    let mut c = server.client().await;
+    let (cd, msg) = code(c.reset(reset_request("Typo9", 0)).await);
+    assert_eq!(cd, Code::FailedPrecondition, "{msg}");
+    let path = dir.join("ieee9.dyr").display().to_string();
+    assert!(msg.contains(&format!("{path}:")), "the message gives the DYR's path and line: {msg}");
+    assert!(msg.contains("'IEET1'") && msg.contains("did you mean 'IEEET1'"), "{msg}");
+    assert_eq!(code_reason(c.reset(reset_request("Typo9", 0)).await), (Code::FailedPrecondition, "CASE_LOAD_FAILED".to_string()));
+    reset_ieee9(&mut c, 1).await;
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+/// A log written to a file (not a terminal) has no ANSI colour codes.
+#[test]
+fn log_to_a_file_is_plain_text() {
+    use std::io::{BufRead, BufReader};
+    let log = std::env::temp_dir().join(format!("gridsim-log-{}.txt", std::process::id()));
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_gridsim-server"))
+        .args(["--listen", "127.0.0.1:0"])
+        .env("RUST_LOG", "info")
+        .env_remove("NO_COLOR")
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::fs::File::create(&log).unwrap())
+        .spawn()
+        .unwrap();
+    let mut lines = BufReader::new(child.stdout.take().unwrap()).lines();
+    assert!(lines.next().unwrap().unwrap().starts_with("gridsim-server listening on "));
+    std::process::Command::new("kill").args(["-TERM", &child.id().to_string()]).status().unwrap();
+    assert!(child.wait().unwrap().success());
+    let text = std::fs::read_to_string(&log).unwrap();
+    let _ = std::fs::remove_file(&log);
+    assert!(text.contains("INFO") && text.contains("SIGTERM"), "the log has the shutdown:\n{text}");
+    assert!(!text.contains('\u{1b}'), "ANSI escape codes in a log file:\n{text:?}");
+}
+
+/// Starts gridsim-server with `args` and its log (stderr) in `log`: the server once it listens,
+/// or its exit status and log when it stops first.
+fn start_logged(args: &[&str], log: &std::path::Path) -> Result<TestServer, (std::process::ExitStatus, String)> {
+    use std::io::{BufRead, BufReader};
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_gridsim-server"))
+        .args(["--listen", "127.0.0.1:0"])
+        .args(args)
+        .env("RUST_LOG", "info")
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::fs::File::create(log).unwrap())
+        .spawn()
+        .unwrap();
+    let mut lines = BufReader::new(child.stdout.take().unwrap()).lines();
+    match lines.next() {
+        Some(Ok(line)) if line.starts_with("gridsim-server listening on ") => {
+            std::thread::spawn(move || for _ in lines {});
+            let addr = line.trim_start_matches("gridsim-server listening on ").trim().to_string();
+            Ok(TestServer { child, addr })
+        }
+        _ => Err((child.wait().unwrap(), std::fs::read_to_string(log).unwrap())),
+    }
+}
+
+/// --case-dir: a folder of case folders or a case folder itself; a case folder without
+/// scenario.toml is served with the default scenario; a subfolder without a RAW file is reported;
+/// a --case-dir that cannot be served stops the server at start, naming the folder and what is
+/// missing.
+#[tokio::test]
+async fn case_dirs_are_served_or_refused_at_start() {
+    let root = std::env::temp_dir().join(format!("gridsim-casedirs-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    let ieee9 = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../cases/ieee9");
+    let parent = root.join("cases");
+    let plain = parent.join("Plain9");
+    std::fs::create_dir_all(&plain).unwrap();
+    for f in ["ieee9.raw", "ieee9.dyr"] {
+        std::fs::copy(ieee9.join(f), plain.join(f)).unwrap();
+    }
+    std::fs::create_dir_all(parent.join("notes")).unwrap();
+    std::fs::write(parent.join("notes/README.md"), "not a case\n").unwrap();
+    let log = root.join("server.log");
+
+    let server = start_logged(&["--case-dir", parent.to_str().unwrap()], &log).unwrap_or_else(|(st, log)| panic!("{st}: {log}"));
+    let text = std::fs::read_to_string(&log).unwrap();
+    assert!(text.lines().any(|l| l.contains("WARN") && l.contains("notes") && l.contains("no RAW file")), "the folder without a RAW is reported:\n{text}");
+    let mut c = server.client().await;
+    let cases = c.list_cases(pb::ListCasesRequest {}).await.unwrap().into_inner().cases;
+    let k = cases.iter().find(|k| k.name == "Plain9").expect("Plain9 served");
+    assert!(k.available, "{}", k.unavailable_reason);
+    // The default scenario: the load buses monitored, every generator with an exciter controlled.
+    assert_eq!(k.observation_labels, ["vm_bus5", "vm_bus6", "vm_bus8"]);
+    assert_eq!(k.action_bounds.iter().map(|b| (b.bus, b.vref_min, b.vref_max)).collect::<Vec<_>>(), [1, 2, 3].map(|b| (b, Some(0.9), Some(1.3))));
+    assert!(!cases.iter().any(|k| k.name == "notes"));
+    let r = c.reset(reset_request("Plain9", 1)).await.unwrap().into_inner();
+    assert!(r.disturbances.is_empty());
+    let aref: Vec<f64> = r.action_bounds.iter().map(|b| b.initial_vref).collect();
+    let s = c.step(pb::StepRequest { session_id: r.session_id, action: aref }).await.unwrap().into_inner();
+    // Undisturbed at the initial Vrefs: the equilibrium holds.
+    for (v, v0) in s.observation.unwrap().values.iter().zip(&r.observation.unwrap().values) {
+        assert!((v - v0).abs() < 1e-3, "{v} vs {v0}");
+    }
+    drop(server);
+
+    // The case folder itself.
+    let server = start_logged(&["--case-dir", plain.to_str().unwrap()], &log).unwrap_or_else(|(st, log)| panic!("{st}: {log}"));
+    let cases = server.client().await.list_cases(pb::ListCasesRequest {}).await.unwrap().into_inner().cases;
+    assert!(cases.iter().any(|k| k.name == "Plain9" && k.available), "{cases:?}");
+    drop(server);
+
+    // Refused at start: a case folder with a RAW file and no DYR file, a folder without a case,
+    // a folder that does not exist.
+    let no_dyr = root.join("bad/NoDyr");
+    std::fs::create_dir_all(&no_dyr).unwrap();
+    std::fs::copy(ieee9.join("ieee9.raw"), no_dyr.join("ieee9.raw")).unwrap();
+    let empty = root.join("empty");
+    std::fs::create_dir_all(empty.join("docs")).unwrap();
+    let missing = root.join("missing");
+    for (dir, what) in [(root.join("bad"), "no DYR file"), (no_dyr.clone(), "no DYR file"), (empty.clone(), "no case in it"), (missing.clone(), "")] {
+        let Err((status, text)) = start_logged(&["--case-dir", dir.to_str().unwrap()], &log) else {
+            panic!("--case-dir {} was served", dir.display());
+        };
+        assert!(!status.success());
+        let named = if dir == root.join("bad") { no_dyr.clone() } else { dir.clone() };
+        assert!(text.contains(&named.display().to_string()) && text.contains(what), "--case-dir {}: {text}", dir.display());
+    }
     let _ = std::fs::remove_dir_all(&root);
 }

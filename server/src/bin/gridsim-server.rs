@@ -1,6 +1,7 @@
 //! `gridsim-server`: the gRPC co-simulation server (service `gridsim.v1.GridSim`, health and
 //! reflection). Prints `gridsim-server listening on ADDR` on stdout once it accepts connections.
 
+use std::io::IsTerminal;
 use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::time::Duration;
@@ -15,8 +16,17 @@ struct Args {
     /// Address to listen on (loopback by default; port 0 picks a free port).
     #[arg(long, default_value = "127.0.0.1:50051")]
     listen: SocketAddr,
-    /// Folder of case folders (each with a RAW, a DYR and optionally scenario.toml); repeatable.
-    /// The IEEE 9-bus case is embedded and always available.
+    /// A case folder (a RAW file, a DYR file and optionally scenario.toml), or a folder of case
+    /// folders such as ../shared/cases; repeatable. The IEEE 9-bus case is embedded and always
+    /// available.
+    ///
+    /// A case is named after its folder. Without scenario.toml a case gets the project's scenario
+    /// for that name (cases/<name>/scenario.toml, e.g. ACTIVSg2000), or else the default one:
+    /// 1 s agent steps after a 5 s warm-up, 50 steps, no disturbance, every load bus monitored and
+    /// every generator with an exciter controlled (Vref 0.9 to 1.3 pu); a Reset can override any
+    /// of it. The server does not start when a --case-dir cannot be read or holds no case, or a
+    /// case folder has a RAW file but no DYR file; a subfolder without a RAW file is skipped with
+    /// a warning.
     #[arg(long = "case-dir")]
     case_dirs: Vec<PathBuf>,
     /// Most sessions held at once; Reset beyond it is RESOURCE_EXHAUSTED.
@@ -61,6 +71,8 @@ fn main() -> std::process::ExitCode {
     tracing_subscriber::fmt()
         .with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")))
         .with_writer(std::io::stderr)
+        // Colours only on a terminal: a log written to a file or a pipe stays plain text.
+        .with_ansi(std::io::stderr().is_terminal())
         .init();
     if !(args.session_idle_timeout.is_finite() && args.session_idle_timeout > 0.0) {
         eprintln!("gridsim-server: --session-idle-timeout must be a positive number of seconds");

@@ -1,15 +1,48 @@
 //! `gridsim`: the offline tool — power flow (`pf`) and case summaries (`info`).
 
-use std::io::Write;
+use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
 use clap::{Parser, Subcommand};
-use gridsim::io::dyr::{read_dyr, DyrOptions};
+use gridsim::io::dyr::{read_dyr, DyrError, DyrOptions};
 use gridsim::io::raw::read_raw;
 use gridsim::network::{BusType, Network};
 use gridsim::powerflow::{PowerFlow, PowerFlowOptions, PowerFlowSolution};
+
+/// `simulate --events` in full (`gridsim simulate --help`); the kinds are those of
+/// `gridsim::dynamics::events::EventKind`.
+const EVENTS_HELP: &str = "\
+TOML file of events, one [[event]] table each: `time` (s of simulated time, t = 0 at the power
+flow) and `kind`, with the kind's fields. Buses are RAW bus numbers; ids and circuits are the RAW's
+(default \"1\"). Events at the same time apply in file order.
+  change_load     bus, delta_p_mw, delta_q_mvar: MW/Mvar added to the bus's load at its
+                  pre-event voltage (default 0); id: optional, must name a load at the bus
+  trip_branch     from_bus, to_bus, circuit: opens a line or transformer
+  trip_generator  bus, id: takes a generator out of service
+  bus_fault       bus, r, x: fault to ground of impedance r + jx, pu on the system base
+                  (default 0: a bolted fault)
+  clear_fault     bus: removes the bus's fault
+  set_vref        bus, id, value: the exciter's voltage reference, absolute pu
+  set_pref        bus, id, value: the governor's load reference, pu as the model defines it
+Unknown kinds or fields are errors. Example: a 0.1 s fault at bus 7, then +90 Mvar at bus 8:
+  [[event]]
+  time = 1.0
+  kind = \"bus_fault\"
+  bus = 7
+  x = 0.01
+
+  [[event]]
+  time = 1.1
+  kind = \"clear_fault\"
+  bus = 7
+
+  [[event]]
+  time = 5.0
+  kind = \"change_load\"
+  bus = 8
+  delta_q_mvar = 90.0";
 
 #[derive(Parser)]
 #[command(name = "gridsim", version, about = "Power-system simulation from PSS/E data")]
@@ -46,12 +79,15 @@ enum Command {
     },
     /// Run a dynamic (transient-stability) simulation and write the channels to CSV.
     Simulate {
+        /// PSS/E RAW file (revision 32 or 33): the network and its power flow starting point.
         #[arg(long)]
         raw: PathBuf,
+        /// PSS/E DYR file: the dynamic models (machines, exciters, governors, stabilizers) of the
+        /// RAW's generators; `gridsim info --raw R --dyr D` lists what it holds.
         #[arg(long)]
         dyr: PathBuf,
-        /// TOML file of `[[event]]` tables (time, kind and the kind's fields).
-        #[arg(long)]
+        /// TOML file of `[[event]]` tables (time, kind and the kind's fields; --help shows them).
+        #[arg(long, long_help = EVENTS_HELP)]
         events: Option<PathBuf>,
         /// End time, s.
         #[arg(long, default_value_t = 10.0)]
@@ -80,8 +116,10 @@ enum Command {
     },
     /// Print record counts of a RAW case and, with --dyr, model counts of its dynamic data.
     Info {
+        /// PSS/E RAW file (revision 32 or 33).
         #[arg(long)]
         raw: PathBuf,
+        /// PSS/E DYR file of the case: also count its dynamic models and check them against the RAW.
         #[arg(long)]
         dyr: Option<PathBuf>,
         /// Report and skip DYR records of models gridsim does not know, instead of failing.
@@ -112,6 +150,8 @@ fn main() -> ExitCode {
     tracing_subscriber::fmt()
         .with_env_filter(tracing_subscriber::EnvFilter::from_default_env())
         .with_writer(std::io::stderr)
+        // Colours only on a terminal: a log written to a file or a pipe stays plain text.
+        .with_ansi(std::io::stderr().is_terminal())
         .init();
     let cli = Cli::parse();
     let result = match cli.command {
@@ -139,6 +179,14 @@ fn main() -> ExitCode {
     }
 }
 
+/// A DYR error's message; an unknown model also gets the flag that skips such records.
+fn dyr_error(e: DyrError) -> String {
+    match e {
+        DyrError::UnknownModel { .. } => format!("{e}\n  (pass --skip-unknown-models to report and skip the records of models gridsim does not know)"),
+        other => other.to_string(),
+    }
+}
+
 fn run_pf(raw: &std::path::Path, opts: &PowerFlowOptions, json: Option<&str>, repeat: usize) -> Result<ExitCode, String> {
     let net = read_raw(raw).map_err(|e| e.to_string())?;
     let mut times = Vec::with_capacity(repeat);
@@ -152,10 +200,16 @@ fn run_pf(raw: &std::path::Path, opts: &PowerFlowOptions, json: Option<&str>, re
     let solution = solution.expect("repeat >= 1");
     times.sort_by(f64::total_cmp);
     let best = times[0];
-    let median = times[times.len() / 2];
+    let n = times.len();
+    let median = if n % 2 == 1 { times[n / 2] } else { 0.5 * (times[n / 2 - 1] + times[n / 2]) };
 
     // The human summary goes to stderr when the JSON goes to stdout.
-    let summary = summary(&net, &solution, best);
+    let timing = if repeat > 1 {
+        format!("solve best {:.2} ms, median {:.2} ms of {repeat}", best * 1e3, median * 1e3)
+    } else {
+        format!("solve {:.2} ms", best * 1e3)
+    };
+    let summary = summary(&net, &solution, &timing);
     if json == Some("-") {
         eprint!("{summary}");
     } else {
@@ -178,7 +232,8 @@ fn run_pf(raw: &std::path::Path, opts: &PowerFlowOptions, json: Option<&str>, re
     Ok(if solution.converged { ExitCode::SUCCESS } else { ExitCode::from(1) })
 }
 
-fn summary(net: &Network, s: &PowerFlowSolution, seconds: f64) -> String {
+/// The human summary; `timing` is "solve X ms" (or the best and median of a --repeat).
+fn summary(net: &Network, s: &PowerFlowSolution, timing: &str) -> String {
     let (mut vmin, mut vmax) = ((f64::INFINITY, 0), (0.0f64, 0));
     for (b, &v) in net.buses.iter().zip(&s.vm) {
         if b.is_star_point || b.kind == BusType::Isolated {
@@ -195,13 +250,12 @@ fn summary(net: &Network, s: &PowerFlowSolution, seconds: f64) -> String {
     let p_gen: f64 = s.gen_p_mw.iter().sum();
     let q_gen: f64 = s.gen_q_mvar.iter().sum();
     format!(
-        "{file}: {status} in {it} iterations, max mismatch {mm:.2e} MVA, solve {ms:.2} ms\n  \
+        "{file}: {status} in {it} iterations, max mismatch {mm:.2e} MVA, {timing}\n  \
          |V| from {vlo:.4} pu (bus {blo}) to {vhi:.4} pu (bus {bhi}); generation {p_gen:.1} MW, {q_gen:.1} Mvar; \
          {nl} generator bus(es) at a reactive limit\n",
         file = net.source,
         it = s.iterations,
         mm = s.max_mismatch_mva,
-        ms = seconds * 1e3,
         vlo = vmin.0,
         blo = vmin.1,
         vhi = vmax.0,
@@ -263,7 +317,7 @@ fn run_info(raw: &std::path::Path, dyr: Option<&std::path::Path>, skip_unknown: 
         outln!(out, "  {name:<19} {total} ({active} in service; not modelled)");
     }
     if let Some(dyr) = dyr {
-        let data = read_dyr(dyr, &DyrOptions { skip_unknown_models: skip_unknown }).map_err(|e| e.to_string())?;
+        let data = read_dyr(dyr, &DyrOptions { skip_unknown_models: skip_unknown }).map_err(dyr_error)?;
         data.check_against(&net).map_err(|e| e.to_string())?;
         outln!(out, "{}: {} dynamic records", dyr.display(), data.records.len());
         for (model, count) in data.model_counts() {
@@ -306,7 +360,7 @@ fn run_simulate(
         return Err(format!("--t-end {t_end}: must be a finite time >= 0"));
     }
     let net = read_raw(raw).map_err(|e| e.to_string())?;
-    let data = read_dyr(dyr, &DyrOptions { skip_unknown_models: skip_unknown }).map_err(|e| e.to_string())?;
+    let data = read_dyr(dyr, &DyrOptions { skip_unknown_models: skip_unknown }).map_err(dyr_error)?;
     data.check_against(&net).map_err(|e| e.to_string())?;
     for s in &data.skipped {
         eprintln!("warning: {}:{}: skipped unknown model {} at bus {} id {}", dyr.display(), s.line, s.model_name, s.bus, s.machine_id);

@@ -97,13 +97,15 @@ pub enum DyrError {
         cons: usize,
         found: usize,
     },
-    #[error("{file}:{line}: unknown dynamic model '{model}' at bus {bus} id {id} (not in gridsim's model registry)")]
+    #[error("{file}:{line}: unknown dynamic model '{model}' at bus {bus} id {id} (not in gridsim's model registry{})", did_you_mean(.suggestion))]
     UnknownModel {
         file: String,
         line: usize,
         model: String,
         bus: u32,
         id: String,
+        /// The nearest registry name, if the model looks like a typo of one.
+        suggestion: Option<&'static str>,
     },
     #[error("{file}:{line}: record '{record}' is not terminated by '/' ({until})")]
     UnterminatedRecord {
@@ -204,12 +206,13 @@ impl DyrData {
     }
 }
 
-/// Reads a DYR file. Messages name the file by its file name.
+fn did_you_mean(suggestion: &Option<&'static str>) -> String {
+    suggestion.map(|s| format!("; did you mean '{s}'?")).unwrap_or_default()
+}
+
+/// Reads a DYR file. Messages name the file by its path as given.
 pub fn read_dyr(path: &Path, opts: &DyrOptions) -> Result<DyrData, DyrError> {
-    let source = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| path.display().to_string());
+    let source = path.display().to_string();
     let bytes = std::fs::read(path).map_err(|e| DyrError::Io {
         file: path.display().to_string(),
         source: e,
@@ -426,6 +429,7 @@ fn parse_record(
             model: model_name.to_string(),
             bus,
             id: machine_id,
+            suggestion: models::nearest_name(model_name),
         });
     };
     if bus == 0 {
@@ -585,7 +589,7 @@ mod tests {
             return;
         };
         let data = read_dyr(&dir.join("ACTIVSg2000.dyr"), &DyrOptions::default()).unwrap();
-        assert_eq!(data.source, "ACTIVSg2000.dyr");
+        assert_eq!(data.source, dir.join("ACTIVSg2000.dyr").display().to_string());
         assert!(data.skipped.is_empty());
         // psse-models.md section 0.1.
         let expected: BTreeMap<String, usize> = [
@@ -774,6 +778,14 @@ mod tests {
             "{e:?}"
         );
         assert!(e.to_string().contains("'GAST'"), "{e}");
+        assert!(!e.to_string().contains("did you mean"), "{e}");
+        // A typo of a known name gets the nearest one.
+        let e = parse("1 'GENCLS' 1 3 0 /\n1 'IEET1' 1 0 /\n").unwrap_err();
+        assert!(
+            matches!(&e, DyrError::UnknownModel { line: 2, suggestion: Some("IEEET1"), .. }),
+            "{e:?}"
+        );
+        assert!(e.to_string().ends_with("(not in gridsim's model registry; did you mean 'IEEET1'?)"), "{e}");
 
         let data = parse_dyr(
             text,

@@ -223,10 +223,63 @@ pub fn lookup(name: &str) -> Option<&'static ModelEntry> {
     REGISTRY.iter().find(|e| e.matches(name))
 }
 
+/// The registry name closest to an unknown model name, for a "did you mean" hint: within one
+/// edit (an insertion, deletion, substitution or swap of neighbours; two for names of 7 or more
+/// characters), case-insensitive. None when nothing is that close: a model gridsim lacks is not
+/// to be mistaken for another.
+pub fn nearest_name(name: &str) -> Option<&'static str> {
+    let name = name.trim().to_ascii_uppercase();
+    let limit = if name.chars().count() >= 7 { 2 } else { 1 };
+    REGISTRY
+        .iter()
+        .flat_map(|e| std::iter::once(e.name).chain(e.aliases.iter().copied()).map(move |n| (n, e.name)))
+        .map(|(n, canonical)| (edit_distance(&name, &n.to_ascii_uppercase()), canonical))
+        .filter(|&(d, _)| d <= limit)
+        .min_by_key(|&(d, _)| d)
+        .map(|(_, canonical)| canonical)
+}
+
+/// Optimal-string-alignment distance: Levenshtein plus the swap of two neighbouring characters.
+fn edit_distance(a: &str, b: &str) -> usize {
+    let (a, b): (Vec<char>, Vec<char>) = (a.chars().collect(), b.chars().collect());
+    // d[i][j]: distance between the first i characters of a and the first j of b.
+    let mut d = vec![vec![0usize; b.len() + 1]; a.len() + 1];
+    for (i, row) in d.iter_mut().enumerate() {
+        row[0] = i;
+    }
+    for j in 0..=b.len() {
+        d[0][j] = j;
+    }
+    for i in 1..=a.len() {
+        for j in 1..=b.len() {
+            let cost = usize::from(a[i - 1] != b[j - 1]);
+            d[i][j] = (d[i - 1][j] + 1).min(d[i][j - 1] + 1).min(d[i - 1][j - 1] + cost);
+            if i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1] {
+                d[i][j] = d[i][j].min(d[i - 2][j - 2] + 1);
+            }
+        }
+    }
+    d[a.len()][b.len()]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use std::collections::HashSet;
+
+    #[test]
+    fn nearest_name_suggests_typos_only() {
+        assert_eq!(nearest_name("IEET1"), Some("IEEET1")); // a letter missing
+        assert_eq!(nearest_name("genrou "), Some("GENROU"));
+        assert_eq!(nearest_name("GENRUO"), Some("GENROU")); // neighbours swapped
+        assert_eq!(nearest_name("SEXSS"), Some("SEXS"));
+        // Real PSS/E models gridsim does not have are not taken for another.
+        assert_eq!(nearest_name("GAST"), None);
+        assert_eq!(nearest_name("ESST1A"), None);
+        assert_eq!(nearest_name("PSS2A"), None);
+        assert_eq!(edit_distance("kitten", "sitting"), 3);
+        assert_eq!(edit_distance("", "ab"), 2);
+    }
 
     #[test]
     fn registry_names_and_aliases_are_unique() {

@@ -7,9 +7,10 @@ use std::sync::{Arc, OnceLock};
 
 use crate::dynamics::{SimError, SimOptions, Simulation};
 use crate::io::dyr::{DyrData, DyrOptions};
+use crate::models::ModelFamily;
 use crate::network::Network;
 use crate::powerflow::{PowerFlowOptions, PowerFlowSolution};
-use crate::scenario::{ScenarioFile, ScenarioParams};
+use crate::scenario::{ControlledGenerator, ScenarioFile, ScenarioParams};
 
 use super::error::SessionError;
 
@@ -32,13 +33,15 @@ pub struct CaseEntry {
     source: CaseSource,
     scenario_text: String,
     scenario_source: String,
+    /// No scenario file: the monitored buses and controlled generators come from the case.
+    default_scenario: bool,
     loaded: OnceLock<Result<Arc<LoadedCase>, LoadError>>,
 }
 
 #[derive(Debug, Clone)]
 enum LoadError {
     Unsupported(String),
-    Unavailable(String),
+    Failed(String),
 }
 
 /// A parsed and solved case, shared by its sessions.
@@ -74,8 +77,15 @@ pub struct CaseSet {
 }
 
 impl CaseSet {
-    /// The embedded IEEE 9-bus case plus every case folder found under `case_dirs`: a folder with a
-    /// RAW file, a DYR file and either its own `scenario.toml` or one of the project's.
+    /// The embedded IEEE 9-bus case plus the case folders of `case_dirs`. Each `--case-dir` is a
+    /// case folder itself (it holds a RAW file) or a parent of case folders (the usual
+    /// `--case-dir ../shared/cases`). A case folder holds a RAW file and a DYR file, and
+    /// optionally `scenario.toml`; without one the project's scenario for a case of that name is
+    /// used, or else the default scenario ([`default_scenario`]).
+    ///
+    /// Errors (the server does not start): a `--case-dir` that cannot be read or holds no case
+    /// folder, a case folder with a RAW file but no DYR file, a scenario file that does not parse.
+    /// A subfolder of a parent without a RAW file is not a case: it is skipped with a warning.
     pub fn discover(case_dirs: &[PathBuf]) -> Result<Self, String> {
         let (_, src, text) = BUILTIN_SCENARIOS[0];
         let mut entries = vec![CaseEntry {
@@ -83,28 +93,38 @@ impl CaseSet {
             source: CaseSource::Embedded { raw: IEEE9_RAW, dyr: IEEE9_DYR },
             scenario_text: text.into(),
             scenario_source: src.into(),
+            default_scenario: false,
             loaded: OnceLock::new(),
         }];
         for dir in case_dirs {
-            let rd = std::fs::read_dir(dir).map_err(|e| format!("--case-dir {}: {e}", dir.display()))?;
-            let mut subdirs: Vec<PathBuf> = rd.filter_map(|e| e.ok()).map(|e| e.path()).filter(|p| p.is_dir()).collect();
-            subdirs.sort();
-            for sub in subdirs {
-                let name = sub.file_name().unwrap().to_string_lossy().to_string();
-                let (Some(raw), Some(dyr)) = (find_file(&sub, &name, "raw"), find_file(&sub, &name, "dyr")) else {
-                    tracing::debug!(dir = %sub.display(), "no RAW and DYR pair: not a case folder");
-                    continue;
-                };
-                let own = sub.join("scenario.toml");
-                let (scenario_text, scenario_source) = if own.is_file() {
-                    (std::fs::read_to_string(&own).map_err(|e| format!("{}: {e}", own.display()))?, own.display().to_string())
-                } else if let Some((_, s, t)) = BUILTIN_SCENARIOS.iter().find(|(n, _, _)| n.eq_ignore_ascii_case(&name)) {
-                    (t.to_string(), s.to_string())
-                } else {
-                    tracing::warn!(case = %name, dir = %sub.display(), "case folder has no scenario.toml and the project has none for it: skipped");
-                    continue;
-                };
-                let entry = CaseEntry { name: name.clone(), source: CaseSource::Files { raw, dyr }, scenario_text, scenario_source, loaded: OnceLock::new() };
+            let case_folders = if find_file(dir, "", "raw")?.is_some() {
+                vec![dir.clone()]
+            } else {
+                let rd = std::fs::read_dir(dir).map_err(|e| format!("--case-dir {}: {e}", dir.display()))?;
+                let mut subdirs: Vec<PathBuf> = rd.filter_map(|e| e.ok()).map(|e| e.path()).filter(|p| p.is_dir()).collect();
+                subdirs.sort();
+                let mut cases = Vec::new();
+                for sub in subdirs {
+                    if sub.file_name().is_some_and(|n| n.to_string_lossy().starts_with('.')) {
+                        continue; // .git and the like
+                    }
+                    if find_file(&sub, "", "raw")?.is_some() {
+                        cases.push(sub);
+                    } else {
+                        tracing::warn!(dir = %sub.display(), "no RAW file in this folder of --case-dir {}: not a case, skipped", dir.display());
+                    }
+                }
+                if cases.is_empty() {
+                    return Err(format!(
+                        "--case-dir {}: no case in it (a case folder holds a RAW file and a DYR file; give the case folder or a folder of case folders)",
+                        dir.display()
+                    ));
+                }
+                cases
+            };
+            for sub in case_folders {
+                let entry = CaseEntry::from_folder(&sub)?;
+                let name = entry.name.clone();
                 if let Some(k) = entries.iter().position(|e| e.name.eq_ignore_ascii_case(&name)) {
                     tracing::info!(case = %name, dir = %sub.display(), "case folder replaces the case of the same name");
                     entries[k] = entry;
@@ -137,22 +157,73 @@ impl CaseSet {
     }
 }
 
-fn find_file(dir: &Path, stem: &str, ext: &str) -> Option<PathBuf> {
+/// The file of a folder with extension `ext` (case-insensitive), the one named `stem` first.
+fn find_file(dir: &Path, stem: &str, ext: &str) -> Result<Option<PathBuf>, String> {
     let mut found: Vec<PathBuf> = std::fs::read_dir(dir)
-        .ok()?
+        .map_err(|e| format!("--case-dir {}: {e}", dir.display()))?
         .filter_map(|e| e.ok())
         .map(|e| e.path())
         .filter(|p| p.is_file() && p.extension().is_some_and(|x| x.eq_ignore_ascii_case(ext)))
         .collect();
     found.sort();
     let preferred = found.iter().position(|p| p.file_stem().is_some_and(|s| s.to_string_lossy().eq_ignore_ascii_case(stem)));
-    match preferred {
+    Ok(match preferred {
         Some(k) => Some(found.swap_remove(k)),
         None => found.into_iter().next(),
+    })
+}
+
+/// The scenario of a case folder without a scenario.toml, when the project has none for it
+/// either: the built-in defaults (1 s agent steps after a 5 s warm-up, 50 steps, no disturbance,
+/// Vref bounds 0.9 to 1.3 pu), every bus with an in-service load monitored (every bus if none has
+/// one) and every in-service generator with an exciter controlled. Every field can be overridden
+/// per Reset, or set for good in the folder's scenario.toml.
+fn default_scenario(scenarios: &mut ScenarioFile, net: &Network, dyr: &DyrData) {
+    let mut monitored: Vec<u32> = Vec::new();
+    for l in net.loads.iter().filter(|l| l.in_service) {
+        if !monitored.contains(&l.bus) {
+            monitored.push(l.bus);
+        }
     }
+    if monitored.is_empty() {
+        monitored = net.raw_buses().map(|b| b.number).collect();
+    }
+    let has_exciter = |bus: u32, id: &str| dyr.records.iter().any(|r| r.bus == bus && r.machine_id == id && r.model.family() == ModelFamily::Exciter);
+    let controlled = net
+        .generators
+        .iter()
+        .filter(|g| g.in_service && has_exciter(g.bus, &g.id))
+        .map(|g| ControlledGenerator { bus: g.bus, id: g.id.clone(), vref_min: 0.9, vref_max: 1.3 })
+        .collect();
+    scenarios.base.monitored_buses = monitored;
+    scenarios.base.controlled_generators = controlled;
 }
 
 impl CaseEntry {
+    /// A case folder: its RAW and DYR files (those named after the folder first) and scenario.
+    fn from_folder(dir: &Path) -> Result<Self, String> {
+        // The folder's name as given (a link keeps its own name); `.` and `..` resolved.
+        let name = dir
+            .file_name()
+            .map(|n| n.to_string_lossy().to_string())
+            .or_else(|| dir.canonicalize().ok().and_then(|p| p.file_name().map(|n| n.to_string_lossy().to_string())))
+            .ok_or_else(|| format!("--case-dir {}: the folder has no name to serve it under", dir.display()))?;
+        let raw = find_file(dir, &name, "raw")?.ok_or_else(|| format!("case folder {}: no RAW file", dir.display()))?;
+        let dyr = find_file(dir, &name, "dyr")?.ok_or_else(|| {
+            format!("case folder {}: no DYR file (a case needs the dynamic data of its generators beside {})", dir.display(), raw.display())
+        })?;
+        let own = dir.join("scenario.toml");
+        let (scenario_text, scenario_source, default_scenario) = if own.is_file() {
+            (std::fs::read_to_string(&own).map_err(|e| format!("{}: {e}", own.display()))?, own.display().to_string(), false)
+        } else if let Some((_, s, t)) = BUILTIN_SCENARIOS.iter().find(|(n, _, _)| n.eq_ignore_ascii_case(&name)) {
+            (t.to_string(), s.to_string(), false)
+        } else {
+            tracing::info!(case = %name, dir = %dir.display(), "no scenario.toml: served with the default scenario (load buses monitored, generators with an exciter controlled)");
+            (String::new(), format!("the default scenario ({} has no scenario.toml)", dir.display()), true)
+        };
+        Ok(CaseEntry { name, source: CaseSource::Files { raw, dyr }, scenario_text, scenario_source, default_scenario, loaded: OnceLock::new() })
+    }
+
     /// The loaded case (loads it the first time: blocking, call off the async reactor).
     pub fn load(&self) -> Result<Arc<LoadedCase>, SessionError> {
         let r = self.loaded.get_or_init(|| {
@@ -168,7 +239,7 @@ impl CaseEntry {
         match r {
             Ok(c) => Ok(c.clone()),
             Err(LoadError::Unsupported(reason)) => Err(SessionError::CaseUnsupported { name: self.name.clone(), reason: reason.clone() }),
-            Err(LoadError::Unavailable(reason)) => Err(SessionError::CaseUnavailable { name: self.name.clone(), reason: reason.clone() }),
+            Err(LoadError::Failed(reason)) => Err(SessionError::CaseLoadFailed { name: self.name.clone(), reason: reason.clone() }),
         }
     }
 
@@ -178,33 +249,36 @@ impl CaseEntry {
     }
 
     fn load_uncached(&self, t0: std::time::Instant) -> Result<Arc<LoadedCase>, LoadError> {
-        let unavailable = |e: String| LoadError::Unavailable(e);
+        let failed = |e: String| LoadError::Failed(e);
         let (net, dyr, source) = match &self.source {
             CaseSource::Embedded { raw, dyr } => {
-                let net = crate::io::raw::parse_raw(raw, "ieee9.raw").map_err(|e| unavailable(e.to_string()))?;
-                let dyr = crate::io::dyr::parse_dyr(dyr, "ieee9.dyr", &DyrOptions::default()).map_err(|e| unavailable(e.to_string()))?;
+                let net = crate::io::raw::parse_raw(raw, "ieee9.raw").map_err(|e| failed(e.to_string()))?;
+                let dyr = crate::io::dyr::parse_dyr(dyr, "ieee9.dyr", &DyrOptions::default()).map_err(|e| failed(e.to_string()))?;
                 (net, dyr, "embedded".to_string())
             }
             CaseSource::Files { raw, dyr } => {
-                let net = crate::io::raw::read_raw(raw).map_err(|e| unavailable(e.to_string()))?;
-                let dyr = crate::io::dyr::read_dyr(dyr, &DyrOptions::default()).map_err(|e| unavailable(e.to_string()))?;
+                let net = crate::io::raw::read_raw(raw).map_err(|e| failed(e.to_string()))?;
+                let dyr = crate::io::dyr::read_dyr(dyr, &DyrOptions::default()).map_err(|e| failed(e.to_string()))?;
                 (net, dyr, raw.display().to_string())
             }
         };
-        let pf = crate::powerflow::solve(&net, &PowerFlowOptions::default()).map_err(|e| unavailable(format!("power flow: {e}")))?;
+        let pf = crate::powerflow::solve(&net, &PowerFlowOptions::default()).map_err(|e| failed(format!("power flow: {e}")))?;
         if !pf.converged {
-            return Err(unavailable(format!("power flow did not converge: {}", pf.message.clone().unwrap_or_default())));
+            return Err(failed(format!("power flow did not converge: {}", pf.message.clone().unwrap_or_default())));
         }
-        let scenarios = ScenarioFile::parse(&self.scenario_text, &self.scenario_source).map_err(unavailable)?;
+        let mut scenarios = ScenarioFile::parse(&self.scenario_text, &self.scenario_source).map_err(failed)?;
+        if self.default_scenario {
+            default_scenario(&mut scenarios, &net, &dyr);
+        }
         let scenario = scenarios.scenario();
         // The engine must be able to build the case's simulation.
         let sim = Simulation::new(&net, &dyr, &pf, SimOptions::default()).map_err(|e| match e {
             SimError::UnsupportedModel { .. } | SimError::ControllerWithoutMachine { .. } | SimError::StepUpTransformer { .. } => LoadError::Unsupported(e.to_string()),
-            other => unavailable(other.to_string()),
+            other => failed(other.to_string()),
         })?;
-        scenario.validate(&net).map_err(|e| unavailable(format!("{}: {e}", self.scenario_source)))?;
+        scenario.validate(&net).map_err(|e| failed(format!("{}: {e}", self.scenario_source)))?;
         for p in scenarios.presets.keys() {
-            scenarios.with_preset(p).and_then(|s| s.validate(&net)).map_err(|e| unavailable(format!("{}: preset {p}: {e}", self.scenario_source)))?;
+            scenarios.with_preset(p).and_then(|s| s.validate(&net)).map_err(|e| failed(format!("{}: preset {p}: {e}", self.scenario_source)))?;
         }
         let initial_vref = sim
             .units()
