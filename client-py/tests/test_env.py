@@ -84,11 +84,18 @@ def test_action_mapping(env):
     env.reset(seed=1)
     _, _, _, _, info = env.step(np.array([-1.0, 1.0], np.float32))
     np.testing.assert_allclose(info["applied_vref"], [0.9, 1.3])
+    assert not info["action_clipped"]  # the bounds themselves are inside
     _, _, _, _, info = env.step(np.array([-5.0, 5.0], np.float32))  # clipped on the client side
     np.testing.assert_allclose(info["applied_vref"], [0.9, 1.3])
+    assert info["action_clipped"], "an out-of-range action is reported as clipped"
+    _, _, _, _, info = env.step(np.array([0.0, 1.5], np.float32))  # one value out of range
+    np.testing.assert_allclose(info["applied_vref"], [1.1, 1.3])
+    assert info["action_clipped"]
     _, _, _, _, info = env.step_vref([1.0, 2.0])  # clipped by the server
     np.testing.assert_allclose(info["applied_vref"], [1.0, 1.3])
     assert info["action_clipped"]
+    _, _, _, _, info = env.step_vref([1.0, 1.2])
+    assert not info["action_clipped"]
     np.testing.assert_allclose(env.action_to_vref(env.vref_to_action(env.initial_vref)), env.initial_vref, atol=1e-6)
     with pytest.raises(ValueError, match="expected 2"):
         env.step(np.zeros(3))

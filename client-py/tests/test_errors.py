@@ -1,16 +1,70 @@
 """Bad arguments and a missing server give clear errors."""
 
+import shutil
 import time
+from pathlib import Path
 
+import grpc
 import pytest
 
-from gridsim_client import GridSimClient, GridSimConnectionError, GridSimEnv, UnknownCaseError
+from gridsim_client import GridSimClient, GridSimConnectionError, GridSimEnv, GridSimError, UnknownCaseError, UnknownSessionError
+from gridsim_client._server import LocalServer
 from gridsim_client.cli import eval_main, train_main
+
+REPO = Path(__file__).resolve().parents[2]
 
 
 def test_unknown_case(server):
-    with pytest.raises(UnknownCaseError, match=r"unknown case 'nope' \(cases: ieee9"):
+    with pytest.raises(UnknownCaseError, match=r"unknown case 'nope' \(cases: ieee9") as e:
         GridSimEnv(server, case="nope")
+    assert (e.value.code, e.value.reason) == (grpc.StatusCode.NOT_FOUND, "UNKNOWN_CASE")
+
+
+def test_unknown_session_by_code_and_reason(server):
+    with GridSimClient(server) as c:
+        with pytest.raises(UnknownSessionError, match="nope") as e:
+            c.step("nope", [1.0, 1.0])
+        assert (e.value.code, e.value.reason) == (grpc.StatusCode.NOT_FOUND, "UNKNOWN_SESSION")
+        with pytest.raises(UnknownSessionError):
+            c.close_session("nope")
+    # An environment whose session was reaped opens another on reset.
+    env = GridSimEnv(server)
+    try:
+        env._session = "reaped-session"
+        env.reset(seed=0)
+        assert env.session_id not in ("", "reaped-session")
+    finally:
+        env.close()
+
+
+def _typo_case(root):
+    """Typo9: the IEEE 9-bus case with 'IEEET1' misspelt 'IEET1' in its first exciter record."""
+    case = root / "Typo9"
+    case.mkdir()
+    ieee9 = REPO / "cases" / "ieee9"
+    for f in ("ieee9.raw", "scenario.toml"):
+        shutil.copy(ieee9 / f, case / f)
+    (case / "ieee9.dyr").write_text((ieee9 / "ieee9.dyr").read_text().replace("'IEEET1'", "'IEET1'", 1))
+    return case
+
+
+def test_case_that_fails_to_load_is_not_a_missing_server(server_bin, tmp_path, capsys):
+    case = _typo_case(tmp_path)
+    with LocalServer(server_bin, args=["--case-dir", str(tmp_path)]) as srv:
+        with pytest.raises(GridSimError) as e:
+            GridSimEnv(srv.target, case="Typo9")
+        assert not isinstance(e.value, GridSimConnectionError), e.value
+        assert (e.value.code, e.value.reason) == (grpc.StatusCode.FAILED_PRECONDITION, "CASE_LOAD_FAILED")
+        msg = str(e.value)
+        assert f"{case / 'ieee9.dyr'}:" in msg and "'IEET1'" in msg and "did you mean 'IEEET1'" in msg, msg
+        assert "no gridsim server" not in msg
+        # The commands say the same, in one line.
+        assert train_main(["--target", srv.target, "--case", "Typo9", "--episodes", "1", "--out", str(tmp_path / "out")]) == 2
+        err = capsys.readouterr().err
+        assert "gridsim-train: error: " in err and "FAILED_PRECONDITION" in err and "IEET1" in err, err
+        assert "no gridsim server" not in err and "Traceback" not in err
+        # The server and its other cases are unharmed.
+        GridSimEnv(srv.target).close()
 
 
 def test_server_down(free_port):

@@ -8,7 +8,7 @@
 
 __version__ = "0.1.0"
 
-from .client import DEFAULT_TARGET, GridSimClient, GridSimConnectionError, GridSimError, UnknownCaseError, pb
+from .client import DEFAULT_TARGET, GridSimClient, GridSimConnectionError, GridSimError, UnknownCaseError, UnknownSessionError, pb
 from .env import ENV_ID, GridSimEnv, make_reward_config, make_scenario, register_envs
 
 register_envs()
@@ -22,6 +22,7 @@ __all__ = [
     "GridSimEnv",
     "GridSimError",
     "UnknownCaseError",
+    "UnknownSessionError",
     "make_reward_config",
     "make_scenario",
     "pb",

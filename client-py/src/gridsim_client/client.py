@@ -2,7 +2,10 @@
 
 `GridSimClient` wraps the generated stub: one method per RPC, the messages of
 `gridsim_client.pb` in and out, and gRPC errors turned into `GridSimError`s whose message says
-what went wrong (the server's own text, which names the case, bus or field).
+what went wrong (the server's own text, which names the case, bus or field). Errors are told apart
+by status code and the server's `gridsim-error-reason` metadata (proto/README.md), never by their
+text: `GridSimConnectionError` (UNAVAILABLE: no server, connection lost), `UnknownCaseError`,
+`UnknownSessionError` (NOT_FOUND), else `GridSimError` with `.code` and `.reason`.
 
     from gridsim_client import GridSimClient
     with GridSimClient("127.0.0.1:50051") as c:
@@ -14,7 +17,6 @@ what went wrong (the server's own text, which names the case, bus or field).
 
 from __future__ import annotations
 
-import threading
 from typing import Iterable, Sequence
 
 import grpc
@@ -27,19 +29,28 @@ __all__ = [
     "GridSimClient",
     "GridSimError",
     "GridSimConnectionError",
+    "REASON_KEY",
     "UnknownCaseError",
+    "UnknownSessionError",
     "pb",
 ]
 
 DEFAULT_TARGET = "127.0.0.1:50051"
 
 
-class GridSimError(RuntimeError):
-    """An RPC failed. `code` is the gRPC status code (None when no call was made)."""
+#: The metadata key of the server's error reason ("UNKNOWN_CASE", "UNKNOWN_SESSION", ...: the
+#: list is in proto/README.md), sent with every error status of the server's own checks.
+REASON_KEY = "gridsim-error-reason"
 
-    def __init__(self, message: str, code: grpc.StatusCode | None = None):
+
+class GridSimError(RuntimeError):
+    """An RPC failed. `code` is the gRPC status code (None when no call was made); `reason` the
+    server's error reason (`REASON_KEY` metadata; "" when it sent none)."""
+
+    def __init__(self, message: str, code: grpc.StatusCode | None = None, reason: str = ""):
         super().__init__(message)
         self.code = code
+        self.reason = reason
 
 
 class GridSimConnectionError(GridSimError, ConnectionError):
@@ -48,6 +59,24 @@ class GridSimConnectionError(GridSimError, ConnectionError):
 
 class UnknownCaseError(GridSimError, ValueError):
     """The server has no case of that name."""
+
+
+class UnknownSessionError(GridSimError, LookupError):
+    """The server has no such session (closed, reaped after being idle, or never created)."""
+
+
+#: grpc.health.v1.Health/Check, which every gridsim-server serves (also with --auth-token). The
+#: request is an empty HealthCheckRequest (service "": the server as a whole), sent as raw bytes
+#: so that the client needs no health stubs.
+_HEALTH_CHECK = "/grpc.health.v1.Health/Check"
+
+
+def _reason_of(e: grpc.RpcError) -> str:
+    metadata = e.trailing_metadata() if hasattr(e, "trailing_metadata") else None
+    for key, value in metadata or ():
+        if key == REASON_KEY:
+            return value.decode() if isinstance(value, bytes) else str(value)
+    return ""
 
 
 def _no_server_message(target: str, detail: str) -> str:
@@ -89,36 +118,33 @@ class GridSimClient:
             self._channel = grpc.insecure_channel(target, options=options)
         self._stub = pb_grpc.GridSimStub(self._channel)
         try:
-            if wait_for_server:
-                try:
-                    grpc.channel_ready_future(self._channel).result(timeout=connect_timeout)
-                except grpc.FutureTimeoutError:
-                    raise GridSimConnectionError(_no_server_message(target, f"nothing answered within {connect_timeout:g} s")) from None
-            else:
-                self._wait_ready(connect_timeout)
+            self._wait_ready(connect_timeout, wait_for_server)
         except BaseException:
             self._channel.close()
             raise
 
-    def _wait_ready(self, timeout: float) -> None:
-        """Waits until the channel connects; fails fast on a refused connection."""
-        done = threading.Event()
-        state: list[grpc.ChannelConnectivity] = []
+    def _wait_ready(self, timeout: float, wait_for_server: bool) -> None:
+        """Waits until a server answers, with one health check: a refused connection fails at
+        once, unless wait_for_server (then grpc retries the connection until the deadline).
 
-        def on_change(s: grpc.ChannelConnectivity) -> None:
-            if s in (grpc.ChannelConnectivity.READY, grpc.ChannelConnectivity.TRANSIENT_FAILURE):
-                state.append(s)
-                done.set()
-
-        self._channel.subscribe(on_change, try_to_connect=True)
+        Not `channel.subscribe` or `grpc.channel_ready_future`: those start grpc's connectivity
+        polling thread, which keeps running for a while after unsubscribing, holding the channel's
+        lock in turns. A script that ends then, without closing the client, has that daemon thread
+        frozen by the interpreter's shutdown with the lock held, and the channel's `__del__`
+        waits for the lock forever. A unary call runs in the calling thread and leaves no thread.
+        """
+        check = self._channel.unary_unary(_HEALTH_CHECK)  # no serializers: bytes in, bytes out
         try:
-            done.wait(timeout)
-        finally:
-            self._channel.unsubscribe(on_change)
-        if not state:
-            raise GridSimConnectionError(_no_server_message(self.target, f"nothing answered within {timeout:g} s"))
-        if state[0] != grpc.ChannelConnectivity.READY:
-            raise GridSimConnectionError(_no_server_message(self.target, "connection refused or unreachable"))
+            check(b"", timeout=timeout, wait_for_ready=wait_for_server, metadata=self._metadata)
+        except grpc.RpcError as e:
+            code = e.code() if hasattr(e, "code") else None
+            if code == grpc.StatusCode.DEADLINE_EXCEEDED:
+                raise GridSimConnectionError(_no_server_message(self.target, f"nothing answered within {timeout:g} s"), code) from None
+            if code == grpc.StatusCode.UNAVAILABLE:
+                details = e.details() if hasattr(e, "details") else str(e)
+                raise GridSimConnectionError(_no_server_message(self.target, f"connection refused or unreachable: {details}"), code) from None
+            # Any other status is an answer: a server is there (one without the health service
+            # says UNIMPLEMENTED; its GridSim calls give their own errors).
 
     # -- the RPCs -----------------------------------------------------------------------------
 
@@ -128,12 +154,16 @@ class GridSimClient:
         except grpc.RpcError as e:  # grpc.Call carries code() and details()
             code = e.code() if hasattr(e, "code") else None
             details = e.details() if hasattr(e, "details") else str(e)
+            reason = _reason_of(e)
+            # UNAVAILABLE is the transport's (the server answers its own errors with other codes).
             if code == grpc.StatusCode.UNAVAILABLE:
-                raise GridSimConnectionError(_no_server_message(self.target, f"{what}: {details}"), code) from None
-            if code == grpc.StatusCode.NOT_FOUND and details.startswith("unknown case"):
-                raise UnknownCaseError(details, code) from None
+                raise GridSimConnectionError(_no_server_message(self.target, f"{what}: {details}"), code, reason) from None
+            if code == grpc.StatusCode.NOT_FOUND and reason == "UNKNOWN_CASE":
+                raise UnknownCaseError(details, code, reason) from None
+            if code == grpc.StatusCode.NOT_FOUND and reason == "UNKNOWN_SESSION":
+                raise UnknownSessionError(f"{what} failed (NOT_FOUND): {details}", code, reason) from None
             name = code.name if code is not None else "ERROR"
-            raise GridSimError(f"{what} failed ({name}): {details}", code) from None
+            raise GridSimError(f"{what} failed ({name}): {details}", code, reason) from None
 
     def list_cases(self) -> list[pb.CaseInfo]:
         """The cases the server can simulate, with their default scenarios."""

@@ -10,6 +10,8 @@ agent sets the exciter voltage reference (Vref) of the controlled generators.
   simulation's NaN/Inf become the bounds).
 * Action: one value per controlled generator in [-1, 1], mapped linearly onto its
   [vref_min, vref_max] (-1 -> vref_min, +1 -> vref_max). `step_vref` takes absolute Vrefs instead.
+  An action outside [-1, 1] (or a Vref outside its bounds) is clipped, and the step's
+  `info["action_clipped"]` says so; `info["applied_vref"]` holds the Vrefs applied.
 * Reward: the server's (eq. 9, 12 or 14 of the study), or `reward_fn(obs, info)` if given.
   `info["reward_components"]` holds its weighted, signed terms.
 * `terminated`: the simulation diverged; `truncated`: the step limit was reached.
@@ -23,7 +25,7 @@ import gymnasium as gym
 import numpy as np
 from google.protobuf import json_format
 
-from .client import DEFAULT_TARGET, GridSimClient, GridSimError, pb
+from .client import DEFAULT_TARGET, GridSimClient, GridSimError, UnknownSessionError, pb
 
 __all__ = ["GridSimEnv", "make_reward_config", "make_scenario", "register_envs", "REWARD_KINDS", "ENV_ID"]
 
@@ -180,9 +182,8 @@ class GridSimEnv(gym.Env):
         if self._session:
             try:
                 return self._client.reset(self.case, session_id=self._session, **kw)
-            except GridSimError as e:
-                if "unknown session" not in str(e):  # reaped after being idle: open another
-                    raise
+            except UnknownSessionError:
+                pass  # reaped after being idle: open another
         r = self._client.reset(self.case, **kw)
         self._session = r.session_id
         return r
@@ -247,7 +248,10 @@ class GridSimEnv(gym.Env):
         a = np.asarray(action, dtype=np.float64).reshape(-1)
         if a.shape != self.action_space.shape:
             raise ValueError(f"action has {a.size} values, expected {self.action_space.shape[0]} (one per controlled generator)")
-        return self.step_vref(self.action_to_vref(a))
+        obs, reward, terminated, truncated, info = self.step_vref(self.action_to_vref(a))
+        # action_to_vref clips to [-1, 1] before the server sees the action: report that too.
+        info["action_clipped"] = bool(info["action_clipped"] or np.any((a < -1.0) | (a > 1.0)))
+        return obs, reward, terminated, truncated, info
 
     def step_vref(self, vref):
         """One agent step with absolute Vrefs (pu), bypassing the [-1, 1] mapping."""
