@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The Python client's tests: installs (or reuses) the venv at .venv with client-py/scripts/install.sh,
-# then runs pytest on client-py/tests (the fixture builds and starts target/release/gridsim-server).
+# then runs pytest on client-py/tests (the fixture builds and starts target/debug/gridsim-server).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 client-py/scripts/install.sh

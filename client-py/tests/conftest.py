@@ -1,10 +1,15 @@
 """Fixtures: the real gridsim-server binary on a free loopback port, for the whole session.
 
-The binary is $GRIDSIM_SERVER_BIN if set; otherwise `cargo build -p gridsim --bin gridsim-server`
-(the dev profile, optimised: the binary `cargo test` already built, so after the Rust suite this is
-a no-op, and no second, LTO release build is needed) is run at the repository root (when it fails
-and an older binary exists, that one is used with a warning) and target/debug/gridsim-server is
-started with `--listen 127.0.0.1:0`.
+The binary is $GRIDSIM_SERVER_BIN if set; otherwise target/debug/gridsim-server, brought up to date
+by `cargo test -p gridsim --no-run --test server_api` at the repository root (when that fails and
+an older binary exists, that one is used with a warning), started with `--listen 127.0.0.1:0`.
+
+Why that command and not `cargo build --bin gridsim-server`: a `cargo test` turns on the
+dev-dependencies (criterion), which enable more features of shared crates (serde, regex-automata),
+so the binary `cargo test` builds differs from `cargo build`'s, and after the Rust suite a
+`cargo build` would recompile serde, everything on top of it and gridsim (minutes on 2 cores).
+Building the server the way `cargo test` does (the dev profile, the same features) makes it a
+no-op after the Rust suite, and no release (fat-LTO) build is needed.
 """
 
 from __future__ import annotations
@@ -33,7 +38,7 @@ def _server_binary() -> Path:
         if SERVER_BIN.is_file():
             return SERVER_BIN
         pytest.fail("gridsim-server is not built and cargo is not on PATH (set GRIDSIM_SERVER_BIN)")
-    r = subprocess.run([cargo, "build", "-p", "gridsim", "--bin", "gridsim-server"], cwd=REPO, capture_output=True, text=True)
+    r = subprocess.run([cargo, "test", "-p", "gridsim", "--no-run", "--test", "server_api"], cwd=REPO, capture_output=True, text=True)
     if r.returncode != 0:
         if SERVER_BIN.is_file():
             warnings.warn(f"cargo build of gridsim-server failed; testing the existing {SERVER_BIN}:\n{r.stderr[-2000:]}")
