@@ -7,15 +7,16 @@
 # machine; the nvidia-* wheels are needed even there. This script therefore installs torch with
 # its dependencies from the registry, once: a venv where torch imports is reused as it is.
 # Set TORCH_INDEX_URL to a CPU-only wheel index (PyTorch publishes one) where it can be reached to
-# get a ~10x smaller install. GRIDSIM_EXTRAS chooses the extras (default "dev,sb3,ray": pytest,
-# grpcio-tools, stable-baselines3 and Ray (for gridsim-train --ray and its tests; ~250 MB);
-# "rllib" adds RLlib for examples/rllib_sac.py, which pins gymnasium to its own version).
+# get a ~10x smaller install. GRIDSIM_EXTRAS chooses the extras (default "dev,sb3,ray,tensorboard":
+# pytest, grpcio-tools, prometheus-client, stable-baselines3, Ray (for gridsim-train --ray and its
+# tests; ~250 MB) and tensorboard (gridsim-train --tensorboard); "rllib" adds RLlib for
+# examples/rllib_sac.py, which pins gymnasium to its own version).
 set -euo pipefail
 here="$(cd "$(dirname "$0")/.." && pwd)"          # client-py/
 repo="$(cd "$here/.." && pwd)"
 venv="${1:-${GRIDSIM_VENV:-$repo/.venv}}"
 python="${PYTHON:-python3}"
-extras="${GRIDSIM_EXTRAS:-dev,sb3,ray}"
+extras="${GRIDSIM_EXTRAS:-dev,sb3,ray,tensorboard}"
 t0=$(date +%s)
 
 if [ ! -x "$venv/bin/python" ]; then

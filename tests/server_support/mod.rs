@@ -13,6 +13,8 @@ use tonic::transport::Channel;
 pub struct TestServer {
     pub child: Child,
     pub addr: String,
+    /// The HTTP listener's address when started with `--http`.
+    pub http_addr: Option<String>,
 }
 
 impl TestServer {
@@ -28,15 +30,19 @@ impl TestServer {
             .expect("start gridsim-server");
         let stdout = child.stdout.take().unwrap();
         let mut lines = BufReader::new(stdout).lines();
+        let mut http_addr = None;
         let addr = loop {
             let line = lines.next().expect("gridsim-server exited before listening").expect("read stdout");
+            if let Some(a) = line.strip_prefix("gridsim-server http on ") {
+                http_addr = Some(a.trim().to_string());
+            }
             if let Some(a) = line.strip_prefix("gridsim-server listening on ") {
                 break a.trim().to_string();
             }
         };
         // Keep draining stdout so the server never blocks on a full pipe.
         std::thread::spawn(move || for _ in lines {});
-        Self { child, addr }
+        Self { child, addr, http_addr }
     }
 
     pub fn url(&self) -> String {

@@ -7,7 +7,8 @@
   same result as an uninterrupted run;
 * `returns.csv`: one row per episode (return, moving average, noise, disturbance, timings);
 * `reward.png`: the moving-average reward;
-* `train_summary.json`: the totals, with the time split between simulation and learning.
+* `train_summary.json`: the totals, with the time split between simulation and learning;
+* with `--tensorboard DIR`: TensorBoard event files in DIR (see gridsim_client.tensorboard).
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ import numpy as np
 import torch
 from google.protobuf import json_format
 
-from .agents.ddpg import DDPG, Args, EpisodeStats, save_actor, seed_everything, train
+from .agents.ddpg import DDPG, Args, EpisodeStats, evaluate, save_actor, seed_everything, train
 from .client import DEFAULT_TARGET
 from .env import GridSimEnv, make_reward_config
 from .plots import moving_average, plot_training
@@ -104,6 +105,9 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--ray", nargs="?", const="local", default=None, metavar="ADDRESS", help="collect on Ray actors: without ADDRESS a local Ray is started; ADDRESS joins a cluster (auto, HOST:6379 or ray://HOST:10001)")
     g.add_argument("--workers", type=int, default=2, metavar="K", help="Ray actors stepping environments, each with its own local gridsim-server unless --target is given (default 2)")
     g.add_argument("--max-restarts", type=int, default=3, help="times Ray restarts a worker that dies (default 3; -1: always)")
+    p.add_argument("--tensorboard", default=None, metavar="DIR", help="also write TensorBoard event files to DIR: episode return and its moving average, exploration noise, losses, evaluations (view with `tensorboard --logdir DIR`)")
+    p.add_argument("--eval-every", type=int, default=0, metavar="K", help="every K episodes, run the deterministic actor on --eval-episodes held-out episodes and log their returns (default 0: never)")
+    p.add_argument("--eval-episodes", type=int, default=5, metavar="N", help="held-out episodes per evaluation (default 5)")
     add_reward_arguments(p)
     docs = field_docs(Args)
     g = p.add_argument_group("DDPG (defaults: the study's; on --resume, the checkpoint's)")
@@ -228,6 +232,14 @@ def run(a: argparse.Namespace, target: str, log=print) -> dict[str, Any]:
     out.mkdir(parents=True, exist_ok=True)
 
     seed_everything(args.seed, args.torch_deterministic, args.torch_threads)
+    # Server seeds of the held-out evaluation episodes: training seeds come from (seed, episode)
+    # with episode < 2**31, so these never coincide with a training episode's.
+    eval_seeds = [int(np.random.SeedSequence([args.seed, 2**31 + i]).generate_state(1, np.uint64)[0] >> np.uint64(1)) for i in range(max(0, a.eval_episodes))]
+    tb = None
+    if a.tensorboard:
+        from .tensorboard import TensorBoardLogger
+
+        tb = TensorBoardLogger(a.tensorboard)
     wait = a.wait_for_server > 0
     env = GridSimEnv(target, case=case, reward=reward or None, preset=preset, scenario=scenario_override or None, token=a.token or os.environ.get("GRIDSIM_AUTH_TOKEN") or None, wait_for_server=wait, connect_timeout=a.wait_for_server if wait else 10.0)
     try:
@@ -239,6 +251,8 @@ def run(a: argparse.Namespace, target: str, log=print) -> dict[str, Any]:
                 raise ValueError(f"the checkpoint's agent has {agent.obs_dim} observations and {agent.act_dim} actions, the environment {obs_dim} and {act_dim}")
         else:
             agent = DDPG(obs_dim, act_dim, args)
+        if tb is not None:
+            tb.watch(agent)
         start = len(history)
         meta = {
             "case": case,
@@ -279,6 +293,13 @@ def run(a: argparse.Namespace, target: str, log=print) -> dict[str, Any]:
                 bar.update(1)
             elif (st.episode + 1) % 10 == 0 or st.episode + 1 == a.episodes:
                 log(f"episode {st.episode + 1}/{a.episodes}: return {st.ret:.4f}, moving average {ma:.4f}, noise {st.noise:.4f}")
+            if tb is not None:
+                tb.episode(st, ma)
+            if a.eval_every > 0 and eval_seeds and (st.episode + 1) % a.eval_every == 0:
+                returns = evaluate(env, agent.actor, eval_seeds)
+                log(f"evaluation after episode {st.episode + 1}: mean return {np.mean(returns):.4f} over {len(returns)} held-out episodes")
+                if tb is not None:
+                    tb.evaluation(st.episode + 1, returns)
             if (st.episode + 1) % max(1, a.checkpoint_every) == 0:
                 save()
 
@@ -296,6 +317,8 @@ def run(a: argparse.Namespace, target: str, log=print) -> dict[str, Any]:
         save(final=True)
     finally:
         env.close()
+        if tb is not None:
+            tb.close()
 
     new = history[start:]
     sim_s = sum(h["sim_s"] for h in new)

@@ -1,5 +1,6 @@
 //! `gridsim-server`: the gRPC co-simulation server (service `gridsim.v1.GridSim`, health and
-//! reflection). Prints `gridsim-server listening on ADDR` on stdout once it accepts connections.
+//! reflection). Prints `gridsim-server listening on ADDR` on stdout once it accepts connections;
+//! with `--http`, the line `gridsim-server http on ADDR` comes first.
 
 use std::io::IsTerminal;
 use std::net::SocketAddr;
@@ -48,6 +49,10 @@ struct Args {
     /// Seconds in-flight calls may take to finish after SIGINT/SIGTERM.
     #[arg(long, default_value_t = 10.0)]
     shutdown_grace: f64,
+    /// Also serve the dashboard (/), Prometheus metrics (/metrics) and /healthz over HTTP at this
+    /// address, e.g. 127.0.0.1:8080 (off by default). With a token, all but /healthz need it.
+    #[arg(long, value_name = "ADDR")]
+    http: Option<SocketAddr>,
 }
 
 async fn wait_stop_signal() {
@@ -90,6 +95,7 @@ fn main() -> std::process::ExitCode {
         session_idle_timeout: Duration::from_secs_f64(args.session_idle_timeout),
         tls_cert: args.tls_cert,
         tls_key: args.tls_key,
+        http_listen: args.http,
         auth_token: args.auth_token.or_else(|| std::env::var("GRIDSIM_AUTH_TOKEN").ok()).filter(|t| !t.is_empty()),
     };
     let runtime = match tokio::runtime::Builder::new_multi_thread().enable_all().build() {
@@ -101,9 +107,12 @@ fn main() -> std::process::ExitCode {
     };
     let result = runtime.block_on(serve(
         config,
-        |addr| {
+        |bound| {
             use std::io::Write;
-            println!("gridsim-server listening on {addr}");
+            if let Some(http) = bound.http {
+                println!("gridsim-server http on {http}");
+            }
+            println!("gridsim-server listening on {}", bound.grpc);
             let _ = std::io::stdout().flush();
         },
         wait_stop_signal(),

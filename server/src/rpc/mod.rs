@@ -9,10 +9,15 @@
 //! * [`service`]: the service; simulation work runs on tokio's blocking pool.
 //! * [`serve`]: the server with health, reflection, optional TLS and bearer token, and graceful
 //!   shutdown.
+//! * [`metrics`], [`live`], [`http`]: Prometheus metrics, what the dashboard shows of each
+//!   session, and the optional HTTP listener serving both (`--http`).
 
 pub mod cases;
 mod convert;
 pub mod error;
+pub mod http;
+pub mod live;
+pub mod metrics;
 pub mod service;
 pub mod session;
 
@@ -45,6 +50,8 @@ pub struct ServerConfig {
     pub auth_token: Option<String>,
     /// After the shutdown signal, how long in-flight calls and open connections may take.
     pub shutdown_grace: Duration,
+    /// Serve the dashboard, /metrics and /healthz over HTTP here (`--http`; off when None).
+    pub http_listen: Option<SocketAddr>,
 }
 
 impl Default for ServerConfig {
@@ -58,6 +65,7 @@ impl Default for ServerConfig {
             tls_key: None,
             auth_token: None,
             shutdown_grace: Duration::from_secs(10),
+            http_listen: None,
         }
     }
 }
@@ -74,14 +82,26 @@ pub enum ServeError {
     Reflection(#[from] tonic_reflection::server::Error),
 }
 
+/// Where the server listens, once it does (given to [`serve`]'s `on_bound`).
+#[derive(Debug, Clone, Copy)]
+pub struct BoundAddrs {
+    pub grpc: SocketAddr,
+    pub http: Option<SocketAddr>,
+}
+
+/// The `authorization` value that the token asks for.
+fn token_header(token: &Option<String>) -> Option<String> {
+    token.clone().filter(|t| !t.is_empty()).map(|t| format!("Bearer {t}"))
+}
+
 /// Compares without leaking where the first difference is.
 fn token_matches(expected: &[u8], got: &[u8]) -> bool {
     expected.len() == got.len() && expected.iter().zip(got).fold(0u8, |acc, (a, b)| acc | (a ^ b)) == 0
 }
 
 /// Serves until `shutdown` completes: then health goes NOT_SERVING, new connections are refused
-/// and in-flight calls finish. `on_bound` gets the bound address (useful with port 0).
-pub async fn serve(config: ServerConfig, on_bound: impl FnOnce(SocketAddr), shutdown: impl std::future::Future<Output = ()>) -> Result<(), ServeError> {
+/// and in-flight calls finish. `on_bound` gets the bound addresses (useful with port 0).
+pub async fn serve(config: ServerConfig, on_bound: impl FnOnce(BoundAddrs), shutdown: impl std::future::Future<Output = ()>) -> Result<(), ServeError> {
     use tonic::transport::{Identity, Server, ServerTlsConfig};
     use tonic_health::ServingStatus;
 
@@ -93,8 +113,9 @@ pub async fn serve(config: ServerConfig, on_bound: impl FnOnce(SocketAddr), shut
     }
     let cases = Arc::new(CaseSetHandle::discover(&config.case_dirs).map_err(ServeError::Config)?);
     let sessions = Arc::new(session::SessionSet::new(config.max_sessions, config.session_idle_timeout));
+    let metrics = Arc::new(metrics::Metrics::new());
 
-    let mut builder = Server::builder().tcp_nodelay(true).trace_fn(|req| tracing::info_span!("grpc", path = %req.uri().path()));
+    let mut builder = Server::builder().tcp_nodelay(true).trace_fn(|req| tracing::info_span!("grpc", path = %req.uri().path())).layer(metrics::RpcMetricsLayer(metrics.clone()));
     match (&config.tls_cert, &config.tls_key) {
         (Some(cert), Some(key)) => {
             let read = |p: &PathBuf| std::fs::read(p).map_err(|e| ServeError::Config(format!("{}: {e}", p.display())));
@@ -121,7 +142,7 @@ pub async fn serve(config: ServerConfig, on_bound: impl FnOnce(SocketAddr), shut
         .register_encoded_file_descriptor_set(tonic_health::pb::FILE_DESCRIPTOR_SET)
         .build_v1alpha()?;
 
-    let token = config.auth_token.clone().filter(|t| !t.is_empty()).map(|t| format!("Bearer {t}"));
+    let token = token_header(&config.auth_token);
     let check = move |req: tonic::Request<()>| -> Result<tonic::Request<()>, tonic::Status> {
         let Some(expected) = &token else { return Ok(req) };
         match req.metadata().get("authorization") {
@@ -130,29 +151,41 @@ pub async fn serve(config: ServerConfig, on_bound: impl FnOnce(SocketAddr), shut
             None => Err(tonic::Status::unauthenticated("this server requires 'authorization: Bearer <token>'")),
         }
     };
-    let service = service::GridSimService { cases: cases.clone(), sessions: sessions.clone() };
+    let service = service::GridSimService { cases: cases.clone(), sessions: sessions.clone(), metrics: metrics.clone() };
     let grid = pb::grid_sim_server::GridSimServer::with_interceptor(service, check);
 
     let listener = tokio::net::TcpListener::bind(config.listen).await.map_err(|source| ServeError::Bind { addr: config.listen, source })?;
     let addr = listener.local_addr().map_err(|source| ServeError::Bind { addr: config.listen, source })?;
     let incoming = tonic::transport::server::TcpIncoming::from(listener).with_nodelay(Some(true));
+    let http = match config.http_listen {
+        Some(at) => {
+            let listener = tokio::net::TcpListener::bind(at).await.map_err(|source| ServeError::Bind { addr: at, source })?;
+            let bound = listener.local_addr().map_err(|source| ServeError::Bind { addr: at, source })?;
+            http::warn_if_exposed(bound, config.auth_token.is_some());
+            let state = http::HttpState { sessions: sessions.clone(), metrics: metrics.clone(), bearer: token_header(&config.auth_token) };
+            Some((bound, tokio::spawn(http::serve(listener, state))))
+        }
+        None => None,
+    };
 
     // The reaper.
     let reaper = {
         let sessions = sessions.clone();
+        let metrics = metrics.clone();
         tokio::spawn(async move {
             let mut tick = tokio::time::interval(sessions.reap_interval());
             loop {
                 tick.tick().await;
                 for id in sessions.reap_idle() {
                     tracing::info!(session = %id, "idle session reaped");
+                    metrics.session_reaped();
                 }
             }
         })
     };
 
-    tracing::info!(%addr, cases = %cases.names(), max_sessions = config.max_sessions, idle_timeout_s = config.session_idle_timeout.as_secs_f64(), tls = config.tls_cert.is_some(), auth = config.auth_token.is_some(), "serving");
-    on_bound(addr);
+    tracing::info!(%addr, cases = %cases.names(), max_sessions = config.max_sessions, idle_timeout_s = config.session_idle_timeout.as_secs_f64(), tls = config.tls_cert.is_some(), auth = config.auth_token.is_some(), http = ?http.as_ref().map(|h| h.0), "serving");
+    on_bound(BoundAddrs { grpc: addr, http: http.as_ref().map(|h| h.0) });
     let health_for_shutdown = health.clone();
     let (signalled_tx, signalled_rx) = tokio::sync::oneshot::channel::<()>();
     let signal = async move {
@@ -185,6 +218,9 @@ pub async fn serve(config: ServerConfig, on_bound: impl FnOnce(SocketAddr), shut
         }
     };
     reaper.abort();
+    if let Some((_, task)) = http {
+        task.abort();
+    }
     tracing::info!(sessions = sessions.len(), "stopped");
     Ok(result?)
 }

@@ -17,6 +17,7 @@ use crate::scenario::{Episode, EpisodeStatus};
 pub struct GridSimService {
     pub cases: Arc<CaseSet>,
     pub sessions: Arc<SessionSet>,
+    pub metrics: Arc<super::metrics::Metrics>,
 }
 
 /// Runs blocking work (case loading, simulation) on the blocking pool.
@@ -97,6 +98,7 @@ impl GridSimService {
             EpisodeStatus::Terminated(r) => (true, r.clone()),
             _ => (false, String::new()),
         };
+        self.metrics.reset_done(&session, &ep, t0.elapsed());
         let wall_ms = ms_since(t0);
         tracing::debug!(wall_ms, seed, "reset");
         Ok(pb::ResetResponse {
@@ -164,7 +166,7 @@ impl pb::grid_sim_server::GridSim for GridSimService {
             tracing::info!(reason = %r, "episode terminated");
         }
         let r = &o.reward;
-        Ok(Response::new(pb::StepResponse {
+        let response = pb::StepResponse {
             observation: Some(pb::Observation { values: o.observation, time_s, step }),
             reward: r.total(),
             terminated: o.terminated,
@@ -180,7 +182,9 @@ impl pb::grid_sim_server::GridSim for GridSimService {
                 network_solutions: o.network_solutions,
                 wall_ms,
             }),
-        }))
+        };
+        self.metrics.step_done(&session, &response);
+        Ok(Response::new(response))
     }
 
     #[instrument(name = "Observe", skip_all, fields(session = %request.get_ref().session_id))]
@@ -232,6 +236,7 @@ impl pb::grid_sim_server::GridSim for GridSimService {
     #[instrument(name = "CloseSession", skip_all, fields(session = %request.get_ref().session_id))]
     async fn close_session(&self, request: Request<pb::CloseSessionRequest>) -> Result<Response<pb::CloseSessionResponse>, Status> {
         self.sessions.remove(&request.get_ref().session_id)?;
+        self.metrics.session_closed();
         tracing::debug!("session closed");
         Ok(Response::new(pb::CloseSessionResponse {}))
     }

@@ -21,6 +21,8 @@ pub struct Session {
     pub episode: Arc<AsyncMutex<Episode>>,
     /// Milliseconds since the set's epoch at the last request.
     last_used_ms: AtomicU64,
+    /// What the dashboard shows of it (`rpc::live`).
+    pub live: super::live::LiveStats,
 }
 
 /// Every live session.
@@ -77,6 +79,7 @@ impl SessionSet {
             case: Mutex::new(case),
             episode: Arc::new(AsyncMutex::new(episode)),
             last_used_ms: AtomicU64::new(self.now_ms()),
+            live: Default::default(),
         });
         map.insert(id, s.clone());
         Ok(s)
@@ -87,6 +90,11 @@ impl SessionSet {
         let s = self.sessions.lock().unwrap().get(id.trim()).cloned().ok_or_else(|| SessionError::SessionNotFound(id.to_string()))?;
         self.touch(&s);
         Ok(s)
+    }
+
+    /// Every session, without marking any used (for the dashboard).
+    pub fn list(&self) -> Vec<Arc<Session>> {
+        self.sessions.lock().unwrap().values().cloned().collect()
     }
 
     pub fn touch(&self, s: &Session) {
