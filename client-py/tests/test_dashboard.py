@@ -104,7 +104,7 @@ def find_chromium() -> str | None:
 def chromium(browser: str, url: str, *extra: str) -> str:
     """Runs headless Chromium on `url` for 3 s of the page's (virtual) time; returns stdout."""
     cmd = [browser, "--headless", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage", "--no-first-run", "--hide-scrollbars",
-           "--virtual-time-budget=3000", "--window-size=1280,860", *extra, url]
+           "--virtual-time-budget=3000", "--window-size=1280,940", *extra, url]
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=180)
     assert r.returncode == 0, f"{cmd}: exit {r.returncode}\n{r.stderr[-3000:]}"
     return r.stdout
