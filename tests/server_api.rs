@@ -463,7 +463,7 @@ fn start_logged(args: &[&str], log: &std::path::Path) -> Result<TestServer, (std
         Some(Ok(line)) if line.starts_with("gridsim-server listening on ") => {
             std::thread::spawn(move || for _ in lines {});
             let addr = line.trim_start_matches("gridsim-server listening on ").trim().to_string();
-            Ok(TestServer { child, addr })
+            Ok(TestServer { child, addr, http_addr: None })
         }
         _ => Err((child.wait().unwrap(), std::fs::read_to_string(log).unwrap())),
     }
