@@ -11,9 +11,11 @@
 //! * [`powerflow`]: Newton–Raphson power flow.
 //! * [`dynamics`]: the time-domain simulation (network solution, devices, integration, events).
 //! * [`scenario`] and [`reward`]: the co-simulation episodes (scenario, disturbances, rewards).
+//! * [`heap`]: heap-size estimates (the server's snapshot memory accounting).
 //! * [`rpc`]: the gRPC server (the only module that uses tokio/tonic).
 
 pub mod dynamics;
+pub mod heap;
 pub mod io;
 pub mod models;
 pub mod network;

@@ -330,7 +330,7 @@ pub enum EpisodeError {
     #[error("invalid action: {0}")]
     InvalidAction(String),
     #[error("the episode is over ({0}): call Reset")]
-    Ended(&'static str),
+    Ended(String),
     #[error("cannot build the simulation: {0}")]
     Build(#[source] SimError),
 }
@@ -401,7 +401,10 @@ impl WarmupCache {
     }
 }
 
-/// One episode on its own simulation.
+/// One episode on its own simulation. Cloning copies its whole state (simulation, history,
+/// disturbances still to come, step count and status): the copy continues exactly as the
+/// original would for the same actions (the server's snapshots).
+#[derive(Clone)]
 pub struct Episode {
     sim: Simulation,
     params: ScenarioParams,
@@ -596,8 +599,8 @@ impl Episode {
     pub fn step(&mut self, action: &[f64]) -> Result<StepOutcome, EpisodeError> {
         match &self.status {
             EpisodeStatus::Running => {}
-            EpisodeStatus::Terminated(_) => return Err(EpisodeError::Ended("terminated: the simulation diverged")),
-            EpisodeStatus::Truncated => return Err(EpisodeError::Ended("truncated: the step limit was reached")),
+            EpisodeStatus::Terminated(reason) => return Err(EpisodeError::Ended(format!("terminated: {reason}"))),
+            EpisodeStatus::Truncated => return Err(EpisodeError::Ended("truncated: the step limit was reached".into())),
         }
         let n = self.params.controlled_generators.len();
         if action.len() != n {
@@ -674,6 +677,36 @@ impl Episode {
     }
     pub fn status(&self) -> &EpisodeStatus {
         &self.status
+    }
+    /// Bytes this episode holds on the heap (an estimate: the simulation's vectors and strings,
+    /// its factors, the history window, the scenario and the drawn disturbances), plus its own size.
+    pub fn memory_bytes(&self) -> usize {
+        use crate::heap::{deque_bytes, vec_bytes, vec_bytes_with};
+        let p = &self.params;
+        let disturbance = match &p.disturbance {
+            Disturbance::None => 0,
+            Disturbance::RandomLoadStep { buses, .. } => vec_bytes(buses),
+            Disturbance::Schedule { changes } => vec_bytes(changes),
+        };
+        let params = p.load_model.capacity() + vec_bytes(&p.monitored_buses) + vec_bytes_with(&p.controlled_generators, |g| g.id.capacity()) + disturbance;
+        std::mem::size_of::<Self>()
+            + self.sim.heap_bytes()
+            + params
+            + vec_bytes(&self.aref)
+            + vec_bytes(&self.disturbances)
+            + deque_bytes(&self.history)
+            + self.history.iter().map(vec_bytes).sum::<usize>()
+            + vec_bytes(&self.observation)
+            + match &self.status {
+                EpisodeStatus::Terminated(reason) => reason.capacity(),
+                _ => 0,
+            }
+    }
+
+    /// Ends the episode for a reason outside the simulation (the server's step failed inside):
+    /// its state cannot be trusted any more, so later steps are refused until a Reset.
+    pub fn abandon(&mut self, reason: String) {
+        self.status = EpisodeStatus::Terminated(reason);
     }
     /// Initial Vref of each controlled generator.
     pub fn aref(&self) -> &[f64] {

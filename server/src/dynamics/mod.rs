@@ -977,6 +977,39 @@ impl Simulation {
     }
 
     /// Counters so far: network solutions, their fixed-point iterations, factorisations, steps.
+    /// Bytes this simulation holds on the heap (an estimate: the capacities of its vectors and
+    /// strings — network copy, units, state and work vectors, admittance matrix and its factors,
+    /// scheduled events, initialisation report).
+    pub fn heap_bytes(&self) -> usize {
+        use crate::heap::{vec_bytes, vec_bytes_with};
+        let event_strings = |e: &Event| match &e.kind {
+            EventKind::TripBranch { circuit, .. } => circuit.capacity(),
+            EventKind::TripGenerator { id, .. } | EventKind::SetVref { id, .. } | EventKind::SetPref { id, .. } => id.capacity(),
+            EventKind::ChangeLoad { id, .. } => id.as_ref().map_or(0, String::capacity),
+            EventKind::BusFault { .. } | EventKind::ClearFault { .. } => 0,
+        };
+        let r = &self.init_report;
+        let violations = |v: &Vec<(u32, String, &'static str, Vec<LimitViolation>)>| vec_bytes_with(v, |(_, id, _, l)| id.capacity() + vec_bytes(l));
+        let report = violations(&r.limit_violations)
+            + violations(&r.unresolved_violations)
+            + vec_bytes_with(&r.unmodelled_generators, |(_, id)| id.capacity())
+            + vec_bytes_with(&r.zsorce_mismatches, |(_, id, _, _)| id.capacity())
+            + vec_bytes_with(&r.substepped_exciters, |(_, id, _, _)| id.capacity());
+        self.net.heap_bytes()
+            + vec_bytes_with(&self.units, |u| u.id.capacity())
+            + vec_bytes(&self.loads)
+            + vec_bytes(&self.source_shunt)
+            + vec_bytes(&self.fault_shunt)
+            + vec_bytes(&self.shunt_total)
+            + self.solver.heap_bytes()
+            + vec_bytes_with(&self.events, event_strings)
+            + [&self.x, &self.x_pred, &self.x_sub, &self.f0, &self.f1].into_iter().map(vec_bytes).sum::<usize>()
+            + vec_bytes(&self.substepped)
+            + [&self.v, &self.norton, &self.v_previous].into_iter().map(vec_bytes).sum::<usize>()
+            + report
+            + self.diverged.as_ref().map_or(0, |(_, m)| m.capacity())
+    }
+
     pub fn counters(&self) -> Counters {
         Counters {
             network_solutions: self.solver.solves,

@@ -256,6 +256,25 @@ impl Network {
         self.generators.iter().position(|g| g.bus == bus && g.id == id)
     }
 
+    /// Bytes this case holds on the heap (an estimate: capacities of its vectors and strings).
+    pub fn heap_bytes(&self) -> usize {
+        use crate::heap::{map_bytes, vec_bytes, vec_bytes_with};
+        self.source.capacity()
+            + self.title.iter().map(String::capacity).sum::<usize>()
+            + vec_bytes_with(&self.buses, |b| b.name.capacity())
+            + vec_bytes_with(&self.loads, |l| l.id.capacity())
+            + vec_bytes_with(&self.fixed_shunts, |f| f.id.capacity())
+            + vec_bytes_with(&self.generators, |g| g.id.capacity())
+            + vec_bytes_with(&self.lines, |l| l.circuit.capacity())
+            + vec_bytes_with(&self.transformers, |t| t.circuit.capacity() + t.name.capacity())
+            + vec_bytes_with(&self.switched_shunts, |s| vec_bytes(&s.blocks))
+            + vec_bytes_with(&self.areas, |a| a.name.capacity())
+            + vec_bytes_with(&self.zones, |z| z.1.capacity())
+            + vec_bytes_with(&self.owners, |o| o.1.capacity())
+            + vec_bytes(&self.unsupported_counts)
+            + map_bytes(&self.bus_index)
+    }
+
     /// Buses that belong to the RAW file (not three-winding star points).
     pub fn raw_buses(&self) -> impl Iterator<Item = &Bus> {
         self.buses.iter().filter(|b| !b.is_star_point)

@@ -16,6 +16,10 @@ pub enum SessionError {
     SessionNotFound(String),
     #[error("the server holds its maximum of {0} sessions: close one or try later")]
     TooManySessions(usize),
+    #[error("unknown snapshot '{0}' (deleted, or never created)")]
+    SnapshotNotFound(String),
+    #[error("the server holds its maximum of {0} snapshots (gridsim-server --max-snapshots): delete one with DeleteSnapshot")]
+    TooManySnapshots(usize),
     /// The engine cannot simulate the case (an unsupported model, …).
     #[error("case '{name}' cannot be simulated: {reason}")]
     CaseUnsupported { name: String, reason: String },
@@ -39,8 +43,8 @@ impl SessionError {
     /// client can read it as "no server".
     pub fn code(&self) -> Code {
         match self {
-            SessionError::CaseNotFound { .. } | SessionError::SessionNotFound(_) => Code::NotFound,
-            SessionError::TooManySessions(_) => Code::ResourceExhausted,
+            SessionError::CaseNotFound { .. } | SessionError::SessionNotFound(_) | SessionError::SnapshotNotFound(_) => Code::NotFound,
+            SessionError::TooManySessions(_) | SessionError::TooManySnapshots(_) => Code::ResourceExhausted,
             SessionError::CaseUnsupported { .. } | SessionError::CaseLoadFailed { .. } => Code::FailedPrecondition,
             SessionError::InvalidArgument(_) => Code::InvalidArgument,
             SessionError::Episode(EpisodeError::InvalidScenario(_) | EpisodeError::InvalidAction(_)) => Code::InvalidArgument,
@@ -57,6 +61,8 @@ impl SessionError {
             SessionError::CaseNotFound { .. } => "UNKNOWN_CASE",
             SessionError::SessionNotFound(_) => "UNKNOWN_SESSION",
             SessionError::TooManySessions(_) => "TOO_MANY_SESSIONS",
+            SessionError::SnapshotNotFound(_) => "UNKNOWN_SNAPSHOT",
+            SessionError::TooManySnapshots(_) => "TOO_MANY_SNAPSHOTS",
             SessionError::CaseUnsupported { .. } => "CASE_UNSUPPORTED",
             SessionError::CaseLoadFailed { .. } => "CASE_LOAD_FAILED",
             SessionError::InvalidArgument(_) => "INVALID_ARGUMENT",
@@ -85,7 +91,7 @@ mod tests {
     fn codes() {
         let s: Status = SessionError::TooManySessions(3).into();
         assert_eq!(s.code(), Code::ResourceExhausted);
-        let s: Status = SessionError::Episode(EpisodeError::Ended("truncated")).into();
+        let s: Status = SessionError::Episode(EpisodeError::Ended("truncated".into())).into();
         assert_eq!(s.code(), Code::FailedPrecondition);
         let s: Status = SessionError::Episode(EpisodeError::InvalidAction("x".into())).into();
         assert_eq!(s.code(), Code::InvalidArgument);

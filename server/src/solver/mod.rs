@@ -637,6 +637,37 @@ impl<T: LuScalar> SparseLu<T> {
         &self.col_perm_fwd
     }
 
+    /// Bytes these factors hold on the heap (an estimate: vector capacities; faer's pivoting
+    /// factors, present only after a pivoting factorisation, by their lengths).
+    pub fn heap_bytes(&self) -> usize {
+        use crate::heap::vec_bytes;
+        let faer = if self.pivoting_factorisations > 0 {
+            let factor = |m: faer::sparse::SparseColMatRef<'_, usize, T>| (m.ncols() + 1 + m.compute_nnz()) * std::mem::size_of::<usize>() + m.compute_nnz() * std::mem::size_of::<T>();
+            factor(self.faer_lu.l_factor_unsorted()) + factor(self.faer_lu.u_factor_unsorted())
+        } else {
+            0
+        };
+        vec_bytes(&self.pattern.col_ptr)
+            + vec_bytes(&self.pattern.row_idx)
+            + vec_bytes(&self.col_perm_fwd)
+            + vec_bytes(&self.col_perm_inv)
+            + vec_bytes(&self.row_perm_fwd)
+            + vec_bytes(&self.row_perm_inv)
+            + faer
+            + self.workspace_req.size_bytes()
+            + vec_bytes(&self.l_ptr)
+            + vec_bytes(&self.l_idx)
+            + vec_bytes(&self.l_val)
+            + vec_bytes(&self.u_ptr)
+            + vec_bytes(&self.u_idx)
+            + vec_bytes(&self.u_val)
+            + vec_bytes(&self.diag)
+            + vec_bytes(&self.diag_inv)
+            + self.l_rows.heap_bytes()
+            + self.u_rows.heap_bytes()
+            + vec_bytes(&self.work)
+    }
+
     /// Nonzeros of the L and U factors (fill diagnostics), diagonal included in U.
     pub fn factor_nnz(&self) -> (usize, usize) {
         (self.l_idx.len(), self.u_idx.len() + self.pattern.n)
@@ -687,6 +718,11 @@ struct Run {
 }
 
 impl<T: LuScalar> RowFactor<T> {
+    fn heap_bytes(&self) -> usize {
+        use crate::heap::vec_bytes;
+        vec_bytes(&self.row) + vec_bytes(&self.ptr) + vec_bytes(&self.idx) + vec_bytes(&self.val) + vec_bytes(&self.to_row) + vec_bytes(&self.runs) + vec_bytes(&self.scale)
+    }
+
     fn empty() -> Self {
         Self { row: Vec::new(), ptr: vec![0], idx: Vec::new(), val: Vec::new(), to_row: Vec::new(), runs: Vec::new(), scale: Vec::new() }
     }
