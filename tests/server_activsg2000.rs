@@ -4,6 +4,8 @@
 //! Skipped (with a message) when the case files are missing, except under CI=true. While the
 //! engine cannot simulate one of the case's models yet, the server must say so with
 //! FAILED_PRECONDITION naming the model, and the test prints SKIPPED; any other error fails.
+//! Also a snapshot round trip: a session reset from a mid-episode snapshot continues exactly like
+//! the original.
 
 mod common;
 mod server_support;
@@ -42,6 +44,34 @@ async fn activsg2000_is_served_lazily_with_the_projects_scenario() {
         assert!(!s.terminated, "step {k}: {:?}", s.info);
         println!("step {k}: {:.1} ms, reward {:.4}", s.info.unwrap().wall_ms, s.reward);
     }
+    // A snapshot round trip: the copy continues exactly like the original (bit for bit).
+    let snap = c.snapshot(pb::SnapshotRequest { session_id: r.session_id.clone() }).await.unwrap().into_inner();
+    assert_eq!(snap.step, 3);
+    println!("snapshot: {:.2} MiB (estimate)", snap.memory_bytes as f64 / (1024.0 * 1024.0));
+    assert!(snap.memory_bytes > 1 << 20, "a 2000-bus episode holds more than 1 MiB: {}", snap.memory_bytes);
+    let actions: Vec<Vec<f64>> = (0..2).map(|k| aref.iter().map(|a| a + 0.01 * (k + 1) as f64).collect()).collect();
+    let trace = |s: pb::StepResponse| {
+        let mut v: Vec<u64> = s.observation.unwrap().values.iter().map(|x| x.to_bits()).collect();
+        v.push(s.reward.to_bits());
+        v.push(s.info.unwrap().network_solutions);
+        v
+    };
+    let mut original = Vec::new();
+    for a in &actions {
+        original.push(trace(c.step(pb::StepRequest { session_id: r.session_id.clone(), action: a.clone() }).await.unwrap().into_inner()));
+    }
+    let t = std::time::Instant::now();
+    let b = c.reset(pb::ResetRequest { case: "ACTIVSg2000".into(), snapshot_id: snap.snapshot_id.clone(), ..Default::default() }).await.unwrap().into_inner();
+    println!("Reset from the snapshot: {:.1} ms, server-side {:.1} ms", t.elapsed().as_secs_f64() * 1e3, b.wall_ms);
+    assert_eq!(b.observation.as_ref().unwrap().step, 3);
+    let mut branch = Vec::new();
+    for a in &actions {
+        branch.push(trace(c.step(pb::StepRequest { session_id: b.session_id.clone(), action: a.clone() }).await.unwrap().into_inner()));
+    }
+    assert_eq!(branch, original, "the session reset from the snapshot differs from the original");
+    c.delete_snapshot(pb::DeleteSnapshotRequest { snapshot_id: snap.snapshot_id }).await.unwrap();
+    c.close_session(pb::CloseSessionRequest { session_id: b.session_id }).await.unwrap();
+
     let o = c.observe(pb::ObserveRequest { session_id: r.session_id.clone() }).await.unwrap().into_inner();
     assert_eq!(o.bus_voltages.len(), 2000);
     let cases = c.list_cases(pb::ListCasesRequest {}).await.unwrap().into_inner().cases;

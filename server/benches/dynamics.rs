@@ -1,6 +1,7 @@
 //! Dynamic-simulation benchmarks: the study's 9-bus episode (5 s undisturbed, +90 Mvar at bus 5,
 //! 50 s more, dt = 1/120 s) end to end, and the cost of one integration step; for ACTIVSg2000 one
-//! step and its stages (network solution, device pass).
+//! step and its stages (network solution, device pass), and the copy of a whole episode that a
+//! Reset from a snapshot makes (`snapshot/activsg2000/copy_episode`; goal ≤ 5 ms).
 //!
 //! `cargo bench -p gridsim --bench dynamics`. ACTIVSg2000 is read from `GRIDSIM_ACTIVSG2000_DIR`
 //! (default `../shared/cases/ACTIVSg2000`); without it those benches are skipped with a message.
@@ -54,6 +55,21 @@ fn bench_activsg2000(c: &mut Criterion) {
     group.bench_function("one_step", |b| b.iter(|| sim.step().unwrap()));
     group.bench_function("network_solution", |b| b.iter(|| sim.solve_network().unwrap()));
     group.bench_function("device_pass", |b| b.iter(|| sim.evaluate_devices()));
+    group.finish();
+
+    // The episode copy behind Snapshot and Reset(snapshot_id): the project's ACTIVSg2000
+    // scenario after its warm-up and a few agent steps (what a server snapshot holds).
+    let pf = gridsim::powerflow::solve(&net, &Default::default()).unwrap();
+    let file = gridsim::scenario::ScenarioFile::parse(include_str!("../../cases/ACTIVSg2000/scenario.toml"), "scenario.toml").unwrap();
+    let mut ep = gridsim::scenario::Episode::new(&net, &dyr, &pf, file.scenario(), 1).unwrap();
+    let a = ep.aref().to_vec();
+    for _ in 0..2 {
+        ep.step(&a).unwrap();
+    }
+    println!("ACTIVSg2000 episode: {:.2} MiB estimated (Episode::memory_bytes)", ep.memory_bytes() as f64 / (1024.0 * 1024.0));
+    let mut group = c.benchmark_group("snapshot/activsg2000");
+    group.sample_size(30);
+    group.bench_function("copy_episode", |b| b.iter(|| black_box(&ep).clone()));
     group.finish();
 }
 

@@ -1,6 +1,7 @@
 //! gridsim-server benchmark: starts the real binary on a free loopback port and reports
-//! 9-bus steps/s (one client, and 8 parallel clients), Reset and Step latency, and memory per
-//! session (server RSS growth / sessions); the same for ACTIVSg2000 when its files are found
+//! 9-bus steps/s (one client, 8 parallel clients, and StepBatch over 1-128 sessions), Reset and
+//! Step latency, and memory per session (server RSS growth / sessions); the same for ACTIVSg2000,
+//! with Reset from a snapshot and StepBatch over 1 and 2 sessions, when its files are found
 //! (`GRIDSIM_ACTIVSG2000_DIR`, default `../shared/cases/ACTIVSg2000`). Also the engine alone
 //! (no gRPC) for comparison.
 //!
@@ -116,6 +117,40 @@ async fn memory_per_session(server: &Server, case: &str, n: usize) -> f64 {
     (after.saturating_sub(before)) as f64 / n as f64
 }
 
+/// Env-steps/s of StepBatch over `n` sessions: `episodes` episodes of `max_steps` steps each,
+/// one batch per step.
+async fn batch_throughput(c: &mut GridSimClient<Channel>, case: &str, n: usize, episodes: usize, max_steps: u32) -> f64 {
+    let scenario = Some(pb::Scenario { max_steps: Some(max_steps), ..Default::default() });
+    let mut ids = Vec::new();
+    let mut aref = Vec::new();
+    for k in 0..n {
+        let r = c.reset(pb::ResetRequest { case: case.into(), seed: k as u64, scenario: scenario.clone(), ..Default::default() }).await.unwrap().into_inner();
+        aref = r.action_bounds.iter().map(|b| b.initial_vref).collect();
+        ids.push(r.session_id);
+    }
+    let mut steps = 0;
+    let mut secs = 0.0;
+    for e in 0..episodes {
+        if e > 0 {
+            for (k, id) in ids.iter().enumerate() {
+                c.reset(pb::ResetRequest { session_id: id.clone(), seed: (e * n + k) as u64, scenario: scenario.clone(), ..Default::default() }).await.unwrap();
+            }
+        }
+        let t = Instant::now();
+        for _ in 0..max_steps {
+            let steps_req = ids.iter().map(|id| pb::StepRequest { session_id: id.clone(), action: aref.clone() }).collect();
+            let r = c.step_batch(pb::StepBatchRequest { steps: steps_req }).await.unwrap().into_inner();
+            assert!(r.results.iter().all(|r| r.code == 0), "{:?}", r.results.iter().find(|r| r.code != 0));
+            steps += n;
+        }
+        secs += t.elapsed().as_secs_f64();
+    }
+    for id in ids {
+        c.close_session(pb::CloseSessionRequest { session_id: id }).await.unwrap();
+    }
+    steps as f64 / secs
+}
+
 fn engine_alone(episodes: usize) {
     let net = gridsim::io::raw::parse_raw(include_str!("../../cases/ieee9/ieee9.raw"), "ieee9.raw").unwrap();
     let dyr = gridsim::io::dyr::parse_dyr(include_str!("../../cases/ieee9/ieee9.dyr"), "ieee9.dyr", &Default::default()).unwrap();
@@ -172,6 +207,12 @@ fn main() {
         stats("Step latency, 8 clients", &mut st8);
         let per = memory_per_session(&server, "ieee9", if quick { 50 } else { 500 }).await;
         println!("  memory per session: {per:.1} KiB (server RSS growth / sessions)");
+        let mut c = server.client().await;
+        let threads = c.list_cases(pb::ListCasesRequest {}).await.unwrap().into_inner().threads;
+        for n in [1, 8, 32, 128] {
+            let rate = batch_throughput(&mut c, "ieee9", n, if quick { 1 } else { 4 }, 50).await;
+            println!("  StepBatch of {n:>3} sessions: {rate:8.0} env-steps/s ({threads} server threads)");
+        }
     });
     drop(server);
 
@@ -210,6 +251,34 @@ fn main() {
             c.close_session(pb::CloseSessionRequest { session_id: r.session_id }).await.unwrap();
         }
         stats("Reset latency, no warm-up (build)", &mut build);
+        // Reset from a snapshot taken after two steps: a copy of the episode, no build or warm-up.
+        let r = c.reset(pb::ResetRequest { case: "ACTIVSg2000".into(), seed: 7, ..Default::default() }).await.unwrap().into_inner();
+        let aref: Vec<f64> = r.action_bounds.iter().map(|b| b.initial_vref).collect();
+        for _ in 0..2 {
+            c.step(pb::StepRequest { session_id: r.session_id.clone(), action: aref.clone() }).await.unwrap();
+        }
+        let snap = c.snapshot(pb::SnapshotRequest { session_id: r.session_id.clone() }).await.unwrap().into_inner();
+        println!("  snapshot: {:.2} MiB (estimate)", snap.memory_bytes as f64 / (1024.0 * 1024.0));
+        let (mut from_snap, mut from_snap_server) = (Vec::new(), Vec::new());
+        let mut id = String::new();
+        for _ in 0..(if quick { 5 } else { 30 }) {
+            let t = Instant::now();
+            let req = pb::ResetRequest { session_id: id.clone(), snapshot_id: snap.snapshot_id.clone(), ..Default::default() };
+            let rr = c.reset(req).await.unwrap().into_inner();
+            from_snap.push(t.elapsed().as_secs_f64() * 1e3);
+            from_snap_server.push(rr.wall_ms);
+            id = rr.session_id;
+        }
+        stats("Reset from a snapshot (client)", &mut from_snap);
+        stats("Reset from a snapshot (server wall_ms)", &mut from_snap_server);
+        c.close_session(pb::CloseSessionRequest { session_id: id }).await.unwrap();
+        c.close_session(pb::CloseSessionRequest { session_id: r.session_id }).await.unwrap();
+        c.delete_snapshot(pb::DeleteSnapshotRequest { snapshot_id: snap.snapshot_id }).await.unwrap();
+        let threads = c.list_cases(pb::ListCasesRequest {}).await.unwrap().into_inner().threads;
+        for n in [1, 2] {
+            let rate = batch_throughput(&mut c, "ACTIVSg2000", n, 1, if quick { 3 } else { 10 }).await;
+            println!("  StepBatch of {n} sessions: {rate:6.1} agent steps/s ({threads} server threads)");
+        }
         let per = memory_per_session(&server, "ACTIVSg2000", if quick { 4 } else { 20 }).await;
         println!("  memory per session: {:.2} MiB (server RSS growth / sessions)", per / 1024.0);
     });

@@ -13,6 +13,9 @@ text: `GridSimConnectionError` (UNAVAILABLE: no server, connection lost), `Unkno
         s = c.step(r.session_id, [1.05, 1.05])
         print(s.reward, s.info.reward_components)
         c.close_session(r.session_id)
+
+Many sessions step in one call with `step_batch` (the server steps them in parallel), and
+`snapshot` / `reset(snapshot_id=...)` branch an episode from a saved state.
 """
 
 from __future__ import annotations
@@ -77,6 +80,9 @@ def _reason_of(e: grpc.RpcError) -> str:
         if key == REASON_KEY:
             return value.decode() if isinstance(value, bytes) else str(value)
     return ""
+
+
+_CODES = {c.value[0]: c for c in grpc.StatusCode}
 
 
 def _no_server_message(target: str, detail: str) -> str:
@@ -167,7 +173,12 @@ class GridSimClient:
 
     def list_cases(self) -> list[pb.CaseInfo]:
         """The cases the server can simulate, with their default scenarios."""
-        return list(self._call(self._stub.ListCases, pb.ListCasesRequest(), "ListCases").cases)
+        return list(self.server_status().cases)
+
+    def server_status(self) -> pb.ListCasesResponse:
+        """The whole ListCases answer: the cases, the sessions and snapshots held (and their
+        limits and memory), and the server's simulation threads."""
+        return self._call(self._stub.ListCases, pb.ListCasesRequest(), "ListCases")
 
     def reset(
         self,
@@ -178,19 +189,54 @@ class GridSimClient:
         preset: str = "",
         scenario: pb.Scenario | None = None,
         reward: pb.RewardConfig | None = None,
+        snapshot_id: str = "",
     ) -> pb.ResetResponse:
-        """Starts an episode (a new session, or restarts `session_id`)."""
-        req = pb.ResetRequest(case=case, seed=int(seed) % (1 << 64), session_id=session_id, preset=preset)
+        """Starts an episode (a new session, or restarts `session_id`).
+
+        With `snapshot_id` the episode continues from that snapshot (see `snapshot`) instead of
+        being built: `case` may be given (it must be the snapshot's), `seed`, `preset`,
+        `scenario` and `reward` must not.
+        """
+        req = pb.ResetRequest(case=case, seed=int(seed) % (1 << 64), session_id=session_id, preset=preset, snapshot_id=snapshot_id)
         if scenario is not None:
             req.scenario.CopyFrom(scenario)
         if reward is not None:
             req.reward.CopyFrom(reward)
-        return self._call(self._stub.Reset, req, f"Reset of case '{case}'")
+        what = f"Reset from snapshot '{snapshot_id}'" if snapshot_id else f"Reset of case '{case}'"
+        return self._call(self._stub.Reset, req, what)
 
     def step(self, session_id: str, action: Sequence[float] | Iterable[float]) -> pb.StepResponse:
         """Sets the controlled generators' Vref (absolute, pu) and simulates one agent step."""
         req = pb.StepRequest(session_id=session_id, action=[float(a) for a in action])
         return self._call(self._stub.Step, req, "Step")
+
+    def step_batch(self, items: Iterable[tuple[str, Sequence[float]]]) -> list[pb.StepResponse | GridSimError]:
+        """Steps many sessions in one call: `items` are (session_id, action) pairs, each session
+        at most once. Returns one result per item, in order: its StepResponse, or a GridSimError
+        (with `code`) for an item that failed alone (unknown session, bad action, episode over,
+        a session named twice). Raises GridSimError only when the whole call fails."""
+        items = list(items)
+        req = pb.StepBatchRequest(steps=[pb.StepRequest(session_id=sid, action=[float(a) for a in action]) for sid, action in items])
+        reply = self._call(self._stub.StepBatch, req, f"StepBatch of {len(items)} items")
+        if len(reply.results) != len(items):
+            raise GridSimError(f"StepBatch returned {len(reply.results)} results for {len(items)} items")
+        out: list[pb.StepResponse | GridSimError] = []
+        for k, ((sid, _), r) in enumerate(zip(items, reply.results)):
+            if r.code == 0:
+                out.append(r.response)
+            else:
+                code = _CODES.get(r.code, grpc.StatusCode.UNKNOWN)
+                out.append(GridSimError(f"StepBatch item {k} (session '{sid}') failed ({code.name}): {r.message}", code))
+        return out
+
+    def snapshot(self, session_id: str) -> pb.SnapshotResponse:
+        """Saves a copy of the session's whole state; `reset(snapshot_id=...)` continues from it.
+        The snapshot lives until `delete_snapshot` (or the server exits)."""
+        return self._call(self._stub.Snapshot, pb.SnapshotRequest(session_id=session_id), f"Snapshot of session '{session_id}'")
+
+    def delete_snapshot(self, snapshot_id: str) -> None:
+        """Frees a snapshot."""
+        self._call(self._stub.DeleteSnapshot, pb.DeleteSnapshotRequest(snapshot_id=snapshot_id), f"DeleteSnapshot of '{snapshot_id}'")
 
     def observe(self, session_id: str) -> pb.ObserveResponse:
         """The session's observation and full state, without advancing it."""

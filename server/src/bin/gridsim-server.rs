@@ -53,7 +53,19 @@ struct Args {
     /// address, e.g. 127.0.0.1:8080 (off by default). With a token, all but /healthz need it.
     #[arg(long, value_name = "ADDR")]
     http: Option<SocketAddr>,
+    /// Simulation threads: Step, the items of a StepBatch (stepped in parallel) and Reset builds
+    /// run on at most this many threads (default: the number of cores).
+    #[arg(long, value_name = "N", default_value_t = gridsim::rpc::default_threads())]
+    threads: usize,
+    /// Most snapshots (Snapshot RPC) held at once; Snapshot beyond it is RESOURCE_EXHAUSTED.
+    /// Snapshots live until DeleteSnapshot or the server's exit (they are not reaped), each with
+    /// the memory of a session (see ListCases' snapshot_memory_bytes).
+    #[arg(long, value_name = "N", default_value_t = 64)]
+    max_snapshots: usize,
 }
+
+/// More simulation threads than this is a typo, not a machine.
+const MAX_THREADS: usize = 4096;
 
 async fn wait_stop_signal() {
     #[cfg(unix)]
@@ -87,7 +99,13 @@ fn main() -> std::process::ExitCode {
         eprintln!("gridsim-server: --shutdown-grace must be a number of seconds >= 0");
         return std::process::ExitCode::from(2);
     }
+    if args.threads == 0 || args.threads > MAX_THREADS {
+        eprintln!("gridsim-server: --threads must be in 1..={MAX_THREADS} (got {})", args.threads);
+        return std::process::ExitCode::from(2);
+    }
     let config = ServerConfig {
+        threads: args.threads,
+        max_snapshots: args.max_snapshots,
         shutdown_grace: Duration::from_secs_f64(args.shutdown_grace),
         listen: args.listen,
         case_dirs: args.case_dirs,

@@ -6,7 +6,9 @@
 //! * [`error`]: [`SessionError`] and its one mapping to `tonic::Status`.
 //! * [`cases`]: the cases, loaded once on first use and shared by their sessions.
 //! * [`session`]: the sessions, each with its own lock; idle ones are reaped.
-//! * [`service`]: the service; simulation work runs on tokio's blocking pool.
+//! * [`snapshot`]: saved episode states that Reset continues from (`--max-snapshots`).
+//! * [`pool`]: the simulation threads (`--threads`); every piece of simulation work runs there.
+//! * [`service`]: the service.
 //! * [`serve`]: the server with health, reflection, optional TLS and bearer token, and graceful
 //!   shutdown.
 //! * [`metrics`], [`live`], [`http`]: Prometheus metrics, what the dashboard shows of each
@@ -18,8 +20,10 @@ pub mod error;
 pub mod http;
 pub mod live;
 pub mod metrics;
+pub mod pool;
 pub mod service;
 pub mod session;
+pub mod snapshot;
 
 use std::net::SocketAddr;
 use std::path::PathBuf;
@@ -52,6 +56,15 @@ pub struct ServerConfig {
     pub shutdown_grace: Duration,
     /// Serve the dashboard, /metrics and /healthz over HTTP here (`--http`; off when None).
     pub http_listen: Option<SocketAddr>,
+    /// Simulation threads: Steps, StepBatch items and Reset builds run on at most this many.
+    pub threads: usize,
+    /// Most snapshots held at once; Snapshot beyond it is RESOURCE_EXHAUSTED.
+    pub max_snapshots: usize,
+}
+
+/// The default of `--threads`: the number of cores this process may use.
+pub fn default_threads() -> usize {
+    std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)
 }
 
 impl Default for ServerConfig {
@@ -66,6 +79,8 @@ impl Default for ServerConfig {
             auth_token: None,
             shutdown_grace: Duration::from_secs(10),
             http_listen: None,
+            threads: default_threads(),
+            max_snapshots: 64,
         }
     }
 }
@@ -108,12 +123,17 @@ pub async fn serve(config: ServerConfig, on_bound: impl FnOnce(BoundAddrs), shut
     if config.max_sessions == 0 {
         return Err(ServeError::Config("--max-sessions must be at least 1".into()));
     }
+    if config.max_snapshots == 0 {
+        return Err(ServeError::Config("--max-snapshots must be at least 1".into()));
+    }
     if config.session_idle_timeout.is_zero() {
         return Err(ServeError::Config("--session-idle-timeout must be positive".into()));
     }
+    let pool = Arc::new(pool::SimPool::new(config.threads).map_err(ServeError::Config)?);
     let cases = Arc::new(CaseSetHandle::discover(&config.case_dirs).map_err(ServeError::Config)?);
     let sessions = Arc::new(session::SessionSet::new(config.max_sessions, config.session_idle_timeout));
     let metrics = Arc::new(metrics::Metrics::new());
+    let snapshots = Arc::new(snapshot::SnapshotStore::new(config.max_snapshots));
 
     let mut builder = Server::builder().tcp_nodelay(true).trace_fn(|req| tracing::info_span!("grpc", path = %req.uri().path())).layer(metrics::RpcMetricsLayer(metrics.clone()));
     match (&config.tls_cert, &config.tls_key) {
@@ -151,7 +171,7 @@ pub async fn serve(config: ServerConfig, on_bound: impl FnOnce(BoundAddrs), shut
             None => Err(tonic::Status::unauthenticated("this server requires 'authorization: Bearer <token>'")),
         }
     };
-    let service = service::GridSimService { cases: cases.clone(), sessions: sessions.clone(), metrics: metrics.clone() };
+    let service = service::GridSimService { cases: cases.clone(), sessions: sessions.clone(), metrics: metrics.clone(), snapshots, pool };
     let grid = pb::grid_sim_server::GridSimServer::with_interceptor(service, check);
 
     let listener = tokio::net::TcpListener::bind(config.listen).await.map_err(|source| ServeError::Bind { addr: config.listen, source })?;
@@ -184,7 +204,7 @@ pub async fn serve(config: ServerConfig, on_bound: impl FnOnce(BoundAddrs), shut
         })
     };
 
-    tracing::info!(%addr, cases = %cases.names(), max_sessions = config.max_sessions, idle_timeout_s = config.session_idle_timeout.as_secs_f64(), tls = config.tls_cert.is_some(), auth = config.auth_token.is_some(), http = ?http.as_ref().map(|h| h.0), "serving");
+    tracing::info!(%addr, cases = %cases.names(), max_sessions = config.max_sessions, idle_timeout_s = config.session_idle_timeout.as_secs_f64(), tls = config.tls_cert.is_some(), threads = config.threads, max_snapshots = config.max_snapshots, auth = config.auth_token.is_some(), http = ?http.as_ref().map(|h| h.0), "serving");
     on_bound(BoundAddrs { grpc: addr, http: http.as_ref().map(|h| h.0) });
     let health_for_shutdown = health.clone();
     let (signalled_tx, signalled_rx) = tokio::sync::oneshot::channel::<()>();

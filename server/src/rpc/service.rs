@@ -1,5 +1,7 @@
-//! The `gridsim.v1.GridSim` service.
+//! The `gridsim.v1.GridSim` service. Simulation work runs on the server's thread pool
+//! ([`SimPool`], `--threads`); the async side only takes the session locks and waits.
 
+use std::collections::HashMap;
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -10,19 +12,90 @@ use super::cases::{CaseSet, LoadedCase};
 use super::convert;
 use super::error::SessionError;
 use super::pb;
+use super::pool::{catch_panic, SimPool};
 use super::session::SessionSet;
+use super::snapshot::SnapshotStore;
 use crate::scenario::{Episode, EpisodeStatus};
 
-/// The service: the cases and the live sessions.
+/// The service: the cases, the live sessions, the snapshots and the simulation threads.
 pub struct GridSimService {
     pub cases: Arc<CaseSet>,
     pub sessions: Arc<SessionSet>,
     pub metrics: Arc<super::metrics::Metrics>,
+    pub snapshots: Arc<SnapshotStore>,
+    pub pool: Arc<SimPool>,
 }
 
-/// Runs blocking work (case loading, simulation) on the blocking pool.
-async fn blocking<T: Send + 'static>(f: impl FnOnce() -> Result<T, SessionError> + Send + 'static) -> Result<T, SessionError> {
-    tokio::task::spawn_blocking(f).await.map_err(|e| SessionError::Internal(format!("simulation task failed: {e}")))?
+/// The fields a Reset from a snapshot must leave unset (the snapshot fixes them), by name.
+fn fields_set_beside_snapshot(req: &pb::ResetRequest) -> Vec<&'static str> {
+    let mut set = Vec::new();
+    if req.seed != 0 {
+        set.push("seed");
+    }
+    if !req.preset.trim().is_empty() {
+        set.push("preset");
+    }
+    if req.scenario.is_some() {
+        set.push("scenario");
+    }
+    if req.reward.is_some() {
+        set.push("reward");
+    }
+    set
+}
+
+/// One agent step of an episode, as Step answers it. A panic inside the engine is caught here:
+/// the episode's state is then unknown, so it is ended (later steps are FAILED_PRECONDITION until
+/// a Reset) and this step is INTERNAL; other sessions are not touched.
+fn step_episode(session_id: &str, ep: &mut Episode, action: &[f64]) -> Result<pb::StepResponse, SessionError> {
+    let t0 = Instant::now();
+    let o = match catch_panic(|| Ok(ep.step(action)?)) {
+        Ok(o) => o,
+        Err(SessionError::Internal(msg)) => {
+            tracing::error!(session = %session_id, error = %msg, "step failed inside the server: episode ended");
+            ep.abandon(format!("internal error in an earlier step: {msg}"));
+            return Err(SessionError::Internal(format!("{msg}; the episode was ended, call Reset")));
+        }
+        Err(e) => {
+            tracing::debug!(session = %session_id, error = %e, "step refused");
+            return Err(e);
+        }
+    };
+    let (time_s, step) = (ep.time(), ep.steps());
+    let wall_ms = ms_since(t0);
+    tracing::debug!(session = %session_id, wall_ms, step, reward = o.reward.total(), terminated = o.terminated, truncated = o.truncated, "step");
+    if let Some(r) = &o.termination_reason {
+        tracing::info!(session = %session_id, reason = %r, "episode terminated");
+    }
+    let r = &o.reward;
+    Ok(pb::StepResponse {
+        observation: Some(pb::Observation { values: o.observation, time_s, step }),
+        reward: r.total(),
+        terminated: o.terminated,
+        truncated: o.truncated,
+        info: Some(pb::StepInfo {
+            time_s,
+            step,
+            reward_components: Some(pb::RewardComponents { voltage: r.voltage, action: r.action, window_voltage: r.window_voltage, window_rate: r.window_rate, divergence: r.divergence }),
+            applied_action: o.applied_action,
+            action_clipped: o.action_clipped,
+            termination_reason: o.termination_reason.unwrap_or_default(),
+            integration_steps: o.integration_steps,
+            network_solutions: o.network_solutions,
+            wall_ms,
+        }),
+    })
+}
+
+/// A batch item's result as the protocol carries it.
+fn batch_result(r: Result<pb::StepResponse, SessionError>) -> pb::StepBatchResult {
+    match r {
+        Ok(response) => pb::StepBatchResult { response: Some(response), code: 0, message: String::new() },
+        Err(e) => {
+            let status = Status::from(e);
+            pb::StepBatchResult { response: None, code: status.code() as i32, message: status.message().to_string() }
+        }
+    }
 }
 
 fn observation(ep: &Episode) -> pb::Observation {
@@ -55,41 +128,53 @@ impl GridSimService {
     async fn load_case(&self, name: &str) -> Result<Arc<LoadedCase>, SessionError> {
         let cases = self.cases.clone();
         let name = name.to_string();
-        blocking(move || cases.find(&name)?.load()).await
+        self.pool.run(move || cases.find(&name)?.load()).await
     }
 
     async fn reset_inner(&self, req: pb::ResetRequest) -> Result<pb::ResetResponse, SessionError> {
         let t0 = Instant::now();
         let existing = if req.session_id.trim().is_empty() { None } else { Some(self.sessions.get(&req.session_id)?) };
-        let case = match (&existing, req.case.trim()) {
-            (Some(s), "") => s.case.lock().unwrap().clone(),
-            (None, "") => return Err(SessionError::InvalidArgument(format!("case is empty (cases: {})", self.cases.names()))),
-            (_, name) => self.load_case(name).await?,
+        let (case, build): (Arc<LoadedCase>, Box<dyn FnOnce() -> Result<Episode, SessionError> + Send>) = if req.snapshot_id.trim().is_empty() {
+            let case = match (&existing, req.case.trim()) {
+                (Some(s), "") => s.case.lock().unwrap().clone(),
+                (None, "") => return Err(SessionError::InvalidArgument(format!("case is empty (cases: {})", self.cases.names()))),
+                (_, name) => self.load_case(name).await?,
+            };
+            let params = convert::scenario_for_reset(&case, &req)?;
+            let seed = req.seed;
+            let c = case.clone();
+            (case, Box::new(move || Episode::new_cached(&c.net, &c.dyr, &c.pf, params, seed, Some(&c.warmup_cache)).map_err(SessionError::from)))
+        } else {
+            let set = fields_set_beside_snapshot(&req);
+            if !set.is_empty() {
+                return Err(SessionError::InvalidArgument(format!("{} must be unset with snapshot_id (the snapshot fixes the episode)", set.join(", "))));
+            }
+            let snap = self.snapshots.get(&req.snapshot_id)?;
+            let name = req.case.trim();
+            if !name.is_empty() && !name.eq_ignore_ascii_case(&snap.case.name) {
+                return Err(SessionError::InvalidArgument(format!("case '{name}' is not the case of snapshot '{}' ('{}')", snap.id, snap.case.name)));
+            }
+            (snap.case.clone(), Box::new(move || Ok(snap.episode.clone())))
         };
         Span::current().record("case", case.name.as_str());
-        let params = convert::scenario_for_reset(&case, &req)?;
-        let seed = req.seed;
-        let build = {
-            let case = case.clone();
-            move || Episode::new_cached(&case.net, &case.dyr, &case.pf, params, seed, Some(&case.warmup_cache)).map_err(SessionError::from)
-        };
-        let session = match existing {
+        let (session, guard) = match existing {
             Some(s) => {
                 let mut guard = s.episode.clone().lock_owned().await;
-                let ep = blocking(build).await?;
-                *guard = ep;
+                *guard = self.pool.run(build).await?;
                 *s.case.lock().unwrap() = case.clone();
                 self.sessions.touch(&s);
-                s
+                (s, guard)
             }
             None => {
                 self.sessions.check_capacity()?;
-                let ep = blocking(build).await?;
-                self.sessions.insert(case.clone(), ep)?
+                let ep = self.pool.run(build).await?;
+                let s = self.sessions.insert(case.clone(), ep)?;
+                let guard = s.episode.clone().lock_owned().await;
+                (s, guard)
             }
         };
         Span::current().record("session", session.id.as_str());
-        let ep = session.episode.lock().await;
+        let ep = &*guard;
         let aref = |b: u32, id: &str| {
             let id = crate::network::normalize_id(id);
             ep.params().controlled_generators.iter().position(|g| g.bus == b && crate::network::normalize_id(&g.id) == id).map(|k| ep.aref()[k]).unwrap_or(f64::NAN)
@@ -100,10 +185,10 @@ impl GridSimService {
         };
         self.metrics.reset_done(&session, &ep, t0.elapsed());
         let wall_ms = ms_since(t0);
-        tracing::debug!(wall_ms, seed, "reset");
+        tracing::debug!(wall_ms, seed = req.seed, snapshot = %req.snapshot_id, "reset");
         Ok(pb::ResetResponse {
             session_id: session.id.clone(),
-            observation: Some(observation(&ep)),
+            observation: Some(observation(ep)),
             scenario: Some(convert::scenario_to_pb(ep.params(), aref)),
             reward: Some(convert::reward_to_pb(&ep.params().reward)),
             disturbances: ep.disturbances().iter().map(pb::LoadChange::from).collect(),
@@ -121,7 +206,7 @@ impl pb::grid_sim_server::GridSim for GridSimService {
     #[instrument(name = "ListCases", skip_all)]
     async fn list_cases(&self, _request: Request<pb::ListCasesRequest>) -> Result<Response<pb::ListCasesResponse>, Status> {
         let cases = self.cases.clone();
-        let out = blocking(move || {
+        let out = self.pool.run(move || {
             Ok(cases
                 .entries()
                 .iter()
@@ -132,7 +217,15 @@ impl pb::grid_sim_server::GridSim for GridSimService {
                 .collect())
         })
         .await?;
-        Ok(Response::new(pb::ListCasesResponse { cases: out, sessions: self.sessions.len() as u32, max_sessions: self.sessions.max_sessions() as u32, ..Default::default() }))
+        Ok(Response::new(pb::ListCasesResponse {
+            cases: out,
+            sessions: self.sessions.len() as u32,
+            max_sessions: self.sessions.max_sessions() as u32,
+            snapshots: self.snapshots.len() as u32,
+            max_snapshots: self.snapshots.max_snapshots() as u32,
+            snapshot_memory_bytes: self.snapshots.memory_bytes(),
+            threads: self.pool.threads() as u32,
+        }))
     }
 
     #[instrument(name = "Reset", skip_all, fields(case = field::Empty, session = field::Empty))]
@@ -148,41 +241,13 @@ impl pb::grid_sim_server::GridSim for GridSimService {
 
     #[instrument(name = "Step", skip_all, fields(session = %request.get_ref().session_id))]
     async fn step(&self, request: Request<pb::StepRequest>) -> Result<Response<pb::StepResponse>, Status> {
-        let t0 = Instant::now();
         let req = request.into_inner();
         let session = self.sessions.get(&req.session_id)?;
-        let guard = session.episode.clone().lock_owned().await;
-        let out = blocking(move || {
-            let mut ep = guard;
-            let o = ep.step(&req.action)?;
-            Ok((o, ep.time(), ep.steps()))
-        })
-        .await;
+        let mut guard = session.episode.clone().lock_owned().await;
+        let id = session.id.clone();
+        let out = self.pool.run(move || step_episode(&id, &mut guard, &req.action)).await;
         self.sessions.touch(&session);
-        let (o, time_s, step) = out.inspect_err(|e| tracing::debug!(error = %e, "step refused"))?;
-        let wall_ms = ms_since(t0);
-        tracing::debug!(wall_ms, step, reward = o.reward.total(), terminated = o.terminated, truncated = o.truncated, "step");
-        if let Some(r) = &o.termination_reason {
-            tracing::info!(reason = %r, "episode terminated");
-        }
-        let r = &o.reward;
-        let response = pb::StepResponse {
-            observation: Some(pb::Observation { values: o.observation, time_s, step }),
-            reward: r.total(),
-            terminated: o.terminated,
-            truncated: o.truncated,
-            info: Some(pb::StepInfo {
-                time_s,
-                step,
-                reward_components: Some(pb::RewardComponents { voltage: r.voltage, action: r.action, window_voltage: r.window_voltage, window_rate: r.window_rate, divergence: r.divergence }),
-                applied_action: o.applied_action,
-                action_clipped: o.action_clipped,
-                termination_reason: o.termination_reason.unwrap_or_default(),
-                integration_steps: o.integration_steps,
-                network_solutions: o.network_solutions,
-                wall_ms,
-            }),
-        };
+        let response = out?;
         self.metrics.step_done(&session, &response);
         Ok(Response::new(response))
     }
@@ -241,16 +306,75 @@ impl pb::grid_sim_server::GridSim for GridSimService {
         Ok(Response::new(pb::CloseSessionResponse {}))
     }
 
-    // Declared in the protocol; implemented by the batched-step / snapshot work (issue 12).
-    async fn step_batch(&self, _request: Request<pb::StepBatchRequest>) -> Result<Response<pb::StepBatchResponse>, Status> {
-        Err(Status::unimplemented("StepBatch is not implemented yet"))
+    #[instrument(name = "StepBatch", skip_all, fields(items = request.get_ref().steps.len()))]
+    async fn step_batch(&self, request: Request<pb::StepBatchRequest>) -> Result<Response<pb::StepBatchResponse>, Status> {
+        let mut steps = request.into_inner().steps;
+        // A batch names each session at most once, so more items than sessions can never succeed.
+        let limit = self.sessions.max_sessions();
+        if steps.len() > limit {
+            return Err(SessionError::InvalidArgument(format!("steps has {} items, more than the server's --max-sessions {limit}", steps.len())).into());
+        }
+        let mut results: Vec<Option<Result<pb::StepResponse, SessionError>>> = (0..steps.len()).map(|_| None).collect();
+        // Resolve the sessions; unknown ones and repeats fail their item.
+        let mut first_index: HashMap<&str, usize> = HashMap::with_capacity(steps.len());
+        let mut found = Vec::with_capacity(steps.len());
+        for (k, item) in steps.iter().enumerate() {
+            let key = item.session_id.trim();
+            if let Some(&first) = first_index.get(key) {
+                results[k] = Some(Err(SessionError::InvalidArgument(format!("steps[{k}]: session '{key}' is already steps[{first}] of this batch (a session steps once per batch)"))));
+                continue;
+            }
+            first_index.insert(key, k);
+            match self.sessions.get(key) {
+                Ok(s) => found.push((k, s)),
+                Err(e) => results[k] = Some(Err(e)),
+            }
+        }
+        drop(first_index);
+        // Lock the episodes in one global order (by session id), so two batches that name the
+        // same sessions in different orders cannot deadlock; then step them all on the pool.
+        found.sort_by(|a, b| a.1.id.cmp(&b.1.id));
+        let mut jobs = Vec::with_capacity(found.len());
+        let mut touched = Vec::with_capacity(found.len());
+        for (k, session) in found {
+            let guard = session.episode.clone().lock_owned().await;
+            jobs.push((k, session.id.clone(), guard, std::mem::take(&mut steps[k].action)));
+            touched.push(session);
+        }
+        let indices: Vec<usize> = jobs.iter().map(|j| j.0).collect();
+        let stepped = self.pool.map(jobs, |(_, id, mut guard, action)| step_episode(&id, &mut guard, &action)).await;
+        // `touched` is in the same order as `indices` and `stepped`.
+        for ((k, r), s) in indices.into_iter().zip(stepped).zip(&touched) {
+            self.sessions.touch(s);
+            if let Ok(response) = &r {
+                // A batch item is a step for the metrics and the dashboard like a Step call.
+                self.metrics.step_done(s, response);
+            }
+            results[k] = Some(r);
+        }
+        let results: Vec<pb::StepBatchResult> = results.into_iter().map(|r| batch_result(r.expect("every item has a result"))).collect();
+        tracing::debug!(failed = results.iter().filter(|r| r.code != 0).count(), "step batch");
+        Ok(Response::new(pb::StepBatchResponse { results }))
     }
 
-    async fn snapshot(&self, _request: Request<pb::SnapshotRequest>) -> Result<Response<pb::SnapshotResponse>, Status> {
-        Err(Status::unimplemented("Snapshot is not implemented yet"))
+    #[instrument(name = "Snapshot", skip_all, fields(session = %request.get_ref().session_id))]
+    async fn snapshot(&self, request: Request<pb::SnapshotRequest>) -> Result<Response<pb::SnapshotResponse>, Status> {
+        let session = self.sessions.get(&request.get_ref().session_id)?;
+        self.snapshots.check_capacity()?;
+        let guard = session.episode.clone().lock_owned().await;
+        // Read under the episode lock: a Reset swaps the case and the episode together.
+        let case = session.case.lock().unwrap().clone();
+        let copy = self.pool.run(move || Ok(Episode::clone(&guard))).await?;
+        let (time_s, step) = (copy.time(), copy.steps());
+        let snap = self.snapshots.insert(case, copy)?;
+        tracing::info!(snapshot = %snap.id, time_s, step, memory_bytes = snap.memory_bytes, held = self.snapshots.len(), "snapshot taken");
+        Ok(Response::new(pb::SnapshotResponse { snapshot_id: snap.id.clone(), time_s, step, memory_bytes: snap.memory_bytes }))
     }
 
-    async fn delete_snapshot(&self, _request: Request<pb::DeleteSnapshotRequest>) -> Result<Response<pb::DeleteSnapshotResponse>, Status> {
-        Err(Status::unimplemented("DeleteSnapshot is not implemented yet"))
+    #[instrument(name = "DeleteSnapshot", skip_all, fields(snapshot = %request.get_ref().snapshot_id))]
+    async fn delete_snapshot(&self, request: Request<pb::DeleteSnapshotRequest>) -> Result<Response<pb::DeleteSnapshotResponse>, Status> {
+        self.snapshots.remove(&request.get_ref().snapshot_id)?;
+        tracing::debug!("snapshot deleted");
+        Ok(Response::new(pb::DeleteSnapshotResponse {}))
     }
 }
