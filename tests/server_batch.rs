@@ -177,7 +177,7 @@ async fn concurrent_batches_over_the_same_sessions_do_not_deadlock() {
 #[tokio::test]
 async fn threads_flag_is_validated_and_reported() {
     for bad in ["0", "-1", "many", "5000"] {
-        let out = std::process::Command::new(env!("CARGO_BIN_EXE_gridsim-server")).args(["--listen", "127.0.0.1:0", "--threads", bad]).output().unwrap();
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_gridsim-server")).args(["--listen", "127.0.0.1:0", &format!("--threads={bad}")]).output().unwrap();
         assert!(!out.status.success(), "--threads {bad} was accepted");
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(err.contains("--threads"), "--threads {bad}: {err}");
