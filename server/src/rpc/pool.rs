@@ -121,7 +121,7 @@ mod tests {
 
     #[tokio::test]
     async fn the_pool_has_exactly_the_threads_asked_for() {
-        assert!(SimPool::new(0).unwrap_err().contains("--threads"));
+        assert!(matches!(SimPool::new(0), Err(e) if e.contains("--threads")));
         let pool = SimPool::new(3).unwrap();
         assert_eq!(pool.threads(), 3);
         // Enough items that every thread takes some; each records its pool thread name.
