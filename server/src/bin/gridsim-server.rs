@@ -67,19 +67,27 @@ struct Args {
 /// More simulation threads than this is a typo, not a machine.
 const MAX_THREADS: usize = 4096;
 
-async fn wait_stop_signal() {
+/// The stop signal (SIGINT or SIGTERM). The handlers are installed here, when it is called (inside
+/// the runtime, before the server binds), not when the future is first polled: a SIGTERM that
+/// arrives right after "listening on" must stop the server gracefully, not kill it.
+fn stop_signal() -> std::io::Result<impl std::future::Future<Output = ()>> {
     #[cfg(unix)]
     {
         use tokio::signal::unix::{signal, SignalKind};
-        let mut term = signal(SignalKind::terminate()).expect("SIGTERM handler");
-        tokio::select! {
-            _ = tokio::signal::ctrl_c() => tracing::info!("SIGINT"),
-            _ = term.recv() => tracing::info!("SIGTERM"),
-        }
+        let mut term = signal(SignalKind::terminate())?;
+        let mut int = signal(SignalKind::interrupt())?;
+        Ok(async move {
+            tokio::select! {
+                _ = int.recv() => tracing::info!("SIGINT"),
+                _ = term.recv() => tracing::info!("SIGTERM"),
+            }
+        })
     }
     #[cfg(not(unix))]
     {
-        let _ = tokio::signal::ctrl_c().await;
+        Ok(async {
+            let _ = tokio::signal::ctrl_c().await;
+        })
     }
 }
 
@@ -123,7 +131,15 @@ fn main() -> std::process::ExitCode {
             return std::process::ExitCode::FAILURE;
         }
     };
-    let result = runtime.block_on(serve(
+    let result = runtime.block_on(async {
+        let stop = match stop_signal() {
+            Ok(stop) => stop,
+            Err(e) => {
+                eprintln!("gridsim-server: cannot install the SIGTERM/SIGINT handlers: {e}");
+                return Ok(Err(()));
+            }
+        };
+        serve(
         config,
         |bound| {
             use std::io::Write;
@@ -133,10 +149,14 @@ fn main() -> std::process::ExitCode {
             println!("gridsim-server listening on {}", bound.grpc);
             let _ = std::io::stdout().flush();
         },
-        wait_stop_signal(),
-    ));
+        stop,
+    )
+    .await
+    .map(Ok)
+    });
     match result {
-        Ok(()) => std::process::ExitCode::SUCCESS,
+        Ok(Ok(())) => std::process::ExitCode::SUCCESS,
+        Ok(Err(())) => std::process::ExitCode::FAILURE,
         Err(e) => {
             eprintln!("gridsim-server: {e}");
             std::process::ExitCode::FAILURE
