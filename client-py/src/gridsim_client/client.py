@@ -36,6 +36,7 @@ __all__ = [
     "UnknownCaseError",
     "UnknownSessionError",
     "pb",
+    "reset_request",
 ]
 
 DEFAULT_TARGET = "127.0.0.1:50051"
@@ -90,6 +91,25 @@ def _no_server_message(target: str, detail: str) -> str:
         f"no gridsim server at {target} ({detail}); start one with "
         f"`gridsim-server --listen {target}` or pass another --target"
     )
+
+
+def reset_request(
+    case: str = "",
+    seed: int = 0,
+    *,
+    session_id: str = "",
+    preset: str = "",
+    scenario: pb.Scenario | None = None,
+    reward: pb.RewardConfig | None = None,
+) -> pb.ResetRequest:
+    """A ResetRequest as `GridSimClient.reset` builds it (seed taken modulo 2**64); the
+    vector environment sends several at once."""
+    req = pb.ResetRequest(case=case, seed=int(seed) % (1 << 64), session_id=session_id, preset=preset)
+    if scenario is not None:
+        req.scenario.CopyFrom(scenario)
+    if reward is not None:
+        req.reward.CopyFrom(reward)
+    return req
 
 
 class GridSimClient:
@@ -157,19 +177,34 @@ class GridSimClient:
     def _call(self, method, request, what: str):
         try:
             return method(request, timeout=self.timeout, metadata=self._metadata)
-        except grpc.RpcError as e:  # grpc.Call carries code() and details()
-            code = e.code() if hasattr(e, "code") else None
-            details = e.details() if hasattr(e, "details") else str(e)
-            reason = _reason_of(e)
-            # UNAVAILABLE is the transport's (the server answers its own errors with other codes).
-            if code == grpc.StatusCode.UNAVAILABLE:
-                raise GridSimConnectionError(_no_server_message(self.target, f"{what}: {details}"), code, reason) from None
-            if code == grpc.StatusCode.NOT_FOUND and reason == "UNKNOWN_CASE":
-                raise UnknownCaseError(details, code, reason) from None
-            if code == grpc.StatusCode.NOT_FOUND and reason == "UNKNOWN_SESSION":
-                raise UnknownSessionError(f"{what} failed (NOT_FOUND): {details}", code, reason) from None
-            name = code.name if code is not None else "ERROR"
-            raise GridSimError(f"{what} failed ({name}): {details}", code, reason) from None
+        except grpc.RpcError as e:
+            raise self._error(e, what) from None
+
+    def _future(self, method, request) -> grpc.Future:
+        """Starts a call without waiting for it (`_result` waits): several calls in flight on
+        the channel run side by side on the server."""
+        return method.future(request, timeout=self.timeout, metadata=self._metadata)
+
+    def _result(self, future: grpc.Future, what: str):
+        try:
+            return future.result()
+        except grpc.RpcError as e:
+            raise self._error(e, what) from None
+
+    def _error(self, e: grpc.RpcError, what: str) -> GridSimError:
+        """The GridSimError for a failed call (grpc.Call carries code() and details())."""
+        code = e.code() if hasattr(e, "code") else None
+        details = e.details() if hasattr(e, "details") else str(e)
+        reason = _reason_of(e)
+        # UNAVAILABLE is the transport's (the server answers its own errors with other codes).
+        if code == grpc.StatusCode.UNAVAILABLE:
+            return GridSimConnectionError(_no_server_message(self.target, f"{what}: {details}"), code, reason)
+        if code == grpc.StatusCode.NOT_FOUND and reason == "UNKNOWN_CASE":
+            return UnknownCaseError(details, code, reason)
+        if code == grpc.StatusCode.NOT_FOUND and reason == "UNKNOWN_SESSION":
+            return UnknownSessionError(f"{what} failed (NOT_FOUND): {details}", code, reason)
+        name = code.name if code is not None else "ERROR"
+        return GridSimError(f"{what} failed ({name}): {details}", code, reason)
 
     def list_cases(self) -> list[pb.CaseInfo]:
         """The cases the server can simulate, with their default scenarios."""

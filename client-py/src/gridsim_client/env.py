@@ -27,7 +27,7 @@ from google.protobuf import json_format
 
 from .client import DEFAULT_TARGET, GridSimClient, GridSimError, UnknownSessionError, pb
 
-__all__ = ["GridSimEnv", "make_reward_config", "make_scenario", "register_envs", "REWARD_KINDS", "ENV_ID"]
+__all__ = ["GridSimEnv", "make_reward_config", "make_scenario", "register_envs", "REWARD_KINDS", "ENV_ID", "clip_observation", "reset_info", "step_info"]
 
 ENV_ID = "gridsim/IEEE9-v0"
 
@@ -95,6 +95,55 @@ def make_scenario(scenario: Mapping[str, Any] | pb.Scenario | None) -> pb.Scenar
     except json_format.ParseError as e:
         raise ValueError(f"bad scenario override: {e}") from None
     return msg
+
+
+def clip_observation(values, low: float, high: float) -> np.ndarray:
+    """Server values -> the observation: float32 in [low, high] (NaN and -Inf -> low, +Inf -> high).
+    Element-wise, so one call on a (num_envs, n) array gives each row's single-env observation."""
+    v = np.asarray(values, dtype=np.float64)
+    v = np.nan_to_num(v, nan=low, posinf=high, neginf=low)
+    return np.clip(v, low, high).astype(np.float32)
+
+
+def reset_info(r: pb.ResetResponse, server_seed: int, timing: bool = False) -> dict[str, Any]:
+    """The info dict of a reset (GridSimEnv.reset; one environment's share of a vector reset)."""
+    info = {
+        "t": float(r.observation.time_s),
+        "step": 0,
+        "session_id": r.session_id,
+        "server_seed": int(server_seed),
+        "disturbances": [json_format.MessageToDict(c, preserving_proto_field_name=True, always_print_fields_with_no_presence=True) for c in r.disturbances],
+        "initial_vref": np.array([g.initial_vref for g in r.action_bounds], dtype=np.float64),
+        "terminated": bool(r.terminated),
+        "termination_reason": r.termination_reason,
+    }
+    if timing:
+        info["server_wall_ms"] = float(r.wall_ms)
+    return info
+
+
+#: The keys of `info["reward_components"]` (fields of RewardComponents).
+REWARD_COMPONENTS = ("voltage", "action", "window_voltage", "window_rate", "divergence")
+
+
+def step_info(r: pb.StepResponse, n_monitored: int, timing: bool = False) -> dict[str, Any]:
+    """The info dict of a step (GridSimEnv.step; GridSimVectorEnv builds the same, batched)."""
+    rc = r.info.reward_components
+    info = {
+        "t": float(r.info.time_s),
+        "step": int(r.info.step),
+        "reward_components": {k: getattr(rc, k) for k in REWARD_COMPONENTS},
+        "server_reward": float(r.reward),
+        "vm": np.asarray(r.observation.values[:n_monitored], dtype=np.float64),
+        "applied_vref": np.asarray(r.info.applied_action, dtype=np.float64),
+        "action_clipped": bool(r.info.action_clipped),
+        "termination_reason": r.info.termination_reason,
+        "integration_steps": int(r.info.integration_steps),
+        "network_solutions": int(r.info.network_solutions),
+    }
+    if timing:
+        info["server_wall_ms"] = float(r.info.wall_ms)
+    return info
 
 
 class GridSimEnv(gym.Env):
@@ -202,9 +251,7 @@ class GridSimEnv(gym.Env):
         return np.clip(a, -1.0, 1.0).astype(np.float32)
 
     def _obs(self, values) -> np.ndarray:
-        v = np.asarray(values, dtype=np.float64)
-        v = np.nan_to_num(v, nan=self.obs_low, posinf=self.obs_high, neginf=self.obs_low)
-        return np.clip(v, self.obs_low, self.obs_high).astype(np.float32)
+        return clip_observation(values, self.obs_low, self.obs_high)
 
     # -- gymnasium API --------------------------------------------------------------------------
 
@@ -229,20 +276,8 @@ class GridSimEnv(gym.Env):
         if obs.shape != self.observation_space.shape:
             raise GridSimError(f"the observation has {obs.size} values, the observation space {self.observation_space.shape[0]}: a per-episode scenario must keep the monitored buses and history")
         self._episode_over = bool(r.terminated)
-        info = {
-            "t": float(r.observation.time_s),
-            "step": 0,
-            "session_id": r.session_id,
-            "server_seed": int(server_seed),
-            "disturbances": [json_format.MessageToDict(c, preserving_proto_field_name=True, always_print_fields_with_no_presence=True) for c in r.disturbances],
-            "initial_vref": self.initial_vref.copy(),
-            "terminated": bool(r.terminated),
-            "termination_reason": r.termination_reason,
-        }
         self.last_server_wall_ms = float(r.wall_ms)
-        if self.info_timing:
-            info["server_wall_ms"] = self.last_server_wall_ms
-        return obs, info
+        return obs, reset_info(r, int(server_seed), self.info_timing)
 
     def step(self, action):
         a = np.asarray(action, dtype=np.float64).reshape(-1)
@@ -261,28 +296,8 @@ class GridSimEnv(gym.Env):
             raise ValueError(f"vref has {v.size} values, expected {len(self.vref_min)}")
         r = self._client.step(self._session, v)
         obs = self._obs(r.observation.values)
-        rc = r.info.reward_components
-        info = {
-            "t": float(r.info.time_s),
-            "step": int(r.info.step),
-            "reward_components": {
-                "voltage": rc.voltage,
-                "action": rc.action,
-                "window_voltage": rc.window_voltage,
-                "window_rate": rc.window_rate,
-                "divergence": rc.divergence,
-            },
-            "server_reward": float(r.reward),
-            "vm": np.asarray(r.observation.values[: len(self.monitored_buses)], dtype=np.float64),
-            "applied_vref": np.asarray(r.info.applied_action, dtype=np.float64),
-            "action_clipped": bool(r.info.action_clipped),
-            "termination_reason": r.info.termination_reason,
-            "integration_steps": int(r.info.integration_steps),
-            "network_solutions": int(r.info.network_solutions),
-        }
+        info = step_info(r, len(self.monitored_buses), self.info_timing)
         self.last_server_wall_ms = float(r.info.wall_ms)
-        if self.info_timing:
-            info["server_wall_ms"] = self.last_server_wall_ms
         reward = float(r.reward) if self.reward_fn is None else float(self.reward_fn(obs, info))
         self._episode_over = bool(r.terminated or r.truncated)
         return obs, reward, bool(r.terminated), bool(r.truncated), info
@@ -318,8 +333,12 @@ class GridSimEnv(gym.Env):
 
 
 def register_envs() -> None:
-    """Registers `gridsim/IEEE9-v0` (the IEEE 9-bus case) and `gridsim/GridSim-v0` (pass case=)."""
+    """Registers `gridsim/IEEE9-v0` (the IEEE 9-bus case) and `gridsim/GridSim-v0` (pass case=),
+    for gym.make (a GridSimEnv) and gym.make_vec (a GridSimVectorEnv)."""
+    # vector_entry_point: gym.make_vec(ENV_ID, num_envs=N) gives a GridSimVectorEnv (one StepBatch
+    # per step); vectorization_mode="sync" still gives gymnasium's SyncVectorEnv of GridSimEnvs.
+    vec = "gridsim_client.vector_env:GridSimVectorEnv"
     if ENV_ID not in gym.registry:
-        gym.register(id=ENV_ID, entry_point="gridsim_client.env:GridSimEnv", kwargs={"case": "ieee9"})
+        gym.register(id=ENV_ID, entry_point="gridsim_client.env:GridSimEnv", vector_entry_point=vec, kwargs={"case": "ieee9"})
     if "gridsim/GridSim-v0" not in gym.registry:
-        gym.register(id="gridsim/GridSim-v0", entry_point="gridsim_client.env:GridSimEnv")
+        gym.register(id="gridsim/GridSim-v0", entry_point="gridsim_client.env:GridSimEnv", vector_entry_point=vec)
