@@ -7,7 +7,8 @@
   same result as an uninterrupted run;
 * `returns.csv`: one row per episode (return, moving average, noise, disturbance, timings);
 * `reward.png`: the moving-average reward;
-* `train_summary.json`: the totals, with the time split between simulation and learning;
+* `train_summary.json`: the totals, with the time split between simulation and learning, and
+  `num_envs`, the environments stepped together (`--num-envs N`, see `train_vector`);
 * with `--tensorboard DIR`: TensorBoard event files in DIR (see gridsim_client.tensorboard).
 """
 
@@ -29,9 +30,12 @@ import numpy as np
 import torch
 from google.protobuf import json_format
 
-from .agents.ddpg import DDPG, Args, EpisodeStats, evaluate, save_actor, seed_everything, train
+from gymnasium.vector import AutoresetMode
+
+from .agents.ddpg import DDPG, Args, EpisodeStats, evaluate, save_actor, seed_everything, train_vector
 from .client import DEFAULT_TARGET
-from .env import GridSimEnv, make_reward_config
+from .env import GridSimEnv
+from .vector_env import GridSimVectorEnv
 from .plots import moving_average, plot_training
 
 REWARD_CHOICES = ("deviation", "history", "rate")
@@ -92,7 +96,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--preset", default=None, help="scenario preset of the case for training (default: the case's scenario, a random load step)")
     p.add_argument("--obs-history-s", type=float, default=None, metavar="SECONDS", help="observe the monitored voltages over this many seconds (one sample per agent step; the study's 5 s history) instead of the present ones alone (default: the case's)")
     p.add_argument("--episodes", type=int, default=300, help="episodes in all, with --resume including those already done (default 300)")
-    p.add_argument("--num-envs", type=int, default=None, metavar="N", help="environments stepped together (with --ray: by each worker; default 1)")
+    p.add_argument("--num-envs", type=int, default=None, metavar="N", help="environments (server sessions) stepped together, one StepBatch per step (with --ray: by each worker); episodes run in rounds of N, each transition earns --updates-per-step updates (N per vector step), and 1 gives the one-environment results exactly (default 1; on --resume, the checkpoint's)")
     p.add_argument("--out", default=None, help="output folder (default runs/ddpg-CASE-REWARD-sSEED)")
     p.add_argument("--resume", default=None, metavar="CHECKPOINT", help="continue the run saved in this checkpoint.pt")
     p.add_argument("--checkpoint-every", type=int, default=10, help="write checkpoint.pt every this many episodes (default 10)")
@@ -218,16 +222,20 @@ def run(a: argparse.Namespace, target: str, log=print) -> dict[str, Any]:
         if a.obs_history_s is not None and (trained_history is None or float(a.obs_history_s) != float(trained_history)):
             raise ValueError(f"--obs-history-s {a.obs_history_s} differs from the checkpoint's ({'the case default' if trained_history is None else trained_history}); leave it out when resuming")
         reward = reward_from_args(a, meta["reward_override"])
+        num_envs = a.num_envs or int(meta.get("num_envs", 1))
         args = Args.from_dict({**resume_state["agent"]["args"], **{f.name: getattr(a, f.name) for f in fields(Args) if getattr(a, f.name) is not None}})
         history: list[dict[str, Any]] = list(resume_state["history"])
     else:
         case, preset = a.case or "ieee9", a.preset or ""
         scenario_override = {} if a.obs_history_s is None else {"observation_history_s": float(a.obs_history_s)}
         reward = reward_from_args(a)
+        num_envs = a.num_envs or 1
         args = Args(**{f.name: getattr(a, f.name) for f in fields(Args) if getattr(a, f.name) is not None})
         history = []
     if a.episodes < 1:
         raise ValueError("--episodes must be at least 1")
+    if num_envs < 1:
+        raise ValueError("--num-envs must be at least 1")
     out = Path(a.out or (Path(a.resume).parent if a.resume else f"runs/ddpg-{case}-{reward.get('kind', 'default')}-s{args.seed}"))
     out.mkdir(parents=True, exist_ok=True)
 
@@ -241,10 +249,18 @@ def run(a: argparse.Namespace, target: str, log=print) -> dict[str, Any]:
 
         tb = TensorBoardLogger(a.tensorboard)
     wait = a.wait_for_server > 0
-    env = GridSimEnv(target, case=case, reward=reward or None, preset=preset, scenario=scenario_override or None, token=a.token or os.environ.get("GRIDSIM_AUTH_TOKEN") or None, wait_for_server=wait, connect_timeout=a.wait_for_server if wait else 10.0)
+    # DISABLED autoreset: train_vector resets each round's environments itself (with the
+    # episodes' server seeds), and an environment whose episode ended waits for the round's end.
+    # Held-out evaluations (--eval-every) run on one plain environment of their own, opened at
+    # the first evaluation: the vector environment's sessions are mid-round then.
+    eval_env: list[GridSimEnv] = []
+    env = GridSimVectorEnv(
+        target, case=case, num_envs=num_envs, reward=reward or None, preset=preset, scenario=scenario_override or None, autoreset_mode=AutoresetMode.DISABLED,
+        token=a.token or os.environ.get("GRIDSIM_AUTH_TOKEN") or None, wait_for_server=wait, connect_timeout=a.wait_for_server if wait else 10.0,
+    )
     try:
-        obs_dim = env.observation_space.shape[0]
-        act_dim = env.action_space.shape[0]
+        obs_dim = env.single_observation_space.shape[0]
+        act_dim = env.single_action_space.shape[0]
         if resume_state is not None:
             agent = DDPG.from_state_dict(resume_state["agent"], **{f.name: getattr(args, f.name) for f in fields(Args)})
             if (agent.obs_dim, agent.act_dim) != (obs_dim, act_dim):
@@ -268,8 +284,10 @@ def run(a: argparse.Namespace, target: str, log=print) -> dict[str, Any]:
             "initial_vref": env.initial_vref.tolist(),
             "agent_step_s": env.agent_step_s,
             "max_steps": env.max_steps,
+            "num_envs": num_envs,
         }
-        log(f"gridsim-train: case {case}, reward {reward_name(meta['reward'].get('kind'))}, {obs_dim} observations, {act_dim} actions, episodes {start + 1}..{a.episodes}, out {out}")
+        envs_text = f", {num_envs} environments" if num_envs > 1 else ""
+        log(f"gridsim-train: case {case}, reward {reward_name(meta['reward'].get('kind'))}, {obs_dim} observations, {act_dim} actions{envs_text}, episodes {start + 1}..{a.episodes}, out {out}")
 
         def save(final: bool = False) -> None:
             hist = history
@@ -285,27 +303,31 @@ def run(a: argparse.Namespace, target: str, log=print) -> dict[str, Any]:
 
             bar = tqdm(total=a.episodes, initial=start, desc="train", unit="ep", dynamic_ncols=True)
 
-        def on_episode(st: EpisodeStats) -> None:
-            history.append(asdict(st))
-            ma = float(moving_average([h["ret"] for h in history], a.ma_window)[-1])
-            if bar is not None:
-                bar.set_postfix(ret=f"{st.ret:.3f}", ma=f"{ma:.3f}", noise=f"{st.noise:.3f}", refresh=False)
-                bar.update(1)
-            elif (st.episode + 1) % 10 == 0 or st.episode + 1 == a.episodes:
-                log(f"episode {st.episode + 1}/{a.episodes}: return {st.ret:.4f}, moving average {ma:.4f}, noise {st.noise:.4f}")
-            if tb is not None:
-                tb.episode(st, ma)
-            if a.eval_every > 0 and eval_seeds and (st.episode + 1) % a.eval_every == 0:
-                returns = evaluate(env, agent.actor, eval_seeds)
-                log(f"evaluation after episode {st.episode + 1}: mean return {np.mean(returns):.4f} over {len(returns)} held-out episodes")
+        def on_round(stats: list[EpisodeStats]) -> None:
+            for st in stats:
+                history.append(asdict(st))
+                ma = float(moving_average([h["ret"] for h in history], a.ma_window)[-1])
+                if bar is not None:
+                    bar.set_postfix(ret=f"{st.ret:.3f}", ma=f"{ma:.3f}", noise=f"{st.noise:.3f}", refresh=False)
+                    bar.update(1)
+                elif (st.episode + 1) % 10 == 0 or st.episode + 1 == a.episodes:
+                    log(f"episode {st.episode + 1}/{a.episodes}: return {st.ret:.4f}, moving average {ma:.4f}, noise {st.noise:.4f}")
                 if tb is not None:
-                    tb.evaluation(st.episode + 1, returns)
-            if (st.episode + 1) % max(1, a.checkpoint_every) == 0:
+                    tb.episode(st, ma)
+                if a.eval_every > 0 and eval_seeds and (st.episode + 1) % a.eval_every == 0:
+                    if not eval_env:
+                        eval_env.append(GridSimEnv(target, case=case, reward=reward or None, preset=preset, scenario=scenario_override or None, token=a.token or os.environ.get("GRIDSIM_AUTH_TOKEN") or None, wait_for_server=wait, connect_timeout=a.wait_for_server if wait else 10.0))
+                    returns = evaluate(eval_env[0], agent.actor, eval_seeds)
+                    log(f"evaluation after episode {st.episode + 1}: mean return {np.mean(returns):.4f} over {len(returns)} held-out episodes")
+                    if tb is not None:
+                        tb.evaluation(st.episode + 1, returns)
+            # Checkpoints hold whole rounds (the agent has learnt from all of the round's episodes).
+            if any((st.episode + 1) % max(1, a.checkpoint_every) == 0 for st in stats):
                 save()
 
         t0 = time.perf_counter()
         try:
-            train(env, agent, a.episodes, start_episode=start, on_episode=on_episode)
+            train_vector(env, agent, a.episodes, start_episode=start, on_round=on_round)
         except KeyboardInterrupt:
             save(final=True)
             log(f"\ninterrupted after {len(history)} episodes: resume with --resume {out / 'checkpoint.pt'}")
@@ -317,6 +339,8 @@ def run(a: argparse.Namespace, target: str, log=print) -> dict[str, Any]:
         save(final=True)
     finally:
         env.close()
+        for e in eval_env:
+            e.close()
         if tb is not None:
             tb.close()
 
@@ -337,6 +361,7 @@ def run(a: argparse.Namespace, target: str, log=print) -> dict[str, Any]:
         "final_moving_avg": float(moving_average(returns, a.ma_window)[-1]) if returns else None,
         "ma_window": a.ma_window,
         "args": asdict(agent.args),
+        "num_envs": num_envs,
         "time_s": {
             "total": wall,
             "simulation": sim_s,
@@ -347,11 +372,19 @@ def run(a: argparse.Namespace, target: str, log=print) -> dict[str, Any]:
         },
         "files": ["actor.pt", "checkpoint.pt", "returns.csv", "reward.png", "train_summary.json"],
     }
+    if num_envs > 1:
+        # The sessions simulate side by side: their simulation times add up to more than the
+        # wall time spent waiting for them, so no "of which" split; the ratio of the two is the
+        # parallel speed-up of the simulation.
+        t = summary["time_s"]
+        del t["of_which_server_simulating"], t["of_which_rpc_and_env"]
+        t["server_simulating_summed_over_sessions"] = server_s
     (out / "train_summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     if wall > 0:
+        server_text = f"server {server_s:.1f} s, RPC and env {sim_s - server_s:.1f} s" if num_envs == 1 else f"{num_envs} sessions simulating {server_s:.1f} s in all"
         log(
-            f"gridsim-train: {len(new)} episodes ({steps} steps) in {wall:.1f} s: simulation {sim_s:.1f} s ({100 * sim_s / wall:.0f} %; server {server_s:.1f} s, "
-            f"RPC and env {sim_s - server_s:.1f} s), learning {learn_s:.1f} s ({100 * learn_s / wall:.0f} %), other {wall - sim_s - learn_s:.1f} s"
+            f"gridsim-train: {len(new)} episodes ({steps} steps) in {wall:.1f} s: simulation {sim_s:.1f} s ({100 * sim_s / wall:.0f} %; {server_text}), "
+            f"learning {learn_s:.1f} s ({100 * learn_s / wall:.0f} %), other {wall - sim_s - learn_s:.1f} s"
         )
     log(f"gridsim-train: wrote {out}/actor.pt, checkpoint.pt, returns.csv, reward.png, train_summary.json")
     return summary
@@ -369,8 +402,6 @@ def main(argv: list[str] | None = None) -> int:
 
         run_on_ray(a, log=log)
         return 0
-    if a.num_envs not in (None, 1):
-        raise ValueError("--num-envs other than 1 needs --ray (one process stepping several environments is not built yet)")
     with target_or_local(a.target, log=log, args=local_server_args(a.case_dir)) as target:
         run(a, target, log=log)
     return 0

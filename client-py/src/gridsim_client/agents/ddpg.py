@@ -57,7 +57,8 @@ class Args:
     learning_starts: int = 128
     """transitions in the replay memory before the updates start (one mini-batch)"""
     updates_per_step: int = 1
-    """gradient updates per environment step"""
+    """gradient updates per environment step (per transition: with N environments, N times
+    this per vector step, so the updates per sample stay the study's)"""
     policy_frequency: int = 1
     """actor and target updates every this many critic updates (1: DDPG; 2: CleanRL's default)"""
     obs_loc: float = 1.0
@@ -214,6 +215,19 @@ class DDPG:
         high = (self.actor.action_bias + self.actor.action_scale).cpu().numpy()
         return np.clip(a, low, high).astype(np.float32)
 
+    def act_batch(self, obs: np.ndarray, noise: np.ndarray | None = None) -> np.ndarray:
+        """Actions for a batch of observations (k, obs_dim), each row with its own exploration
+        noise std (k,) (None: no noise). One row gives exactly `act`'s action and draws."""
+        with torch.no_grad():
+            a = self.actor(torch.as_tensor(obs, dtype=torch.float32, device=self.device)).cpu().numpy()
+        if noise is not None and np.any(noise > 0):
+            scale = self.actor.action_scale.cpu().numpy()
+            # float32 like `act`'s `self.noise * scale` (a Python float times a float32 array).
+            a = a + self.rng.normal(0.0, np.asarray(noise, dtype=np.float32)[:, None] * scale)
+        low = (self.actor.action_bias - self.actor.action_scale).cpu().numpy()
+        high = (self.actor.action_bias + self.actor.action_scale).cpu().numpy()
+        return np.clip(a, low, high).astype(np.float32)
+
     def update(self) -> dict[str, float]:
         """One critic update (and, every policy_frequency, an actor and target update)."""
         a = self.args
@@ -241,7 +255,11 @@ class DDPG:
 
     def end_episode(self) -> None:
         """Decays the exploration noise: xi_{j+1} = r_d * xi_j."""
-        self.noise = max(self.args.noise_min, self.noise * self.args.noise_decay)
+        self.noise = self.next_noise(self.noise)
+
+    def next_noise(self, noise: float) -> float:
+        """The noise of the episode after one with noise `noise`."""
+        return max(self.args.noise_min, noise * self.args.noise_decay)
 
     # -- checkpoints ---------------------------------------------------------------------------
 
@@ -382,6 +400,86 @@ def train(env, agent: DDPG, episodes: int, start_episode: int = 0, on_episode: C
         out.append(st)
         if on_episode is not None:
             on_episode(st)
+    return out
+
+
+def train_vector(envs, agent: DDPG, episodes: int, start_episode: int = 0, on_round: Callable[[list[EpisodeStats]], None] | None = None) -> list[EpisodeStats]:
+    """Trains `agent` on a GridSimVectorEnv of N environments (autoreset_mode DISABLED) for
+    episodes start_episode .. episodes-1, in rounds of N episodes run side by side.
+
+    A round starts episodes j .. j+N-1 in environments 0 .. N-1, each with the server seed and
+    the exploration noise that episode has in a one-environment run (episode_server_seed(seed,
+    j+i); xi_{j+i}, the noise decayed once per earlier episode), steps them together (one StepBatch
+    per step; an environment whose episode ended waits) and, when all have ended, decays the noise
+    once per episode and reports them in episode order to `on_round` (a checkpoint there holds
+    whole rounds only, so a resumed run equals an uninterrupted one).
+    Learning: each transition goes to the replay memory, and each one (once the memory holds
+    learning_starts) earns `updates_per_step` gradient updates, so a vector step of N transitions
+    gives N updates and the updates per sample are those of one environment. With N = 1 this is
+    `train` exactly, step for step and draw for draw (tests/test_train_vector.py).
+    An episode's sim_s and learn_s are its share of its round's (the round's time / its
+    episodes); server_s is its own session's simulation time (sessions run in parallel).
+    """
+    n = envs.num_envs
+    a = agent.args
+    warm = max(a.learning_starts, a.batch_size)
+    out: list[EpisodeStats] = []
+    j = start_episode
+    while j < episodes:
+        m = min(n, episodes - j)
+        ids = list(range(j, j + m))
+        seeds = [episode_server_seed(a.seed, e) for e in ids]
+        noise = [agent.noise]
+        for _ in range(m - 1):
+            noise.append(agent.next_noise(noise[-1]))
+        mask = np.zeros(n, dtype=np.bool_)
+        mask[:m] = True
+        sim_s = learn_s = 0.0
+        server_s = np.zeros(n)
+        t = time.perf_counter()
+        obs, info = envs.reset(options={"reset_mask": mask, "server_seed": seeds + [0] * (n - m)})
+        sim_s += time.perf_counter() - t
+        server_s[:m] += envs.last_server_wall_ms[:m] / 1e3
+        dists = [describe_disturbances(info["disturbances"][i]) for i in range(m)]
+        terminated = np.zeros(n, dtype=np.bool_)
+        terminated[:m] = info["terminated"][:m]  # diverged in the warm-up: nothing to learn from
+        active = mask & ~terminated
+        noise_of = np.zeros(n)
+        noise_of[:m] = noise
+        rets = np.zeros(n)
+        lengths = np.zeros(n, dtype=np.int64)
+        while active.any():
+            live = np.flatnonzero(active)
+            t = time.perf_counter()
+            actions = np.zeros(envs.action_space.shape, dtype=np.float32)
+            actions[live] = agent.act_batch(obs[live], noise_of[live])
+            learn_s += time.perf_counter() - t
+            t = time.perf_counter()
+            next_obs, rewards, term, trunc, _ = envs.step(actions)
+            sim_s += time.perf_counter() - t
+            server_s[live] += envs.last_server_wall_ms[live] / 1e3
+            t = time.perf_counter()
+            updates = 0
+            for i in live:
+                agent.buffer.add(obs[i], actions[i], rewards[i], next_obs[i], term[i])
+                if agent.buffer.size >= warm:
+                    updates += a.updates_per_step
+            for _ in range(updates):
+                agent.update()
+            learn_s += time.perf_counter() - t
+            rets[live] += rewards[live]
+            lengths[live] += 1
+            terminated[live] = term[live]
+            active[live] = ~(term[live] | trunc[live])
+            obs = next_obs
+        stats = []
+        for i, e in enumerate(ids):
+            agent.end_episode()
+            stats.append(EpisodeStats(e, float(rets[i]), int(lengths[i]), bool(terminated[i]), float(noise[i]), seeds[i], dists[i], sim_s / m, float(server_s[i]), learn_s / m))
+        out += stats
+        if on_round is not None:
+            on_round(stats)
+        j += m
     return out
 
 
