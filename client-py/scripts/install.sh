@@ -8,7 +8,7 @@
 # its dependencies from the registry, once: a venv where torch imports is reused as it is.
 # Set TORCH_INDEX_URL to a CPU-only wheel index (PyTorch publishes one) where it can be reached to
 # get a ~10x smaller install. GRIDSIM_EXTRAS chooses the extras (default "dev,sb3,ray,tensorboard":
-# pytest, grpcio-tools, prometheus-client, stable-baselines3, Ray (for gridsim-train --ray and its
+# pytest, grpcio-tools, prometheus-client, pyinstrument, stable-baselines3, Ray (for gridsim-train --ray and its
 # tests; ~250 MB) and tensorboard (gridsim-train --tensorboard); "rllib" adds RLlib for
 # examples/rllib_sac.py, which pins gymnasium to its own version).
 set -euo pipefail
