@@ -36,7 +36,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from .client import DEFAULT_TARGET, GridSimClient, GridSimError, pb, reset_request
+from .client import DEFAULT_TARGET, GridSimClient, GridSimError, UnknownSessionError, pb, reset_request
 from .env import REWARD_COMPONENTS, clip_observation, make_reward_config, make_scenario, reset_info, step_info
 
 __all__ = ["GridSimVectorEnv"]
@@ -241,8 +241,8 @@ class GridSimVectorEnv(VectorEnv):
         for i, req, fut, server_seed in zip(idx, reqs, futures, drawn):
             try:
                 r = self._client._result(fut, what)
-            except GridSimError as e:
-                if not req.session_id or "unknown session" not in str(e):
+            except UnknownSessionError:
+                if not req.session_id:
                     raise
                 # The session was reaped after being idle: open another (as GridSimEnv does).
                 req.session_id = ""
