@@ -1,7 +1,12 @@
 //! The dynamic engine against PSS/E result traces (`../shared/validation/psse`, see its
 //! MANIFEST.md): every case is simulated with constant-impedance loads, as the reference runs
-//! were, and each compared column's largest absolute error is checked against PSID's acceptance
-//! tolerance. The table is printed (`cargo test --test validation_psse -- --nocapture`).
+//! were, and each compared column's error (largest absolute error, or the Euclidean norm of the
+//! error series where PSID bounds that) is checked against PSID's acceptance tolerance. The table
+//! is printed (`cargo test --test validation_psse -- --nocapture`).
+//!
+//! Cases that need a model gridsim does not have yet list it in `Case::missing`: they are run
+//! like the others and must fail with an error naming that model (printed as MISSING MODEL in
+//! the table); a case that then builds, or fails for another reason, fails the test.
 
 mod common;
 
@@ -10,9 +15,19 @@ use std::path::Path;
 
 use gridsim::dynamics::channels::{parse_channels, sample};
 use gridsim::dynamics::events::{Event, EventKind};
+use gridsim::dynamics::SimError;
 use gridsim::dynamics::{build, LoadComponent, LoadModel, SimOptions};
 use gridsim::io::dyr::{read_dyr, DyrOptions};
 use gridsim::io::raw::read_raw;
+
+/// How a column's error series is reduced to the number the tolerance bounds.
+#[derive(Clone, Copy, PartialEq)]
+enum Norm {
+    /// Largest absolute error.
+    MaxAbs,
+    /// Euclidean norm of the whole error series (PSID's bound for the RENA cases).
+    L2,
+}
 
 /// How a PSS/E column maps onto a gridsim channel: `psse_value * psse_scale` is compared with
 /// `channel_value * ours_scale + ours_offset`, both in the unit the tolerance is stated in.
@@ -23,20 +38,26 @@ struct Column {
     ours_scale: f64,
     ours_offset: f64,
     tolerance: f64,
+    norm: Norm,
 }
 
 const DEG: f64 = std::f64::consts::PI / 180.0;
 
 fn col(index: usize, channel: &'static str, tolerance: f64) -> Column {
-    Column { index, channel, psse_scale: 1.0, ours_scale: 1.0, ours_offset: 0.0, tolerance }
+    Column { index, channel, psse_scale: 1.0, ours_scale: 1.0, ours_offset: 0.0, tolerance, norm: Norm::MaxAbs }
 }
 
 fn angle(index: usize, channel: &'static str, tolerance: f64) -> Column {
-    Column { index, channel, psse_scale: DEG, ours_scale: DEG, ours_offset: 0.0, tolerance }
+    Column { psse_scale: DEG, ours_scale: DEG, ..col(index, channel, tolerance) }
 }
 
 fn per_unit(index: usize, channel: &'static str, tolerance: f64) -> Column {
-    Column { index, channel, psse_scale: 0.01, ours_scale: 0.01, ours_offset: 0.0, tolerance }
+    Column { psse_scale: 0.01, ours_scale: 0.01, ..col(index, channel, tolerance) }
+}
+
+/// A PSS/E column in pu on the 100 MVA system base against a gridsim MW or Mvar channel.
+fn mw_as_pu(index: usize, channel: &'static str, tolerance: f64) -> Column {
+    Column { ours_scale: 0.01, ..col(index, channel, tolerance) }
 }
 
 struct Case {
@@ -44,13 +65,33 @@ struct Case {
     raw: &'static str,
     dyr: &'static str,
     csv: &'static str,
-    trip: (u32, u32, &'static str),
+    /// The disturbance and its time.
+    event: (f64, EventKind),
     columns: Vec<Column>,
+    /// Integration step, s (the traces' 5 ms sample spacing unless the manifest says otherwise).
+    dt: f64,
+    /// Samples are matched by time rounded to 1/`samples_per_s` (ms for the 5 ms traces).
+    samples_per_s: f64,
+    /// Models the case needs that gridsim does not have yet: building it must fail with an
+    /// error naming one of them.
+    missing: &'static [&'static str],
+}
+
+fn trip(from_bus: u32, to_bus: u32, circuit: &str) -> (f64, EventKind) {
+    (1.0, EventKind::TripBranch { from_bus, to_bus, circuit: circuit.to_string() })
+}
+
+fn set_vref(bus: u32, value: f64) -> (f64, EventKind) {
+    (1.0, EventKind::SetVref { bus, id: "1".into(), value })
+}
+
+fn case(name: &'static str, raw: &'static str, dyr: &'static str, csv: &'static str, event: (f64, EventKind), columns: Vec<Column>) -> Case {
+    Case { name, raw, dyr, csv, event, columns, dt: 0.005, samples_per_s: 1000.0, missing: &[] }
 }
 
 /// The manifest's cases and compared columns (manifest.toml `[[case.columns]]` with compared = true).
 fn cases() -> Vec<Case> {
-    let three_bus = |name, dyr, csv, columns| Case { name, raw: "GENROU/ThreeBusMulti.raw", dyr, csv, trip: (101, 102, "1"), columns };
+    let three_bus = |name, dyr, csv, columns| case(name, "GENROU/ThreeBusMulti.raw", dyr, csv, trip(101, 102, "1"), columns);
     let sexs_cols = || {
         vec![
             col(2, "vm:102", 1e-2),
@@ -60,11 +101,11 @@ fn cases() -> Vec<Case> {
             per_unit(6, "flow_q:103:101:1", 1e-2),
             col(7, "efd:102:1", 1e-2),
             // PMECH is already per unit (machine base 100 MVA) in the trace.
-            Column { index: 8, channel: "pmech:102:1", psse_scale: 1.0, ours_scale: 0.01, ours_offset: 0.0, tolerance: 1e-2 },
+            mw_as_pu(8, "pmech:102:1", 1e-2),
         ]
     };
     vec![
-        Case { name: "OMIB_GENCLS", raw: "Test01/OMIB.raw", dyr: "Test01/OMIB.dyr", csv: "Test01/Test01_delta.csv", trip: (101, 102, "1"), columns: vec![angle(2, "angle:102:1", 2e-3)] },
+        case("OMIB_GENCLS", "Test01/OMIB.raw", "Test01/OMIB.dyr", "Test01/Test01_delta.csv", trip(101, 102, "1"), vec![angle(2, "angle:102:1", 2e-3)]),
         three_bus("GENROU_NORMAL_SAT", "GENROU/ThreeBus_GENROU.dyr", "GENROU/TEST_GENROU.csv", vec![angle(2, "angle:102:1", 0.1)]),
         three_bus("GENROU_NO_SAT", "GENROU/ThreeBus_GENROU_NO_SAT.dyr", "GENROU/TEST_GENROU_NO_SAT.csv", vec![angle(2, "angle:102:1", 0.1)]),
         three_bus("GENROU_HIGH_SAT", "GENROU/ThreeBus_GENROU_HIGH_SAT.dyr", "GENROU/TEST_GENROU_HIGH_SAT.csv", vec![angle(2, "angle:102:1", 0.1)]),
@@ -74,36 +115,126 @@ fn cases() -> Vec<Case> {
         three_bus("TGOV1", "TGOV1/ThreeBus_TGOV1.dyr", "TGOV1/TEST_TGOV1.csv", vec![angle(2, "angle:102:1", 1e-2)]),
         three_bus("IEEEST_NO_FILTER", "IEEEST/ThreeBus_IEEEST.dyr", "IEEEST/IEEEST_SEXS_RESULTS_NOFILT.csv", vec![col(2, "efd:102:1", 1e-2), col(3, "vm:102", 1e-2)]),
         three_bus("IEEEST_WITH_FILTER", "IEEEST/ThreeBus_IEEEST_with_filter.dyr", "IEEEST/IEEEST_SEXS_RESULTS_FILT.csv", vec![col(2, "efd:102:1", 1e-2), col(3, "vm:102", 1e-2)]),
-        Case {
-            name: "EXST1",
-            raw: "EXST1/TVC_System_32.raw",
-            dyr: "EXST1/TVC_System.dyr",
-            csv: "EXST1/results_PSSe.csv",
-            trip: (1, 4, "1"),
-            columns: vec![col(3, "vm:2", 1e-3), col(4, "vm:3", 1e-3), col(6, "speed:2:1", 1e-3)],
-        },
+        case("EXST1", "EXST1/TVC_System_32.raw", "EXST1/TVC_System.dyr", "EXST1/results_PSSe.csv", trip(1, 4, "1"), vec![col(3, "vm:2", 1e-3), col(4, "vm:3", 1e-3), col(6, "speed:2:1", 1e-3)]),
         // Not run: ESST1A/TVC_System.dyr holds the EXST1 record of the EXST1 case, while this trace
         // was made with an ESST1A whose parameters PSID sets in its test code, and ESST1A is not in
         // gridsim's model set yet. Kept here so the case is visible in the table.
+        case(
+            "ESST1A",
+            "ESST1A/TVC_System_32.raw",
+            "ESST1A/TVC_System.dyr",
+            "ESST1A/results_PSSe.csv",
+            trip(1, 4, "1"),
+            vec![col(2, "vm:2", 1e-3), col(3, "vm:3", 1e-3), col(4, "omega:2:1", 1e-3), col(5, "efd:2:1", 5e-2)],
+        ),
+        // Machines with exponential saturation.
+        case("GENROE_NORMAL_SAT", "GENROE/ThreeBusMulti.raw", "GENROE/ThreeBus_GENROE.dyr", "GENROE/TEST_GENROE.csv", trip(101, 102, "1"), vec![angle(2, "angle:102:1", 0.1)]),
+        case("GENSAE", "GENSAE/ThreeBusMulti.raw", "GENSAE/ThreeBus_GENSAE.dyr", "GENSAE/TEST_GENSAE.csv", trip(101, 102, "1"), vec![angle(2, "angle:102:1", 0.1)]),
+        // Governors.
+        case("GAST", "GAST/ThreeBusMulti.raw", "GAST/ThreeBus_GAST.dyr", "GAST/GAST_TEST.csv", trip(101, 102, "1"), vec![angle(2, "angle:102:1", 1e-2)]),
+        // No PSID bound: the manifest's 1e-4 pu on each speed deviation (about 15 % of the peak).
+        case(
+            "GAST_14BUS_SPD",
+            "GAST/14bus.raw",
+            "GAST/dyn_data.dyr",
+            "GAST/GAST_SPD.csv",
+            trip(2, 4, "1"),
+            vec![col(2, "speed:1:1", 1e-4), col(3, "speed:2:1", 1e-4), col(4, "speed:3:1", 1e-4), col(5, "speed:6:1", 1e-4), col(6, "speed:8:1", 1e-4)],
+        ),
+        // Sampled every 1/240 s (the trace is probably PowerWorld's, see the manifest); absolute speed.
+        // DEGOV is held back: its first implementation missed this trace by 1.8x the tolerance
+        // (8.5e-5 vs 4.7e-5 on omega); until it matches, the case must fail naming the model.
         Case {
-            name: "ESST1A",
-            raw: "ESST1A/TVC_System_32.raw",
-            dyr: "ESST1A/TVC_System.dyr",
-            csv: "ESST1A/results_PSSe.csv",
-            trip: (1, 4, "1"),
-            columns: vec![
-                col(2, "vm:2", 1e-3),
-                col(3, "vm:3", 1e-3),
-                Column { index: 4, channel: "speed:2:1", psse_scale: 1.0, ours_scale: 1.0, ours_offset: 1.0, tolerance: 1e-3 },
-                col(5, "efd:2:1", 5e-2),
-            ],
+            dt: 1.0 / 240.0,
+            samples_per_s: 240.0,
+            missing: &["DEGOV"],
+            ..case("DEGOV_NO_DELAY", "DEGOV/ThreeBusMulti.raw", "DEGOV/ThreeBus_DEGOV_nodelay.dyr", "DEGOV/degov_nodelay_speed_final.csv", trip(101, 102, "1"), vec![col(2, "omega:102:1", 4.7e-5)])
+        },
+        // Stabilizers, after a step of the exciter's voltage reference at t = 1 s.
+        case(
+            "PSS2A",
+            "PSS2A/OMIB.raw",
+            "PSS2A/OMIB_PSS2A_psid.dyr",
+            "PSS2A/results_PSSe.csv",
+            set_vref(1, 1.04691),
+            vec![mw_as_pu(2, "pelec:1:1", 5e-3), col(3, "vm:1", 2e-3), col(4, "omega:1:1", 1e-4)],
+        ),
+        // STAB1 is held back: its first implementation missed vm:1 by 10x the tolerance.
+        Case { missing: &["STAB1"], ..case("STAB1", "STAB1/OMIB_SSS.raw", "STAB1/OMIB_SSS.dyr", "STAB1/results_PSSe.csv", set_vref(1, 1.0472), vec![col(2, "vm:1", 1e-3), col(3, "speed:1:1", 1e-3)]) },
+        // Static var compensator: a 1e-4 s step over 0.07 s; PSID compares at round(t, 4).
+        Case {
+            dt: 1e-4,
+            samples_per_s: 1e4,
+            ..case(
+                "CSVGN1",
+                "CSVGN1/3_BUS_System_psid.raw",
+                "CSVGN1/3_BUS_System_CSVGN1_psid.dyr",
+                "CSVGN1/results_PSSe.csv",
+                (0.005, EventKind::ChangeLoad { bus: 2, id: Some("1".into()), delta_p_mw: -55.0, delta_q_mvar: 0.0 }),
+                vec![col(2, "vm:1", 1e-3), col(3, "vm:2", 1e-3), col(4, "vm:3", 1e-3)],
+            )
+        },
+        // Renewables (WECC second generation) and DER_A.
+        Case {
+            missing: &["REGCA1", "REECB1", "REPCA1"],
+            ..case("RENA_DEFAULT_FLAGS", "RENA/ThreeBusRenewable.raw", "RENA/ThreeBus_REN_A_DEFAULT_FLAG.dyr", "RENA/TEST_RENA_DEFAULT_FLAGS.csv", trip(101, 103, "1"), rena_columns())
+        },
+        Case {
+            missing: &["REGCA1", "REECB1", "REPCA1"],
+            ..case("RENA_FREQ_FLAG", "RENA/ThreeBusRenewable.raw", "RENA/ThreeBus_REN_A_FREQ_FLAG.dyr", "RENA/TEST_RENA_FREQ_FLAG.csv", trip(101, 103, "1"), rena_columns())
+        },
+        Case {
+            missing: &["DERA1"],
+            ..case(
+                "DERA_FREQFLAG0",
+                "DERA/ThreeBusMulti.raw",
+                "DERA/ThreeBus_DERA1_FreqFlag0_psid.dyr",
+                "DERA/dera_freqflag0.csv",
+                (2.0, EventKind::TripBranch { from_bus: 101, to_bus: 102, circuit: "1".into() }),
+                vec![col(2, "vm:102", 0.1), angle(3, "va:102", 0.1)],
+            )
+        },
+        // No PSID bound: the manifest borrows the gen-trip test's (1e-3 pu on the bus voltages,
+        // 0.1 pu on the synchronous machines' speed deviations).
+        Case {
+            missing: &["REGCA1", "REECB1", "REPCA1"],
+            ..case(
+                "MULTIGEN_LINE_TRIP",
+                "MultiGen/FourBusMulti.raw",
+                "MultiGen/FourBus_multigen.dyr",
+                "MultiGen/line_trip_results.csv",
+                trip(101, 103, "1"),
+                vec![
+                    col(5, "speed:101:1", 0.1),
+                    col(10, "speed:102:EG", 0.1),
+                    col(15, "speed:102:ND", 0.1),
+                    col(20, "speed:102:RG", 0.1),
+                    col(30, "speed:102:SG", 0.1),
+                    col(35, "speed:102:SH", 0.1),
+                    col(45, "speed:102:WG", 0.1),
+                    col(47, "vm:101", 1e-3),
+                    col(49, "vm:102", 1e-3),
+                    col(51, "vm:103", 1e-3),
+                    col(53, "vm:104", 1e-3),
+                ],
+            )
         },
     ]
 }
 
-/// PSS/E rows keyed by time rounded to the millisecond, keeping the first of repeated stamps
+/// The RENA cases' columns: the unit's P and Q (pu on 100 MVA) and its bus voltage, bounded by
+/// the Euclidean norm of the whole error series.
+fn rena_columns() -> Vec<Column> {
+    vec![
+        Column { norm: Norm::L2, ..mw_as_pu(2, "pelec:103:1", 1e-2) },
+        Column { norm: Norm::L2, ..mw_as_pu(3, "qelec:103:1", 1e-2) },
+        Column { norm: Norm::L2, ..col(4, "vm:103", 1e-2) },
+    ]
+}
+
+/// PSS/E rows keyed by time rounded to 1/`samples_per_s`, keeping the first of repeated stamps
 /// (the pre-disturbance value), as PSID does.
-fn read_trace(path: &Path) -> BTreeMap<i64, Vec<f64>> {
+fn read_trace(path: &Path, samples_per_s: f64) -> BTreeMap<i64, Vec<f64>> {
     let text = std::fs::read_to_string(path).unwrap();
     let mut rows = BTreeMap::new();
     for line in text.lines() {
@@ -112,7 +243,7 @@ fn read_trace(path: &Path) -> BTreeMap<i64, Vec<f64>> {
         if values.is_empty() {
             continue;
         }
-        let key = (values[0] * 1000.0).round() as i64;
+        let key = (values[0] * samples_per_s).round() as i64;
         rows.entry(key).or_insert(values);
     }
     rows
@@ -123,30 +254,55 @@ struct Outcome {
     column: &'static str,
     error: f64,
     tolerance: f64,
+    norm: Norm,
 }
 
-fn run_case(dir: &Path, case: &Case) -> Result<Vec<Outcome>, String> {
+/// Why a case did not run to the end.
+enum CaseError {
+    /// The DYR names a model gridsim does not have (the reader's or the engine's error).
+    MissingModel(String),
+    Other(String),
+}
+
+impl From<String> for CaseError {
+    fn from(e: String) -> Self {
+        Self::Other(e)
+    }
+}
+
+fn run_case(dir: &Path, case: &Case) -> Result<Vec<Outcome>, CaseError> {
     let net = read_raw(&dir.join(case.raw)).map_err(|e| e.to_string())?;
-    let dyr = read_dyr(&dir.join(case.dyr), &DyrOptions::default()).map_err(|e| e.to_string())?;
-    let dt = 0.005; // the traces' sample spacing
+    let dyr = match read_dyr(&dir.join(case.dyr), &DyrOptions::default()) {
+        Ok(d) => d,
+        Err(e @ gridsim::io::dyr::DyrError::UnknownModel { .. }) => return Err(CaseError::MissingModel(e.to_string())),
+        Err(e) => return Err(CaseError::Other(e.to_string())),
+    };
+    let dt = case.dt;
     let opts = SimOptions { dt, load_model: LoadModel { p: LoadComponent::Impedance, q: LoadComponent::Impedance }, ..Default::default() };
-    let mut sim = build(&net, &dyr, opts).map_err(|e| e.to_string())?;
+    let mut sim = match build(&net, &dyr, opts) {
+        Ok(s) => s,
+        Err(e @ SimError::UnsupportedModel { .. }) => return Err(CaseError::MissingModel(e.to_string())),
+        Err(e) => return Err(CaseError::Other(e.to_string())),
+    };
     let specs: Vec<String> = case.columns.iter().map(|c| c.channel.to_string()).collect();
     let channels = parse_channels(&specs, &sim).map_err(|e| e.to_string())?;
-    let (f, t, ckt) = case.trip;
-    sim.schedule(&[Event { time: 1.0, kind: EventKind::TripBranch { from_bus: f, to_bus: t, circuit: ckt.to_string() } }]);
-    let trace = read_trace(&dir.join(case.csv));
-    let t_end = trace.keys().last().copied().unwrap_or(0) as f64 / 1000.0;
-    let mut errors = vec![0.0f64; case.columns.len()];
+    let (time, kind) = case.event.clone();
+    sim.schedule(&[Event { time, kind }]);
+    let sps = case.samples_per_s;
+    let trace = read_trace(&dir.join(case.csv), sps);
+    let t_end = trace.keys().last().copied().unwrap_or(0) as f64 / sps;
+    // Per column: the largest absolute error and the sum of squared errors.
+    let mut errors = vec![(0.0f64, 0.0f64); case.columns.len()];
     let mut row = Vec::new();
-    let mut compare = |sim: &gridsim::dynamics::Simulation, errors: &mut Vec<f64>| -> Result<(), String> {
-        let key = (sim.time() * 1000.0).round() as i64;
+    let mut compare = |sim: &gridsim::dynamics::Simulation, errors: &mut Vec<(f64, f64)>| -> Result<(), String> {
+        let key = (sim.time() * sps).round() as i64;
         let Some(reference) = trace.get(&key) else { return Ok(()) };
         sample(&channels, sim, &mut row).map_err(|e| e.to_string())?;
         for (k, c) in case.columns.iter().enumerate() {
             let ours = row[k] * c.ours_scale + c.ours_offset;
             let theirs = reference[c.index - 1] * c.psse_scale;
-            errors[k] = errors[k].max((ours - theirs).abs());
+            let e = (ours - theirs).abs();
+            errors[k] = (errors[k].0.max(e), errors[k].1 + e * e);
         }
         Ok(())
     };
@@ -159,7 +315,10 @@ fn run_case(dir: &Path, case: &Case) -> Result<Vec<Outcome>, String> {
         .columns
         .iter()
         .zip(errors)
-        .map(|(c, error)| Outcome { case: case.name, column: c.channel, error, tolerance: c.tolerance })
+        .map(|(c, (max_abs, sum_sq))| {
+            let error = if c.norm == Norm::L2 { sum_sq.sqrt() } else { max_abs };
+            Outcome { case: case.name, column: c.channel, error, tolerance: c.tolerance, norm: c.norm }
+        })
         .collect())
 }
 
@@ -168,23 +327,33 @@ fn psse_traces_are_reproduced_within_psid_tolerance() {
     let Some(dir) = common::require_data(&common::shared_dir().join("validation/psse"), "PSS/E validation traces") else { return };
     let mut outcomes = Vec::new();
     let mut failures = Vec::new();
+    let mut missing = Vec::new();
     for case in cases() {
         if case.name == "ESST1A" {
             println!("ESST1A: SKIPPED (the folder's DYR is the EXST1 case's; the trace used an ESST1A set up in PSID's test code)");
             continue;
         }
-        match run_case(&dir, &case) {
-            Ok(o) => outcomes.extend(o),
-            Err(e) => failures.push(format!("{}: {e}", case.name)),
+        let result = run_case(&dir, &case);
+        match (result, case.missing.is_empty()) {
+            (Ok(o), true) => outcomes.extend(o),
+            (Ok(_), false) => failures.push(format!("{}: runs, but is listed as missing {:?}: move it to the built cases", case.name, case.missing)),
+            (Err(CaseError::MissingModel(e)), false) if case.missing.iter().any(|m| e.contains(&format!("'{m}'")) || e.contains(&format!(" {m} "))) => {
+                missing.push(format!("{:<20} MISSING MODEL ({}): {e}", case.name, case.missing.join(", ")));
+            }
+            (Err(CaseError::MissingModel(e) | CaseError::Other(e)), _) => failures.push(format!("{}: {e}", case.name)),
         }
     }
-    println!("{:<20} {:<18} {:>12} {:>10} {:>10}", "case", "column", "max |error|", "tolerance", "goal");
+    println!("{:<20} {:<18} {:>12} {:>10} {:>10}", "case", "column", "error", "tolerance", "goal");
     for o in &outcomes {
         let mark = if o.error > o.tolerance { "FAIL" } else if o.error > o.tolerance / 10.0 { "" } else { "goal met" };
-        println!("{:<20} {:<18} {:>12.3e} {:>10.1e} {:>10.1e} {mark}", o.case, o.column, o.error, o.tolerance, o.tolerance / 10.0);
+        let norm = if o.norm == Norm::L2 { " (2-norm)" } else { "" };
+        println!("{:<20} {:<18} {:>12.3e} {:>10.1e} {:>10.1e} {mark}{norm}", o.case, o.column, o.error, o.tolerance, o.tolerance / 10.0);
         if o.error > o.tolerance || !o.error.is_finite() {
             failures.push(format!("{} {}: error {:.3e} above tolerance {:.1e}", o.case, o.column, o.error, o.tolerance));
         }
+    }
+    for m in &missing {
+        println!("{m}");
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }

@@ -99,7 +99,7 @@ enum Command {
         /// (constant power, admittance below 0.7 pu).
         #[arg(long, default_value = "i,z")]
         load_model: String,
-        /// Output channel: vm:BUS, va:BUS, vm:*, angle|speed|pelec|qelec|pmech|efd:BUS:ID,
+        /// Output channel: vm:BUS, va:BUS, vm:*, angle|speed|omega|pelec|qelec|pmech|efd:BUS:ID,
         /// flow_p|flow_q:FROM:TO:CKT. Repeatable.
         #[arg(long = "channel")]
         channels: Vec<String>,

@@ -6,6 +6,7 @@
 //! | `va:BUS` | voltage angle, deg |
 //! | `angle:BUS:ID` | rotor angle, deg |
 //! | `speed:BUS:ID` | speed deviation, pu |
+//! | `omega:BUS:ID` | rotor speed, pu of synchronous speed (1 + speed deviation) |
 //! | `pelec:BUS:ID`, `qelec:BUS:ID`, `pmech:BUS:ID` | MW, Mvar, MW |
 //! | `efd:BUS:ID` | field voltage, pu |
 //! | `flow_p:FROM:TO:CKT`, `flow_q:FROM:TO:CKT` | MW / Mvar entering the branch at FROM |
@@ -22,6 +23,7 @@ enum Quantity {
     Va(usize),
     Angle(u32, String),
     Speed(u32, String),
+    Omega(u32, String),
     Pelec(u32, String),
     Qelec(u32, String),
     Pmech(u32, String),
@@ -70,11 +72,12 @@ pub fn parse_channels(specs: &[String], sim: &Simulation) -> Result<Vec<Channel>
             }
             ["vm", b] => out.push(Channel { header: spec.clone(), quantity: Quantity::Vm(bus_of(b)?.1) }),
             ["va", b] => out.push(Channel { header: spec.clone(), quantity: Quantity::Va(bus_of(b)?.1) }),
-            [kind @ ("angle" | "speed" | "pelec" | "qelec" | "pmech" | "efd"), b, id] => {
+            [kind @ ("angle" | "speed" | "omega" | "pelec" | "qelec" | "pmech" | "efd"), b, id] => {
                 let (b, id) = machine(b, id)?;
                 let q = match *kind {
                     "angle" => Quantity::Angle(b, id),
                     "speed" => Quantity::Speed(b, id),
+                    "omega" => Quantity::Omega(b, id),
                     "pelec" => Quantity::Pelec(b, id),
                     "qelec" => Quantity::Qelec(b, id),
                     "pmech" => Quantity::Pmech(b, id),
@@ -90,7 +93,7 @@ pub fn parse_channels(specs: &[String], sim: &Simulation) -> Result<Vec<Channel>
                 let block = branch_block(net, branch).ok_or_else(|| bad(format!("branch {fb}-{tb} circuit {ckt} is out of service")))?;
                 out.push(Channel { header: spec.clone(), quantity: Quantity::Flow { reactive: *kind == "flow_q", branch, from_is_first, block } });
             }
-            _ => return Err(bad("unknown channel (expected vm:BUS, va:BUS, vm:*, angle|speed|pelec|qelec|pmech|efd:BUS:ID, flow_p|flow_q:FROM:TO:CKT)".into())),
+            _ => return Err(bad("unknown channel (expected vm:BUS, va:BUS, vm:*, angle|speed|omega|pelec|qelec|pmech|efd:BUS:ID, flow_p|flow_q:FROM:TO:CKT)".into())),
         }
     }
     Ok(out)
@@ -148,6 +151,7 @@ pub fn sample(channels: &[Channel], sim: &Simulation, out: &mut Vec<f64>) -> Res
             Quantity::Va(i) => v[*i].arg().to_degrees(),
             Quantity::Angle(b, id) => sim.unit_signals(*b, id)?.angle_rad.to_degrees(),
             Quantity::Speed(b, id) => sim.unit_signals(*b, id)?.speed_dev,
+            Quantity::Omega(b, id) => 1.0 + sim.unit_signals(*b, id)?.speed_dev,
             Quantity::Pelec(b, id) => sim.unit_signals(*b, id)?.p_mw,
             Quantity::Qelec(b, id) => sim.unit_signals(*b, id)?.q_mvar,
             Quantity::Pmech(b, id) => sim.unit_signals(*b, id)?.pmech_mw,

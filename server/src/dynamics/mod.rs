@@ -290,7 +290,17 @@ pub struct Simulation {
     /// starting point; invalid after an event (voltages jump there).
     v_previous: Vec<c64>,
     v_previous_valid: bool,
+    /// A unit's source depends on its terminal voltage (CSVGN1): the network solution is
+    /// repeated with the sources re-evaluated ([`Self::solve_network_at`]).
+    voltage_dependent_sources: bool,
+    /// The voltages of the previous repetition (only with `voltage_dependent_sources`).
+    v_iterate: Vec<c64>,
 }
+
+/// Most repetitions of the network solution for voltage-dependent sources, and the largest
+/// voltage change (pu) at which they stop.
+const VOLTAGE_SOURCE_ITERATIONS: usize = 20;
+const VOLTAGE_SOURCE_TOLERANCE_PU: f64 = 1e-11;
 
 /// Machines at the same bus and id as a DYR record.
 fn unit_key(bus: u32, id: &str) -> (u32, String) {
@@ -475,7 +485,10 @@ impl Simulation {
             f0_valid: false,
             v_previous: vec![zero; n],
             v_previous_valid: false,
+            voltage_dependent_sources: false,
+            v_iterate: vec![zero; n],
         };
+        sim.voltage_dependent_sources = sim.units.iter().any(|u| u.machine.as_ref().is_some_and(|m| m.model().source_depends_on_voltage()));
         sim.initialise(pf, &v0)?;
         Ok(sim)
     }
@@ -492,7 +505,7 @@ impl Simulation {
             };
             let m = machine.model();
             let xm = &mut self.x[u.at_machine..u.at_machine + m.n_states()];
-            let init = m.init(u.zsorce, v, i, xm);
+            let init = m.init_on_base(u.zsorce, v, i, u.mbase, xm);
             u.efd0 = init.efd0;
             u.pmech0 = init.pmech0;
             u.efd = init.efd0;
@@ -594,7 +607,7 @@ impl Simulation {
         for u in self.units.iter_mut().filter(|u| u.in_service) {
             let e = match &u.machine {
                 Some(m) => {
-                    u.source = m.norton_source_with(&u.machine_consts, u.zsorce, &x[u.machine_states()]);
+                    u.source = m.norton_source_with(&u.machine_consts, u.zsorce, &x[u.machine_states()], self.v[u.bus]);
                     u.source.e
                 }
                 None => u.frozen_voltage,
@@ -614,6 +627,19 @@ impl Simulation {
     fn solve_network_at(&mut self, x: &[f64]) -> Result<(), SimError> {
         self.compute_norton(x);
         self.solver.solve(&self.norton, &mut self.v)?;
+        if self.voltage_dependent_sources {
+            // Sources that depend on their terminal voltage (CSVGN1) were evaluated at the
+            // estimate the solution started from: repeat with the new voltages until they agree.
+            for _ in 0..VOLTAGE_SOURCE_ITERATIONS {
+                self.v_iterate.copy_from_slice(&self.v);
+                self.compute_norton(x);
+                self.solver.solve(&self.norton, &mut self.v)?;
+                let change = self.v.iter().zip(&self.v_iterate).map(|(a, b)| (a - b).norm_sqr()).fold(0.0, f64::max);
+                if change < VOLTAGE_SOURCE_TOLERANCE_PU * VOLTAGE_SOURCE_TOLERANCE_PU {
+                    break;
+                }
+            }
+        }
         Ok(())
     }
 

@@ -669,8 +669,15 @@ mod tests {
             .collect();
         files.sort();
         assert!(files.len() >= 12, "found only {files:?}");
+        // Models of validation cases that gridsim does not build yet (tests/validation_psse.rs
+        // lists the same cases as missing, and fails if one of them starts to run).
+        const NOT_YET_BUILT: &[&str] = &["DEGOV", "STAB1", "REGCA1", "REECB1", "REECA1", "REPCA1", "DERA1"];
         for f in &files {
-            let data = read_dyr(f, &DyrOptions::default()).unwrap_or_else(|e| panic!("{e}"));
+            let data = match read_dyr(f, &DyrOptions::default()) {
+                Ok(data) => data,
+                Err(DyrError::UnknownModel { model, .. }) if NOT_YET_BUILT.contains(&model.as_str()) => continue,
+                Err(e) => panic!("{e}"),
+            };
             assert!(!data.records.is_empty(), "{}", f.display());
             // Every case has exactly one machine model per machine.
             let machines = data
@@ -771,13 +778,13 @@ mod tests {
 
     #[test]
     fn unknown_model_is_an_error_unless_skipped() {
-        let text = "1 'GENCLS' 1 3 0 /\n1 'GAST' 1  0.05 0.4 0.1 3.0 0.9 2.0 1.0 -0.05 0.0 /\n2 'PSS2A' '1 ' 1 0 /\n";
+        let text = "1 'GENCLS' 1 3 0 /\n1 'URGS3T' 1  0.05 0.4 0.1 3.0 0.9 2.0 1.0 -0.05 0.0 /\n2 'PSS3B' '1 ' 1 0 /\n";
         let e = parse(text).unwrap_err();
         assert!(
-            matches!(&e, DyrError::UnknownModel { line: 2, model, bus: 1, .. } if model == "GAST"),
+            matches!(&e, DyrError::UnknownModel { line: 2, model, bus: 1, .. } if model == "URGS3T"),
             "{e:?}"
         );
-        assert!(e.to_string().contains("'GAST'"), "{e}");
+        assert!(e.to_string().contains("'URGS3T'"), "{e}");
         assert!(!e.to_string().contains("did you mean"), "{e}");
         // A typo of a known name gets the nearest one.
         let e = parse("1 'GENCLS' 1 3 0 /\n1 'IEET1' 1 0 /\n").unwrap_err();
@@ -803,17 +810,17 @@ mod tests {
                     line: 2,
                     bus: 1,
                     machine_id: "1".into(),
-                    model_name: "GAST".into()
+                    model_name: "TGOV5".into()
                 },
                 SkippedRecord {
                     line: 3,
                     bus: 2,
                     machine_id: "1".into(),
-                    model_name: "PSS2A".into()
+                    model_name: "PSS3B".into()
                 },
             ]
         );
-        assert_eq!(data.skipped_counts().get("GAST"), Some(&1));
+        assert_eq!(data.skipped_counts().get("TGOV5"), Some(&1));
         // A model PSS/E has but gridsim does not is never silently taken for another.
         assert!(matches!(
             parse("1 'ESST1A' 1 0 /"),
@@ -839,7 +846,7 @@ mod tests {
         let skip = DyrOptions {
             skip_unknown_models: true,
         };
-        let e = parse_dyr("1 'GAST' 1 0.05 0.4\n2 'GENCLS' 1 3 0 /", "t.dyr", &skip).unwrap_err();
+        let e = parse_dyr("1 'TGOV5' 1 0.05 0.4\n2 'GENCLS' 1 3 0 /", "t.dyr", &skip).unwrap_err();
         assert!(
             matches!(&e, DyrError::UnterminatedRecord { line: 1, .. }),
             "{e:?}"

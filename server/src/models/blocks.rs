@@ -78,6 +78,23 @@ pub fn lead_lag_tc(x: f64, u: f64, t1: f64, t2: TimeConstant) -> BlockOut {
     BlockOut { y: x + t1 * rate, dx: rate }
 }
 
+/// Second-order lead-lag `y = (1 + a1·s + a2·s²) / (1 + b1·s + b2·s²) u` (psse-models-2.md
+/// §0.4), in controllable canonical form: the states are z and z' of `b2·z'' + b1·z' + z = u`,
+/// and `y = z + a1·z' + a2·z''`. With b2 = 0 it is the first-order lead-lag (a2 dropped); with
+/// b1 = b2 = 0 a gain of 1 (y = u; a1, a2 dropped). Unused states have zero derivatives. At
+/// steady state z = u, z' = 0 and y = u.
+pub fn lead_lag_2nd(z: [f64; 2], u: f64, a1: f64, a2: f64, b1: f64, b2: f64) -> (f64, [f64; 2]) {
+    if b2 != 0.0 {
+        let z2 = (u - z[0] - b1 * z[1]) / b2;
+        (z[0] + a1 * z[1] + a2 * z2, [z[1], z2])
+    } else if b1 != 0.0 {
+        let z1 = (u - z[0]) / b1;
+        (z[0] + a1 * z1, [z1, 0.0])
+    } else {
+        (u, [0.0, 0.0])
+    }
+}
+
 /// Washout (rate feedback) `y = K s / (1 + sT) u`; at steady state x = u and y = 0. T must be > 0;
 /// T = 0 gives y = 0.
 pub fn washout(x: f64, u: f64, k: f64, t: f64) -> BlockOut {
@@ -134,6 +151,65 @@ impl QuadraticSaturation {
         } else {
             0.0
         }
+    }
+}
+
+/// PSS/E's exponential machine saturation (GENROE, GENSAE; psse-models-2.md §0.5): the power law
+/// through (1.0, S(1.0)) and (1.2, S(1.2)), `SE(x) = B·x^A` with `B = S(1.0)` and
+/// `A = ln(S(1.2)/S(1.0)) / ln 1.2`. Like [`QuadraticSaturation::factor`] it is a factor that the
+/// machine multiplies by a flux; it has no knee, so it is non-zero at every flux.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ExponentialSaturation {
+    pub a: f64,
+    pub b: f64,
+}
+
+impl ExponentialSaturation {
+    /// None when the data switch saturation off: S(1.0) ≤ 0 or S(1.2) ≤ 0 (as for the quadratic
+    /// curve; ln of a non-positive ratio has no meaning).
+    pub fn from_points(s10: f64, s12: f64) -> Option<Self> {
+        if s10 <= 0.0 || s12 <= 0.0 {
+            return None;
+        }
+        Some(Self { a: (s12 / s10).ln() / 1.2f64.ln(), b: s10 })
+    }
+
+    /// The saturation factor SE(x) (0 for x ≤ 0).
+    pub fn factor(&self, x: f64) -> f64 {
+        if x > 0.0 {
+            self.b * x.powf(self.a)
+        } else {
+            0.0
+        }
+    }
+}
+
+/// The saturation curve of a machine's magnetising path: quadratic (GENROU, GENSAL) or
+/// exponential (GENROE, GENSAE). The machine equations are the same for both.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum MachineSaturation {
+    Quadratic(QuadraticSaturation),
+    Exponential(ExponentialSaturation),
+}
+
+impl MachineSaturation {
+    /// The saturation factor SE(x).
+    #[inline]
+    pub fn factor(&self, x: f64) -> f64 {
+        match self {
+            Self::Quadratic(s) => s.factor(x),
+            Self::Exponential(s) => s.factor(x),
+        }
+    }
+
+    /// The quadratic curve of GENROU/GENSAL data (None: saturation off).
+    pub fn quadratic(s10: f64, s12: f64) -> Option<Self> {
+        QuadraticSaturation::from_points(1.0, s10, 1.2, s12).map(Self::Quadratic)
+    }
+
+    /// The exponential curve of GENROE/GENSAE data (None: saturation off).
+    pub fn exponential(s10: f64, s12: f64) -> Option<Self> {
+        ExponentialSaturation::from_points(s10, s12).map(Self::Exponential)
     }
 }
 
@@ -201,6 +277,39 @@ mod tests {
         assert!((s.excess(1.0) - 0.1).abs() < 1e-12);
         assert!((s.excess(1.2) - 1.2 * 0.5).abs() < 1e-12);
         assert!(QuadraticSaturation::from_points(1.0, 0.0, 1.2, 1.0).is_none(), "S(1.0) = 0 switches saturation off");
+    }
+
+    #[test]
+    fn exponential_saturation_passes_through_its_points() {
+        // psse-models-2.md §0.5 table: S(1.0) = 0.0392, S(1.2) = 0.2672 gives A = 10.527.
+        let s = ExponentialSaturation::from_points(0.0392, 0.2672).unwrap();
+        assert!((s.factor(1.0) - 0.0392).abs() < 1e-15);
+        assert!((s.factor(1.2) - 0.2672).abs() < 1e-12);
+        assert!((s.a - 10.527).abs() < 1e-3, "{}", s.a);
+        assert!((s.factor(0.8) - 0.00374).abs() < 1e-5, "{}", s.factor(0.8));
+        assert!(ExponentialSaturation::from_points(0.0, 0.5).is_none());
+        assert!(ExponentialSaturation::from_points(0.1, 0.0).is_none());
+        // The enum is the same function.
+        let e = MachineSaturation::exponential(0.0392, 0.2672).unwrap();
+        assert_eq!(e.factor(1.1), s.factor(1.1));
+        let q = MachineSaturation::quadratic(0.1, 0.5).unwrap();
+        assert_eq!(q.factor(1.1), QuadraticSaturation::from_points(1.0, 0.1, 1.2, 0.5).unwrap().factor(1.1));
+    }
+
+    #[test]
+    fn second_order_lead_lag_degenerates_to_the_first_order_one_and_a_gain() {
+        // At rest at steady state.
+        assert_eq!(lead_lag_2nd([0.7, 0.0], 0.7, 12.0, 0.0, 5.2, 1.0), (0.7, [0.0, 0.0]));
+        // b2 = 0: the first-order lead-lag.
+        let (y, dz) = lead_lag_2nd([0.2, 0.0], 1.0, 0.3, 0.0, 0.1, 0.0);
+        let first = lead_lag(0.2, 1.0, 0.3, 0.1);
+        assert!((y - first.y).abs() < 1e-15 && (dz[0] - first.dx).abs() < 1e-15);
+        // b1 = b2 = 0: a gain of 1.
+        assert_eq!(lead_lag_2nd([0.0, 0.0], 0.4, 0.0, 0.0, 0.0, 0.0), (0.4, [0.0, 0.0]));
+        // A step through (1 + 12 s)/(1 + 5.2 s + s²) jumps by a1/b2 · z'' = 0 at once, and its
+        // initial slope of y is a1/b2 · u (the lead over the second-order lag).
+        let (y, dz) = lead_lag_2nd([0.0, 0.0], 1.0, 12.0, 0.0, 5.2, 1.0);
+        assert_eq!((y, dz), (0.0, [0.0, 1.0]));
     }
 
     #[test]

@@ -112,8 +112,8 @@ pub struct MachineOutputs {
     /// Terminal current in the rotor dq frame (id + j·iq), pu on MBASE, for the machine's own
     /// derivatives (so they need not rotate again); zero for GENCLS, which has no rotor frame.
     pub i_dq: c64,
-    /// GENROU's q-axis counterpart of XADIFD (XaqI1q, pu), for its own derivatives; 0 for the
-    /// other machines.
+    /// GENROU's (and GENROE's) q-axis counterpart of XADIFD (XaqI1q, pu), for its own
+    /// derivatives; GENSAE's q-axis saturation term `Sat·γqd·E''d`; 0 for the other machines.
     pub xaqi1q: f64,
 }
 
@@ -137,7 +137,7 @@ pub struct MachineInit {
     pub pmech0: f64,
 }
 
-/// Synchronous machine models (GENCLS, GENROU, GENSAL).
+/// Synchronous machine models (GENCLS, GENROU, GENROE, GENSAL, GENSAE).
 ///
 /// In the network the machine is a Norton source: the voltage behind the source impedance
 /// (`norton_voltage`) divided by `source_impedance`, in parallel with the source admittance.
@@ -151,6 +151,22 @@ pub trait MachineModel: DynamicModel {
     /// Sets the states at equilibrium for terminal voltage `v` (network frame) and terminal current
     /// `i` (leaving the machine, pu on MBASE).
     fn init(&self, zsorce: c64, v: c64, i: c64, x: &mut [f64]) -> MachineInit;
+    /// [`init`](Self::init) for models whose data are partly in MVA and need the unit's MBASE
+    /// (CSVGN1); what the engine calls. The default ignores MBASE.
+    fn init_on_base(&self, zsorce: c64, v: c64, i: c64, _mbase_mva: f64, x: &mut [f64]) -> MachineInit {
+        self.init(zsorce, v, i, x)
+    }
+    /// True when the source voltage depends on the terminal voltage (CSVGN1's shunt
+    /// susceptance): the engine then evaluates [`norton_source_at`](Self::norton_source_at) with
+    /// its latest voltage estimate and repeats the network solution until the two agree.
+    fn source_depends_on_voltage(&self) -> bool {
+        false
+    }
+    /// [`norton_source`](Self::norton_source) given an estimate `v` of the terminal voltage (only
+    /// models with [`source_depends_on_voltage`](Self::source_depends_on_voltage) use it).
+    fn norton_source_at(&self, zsorce: c64, x: &[f64], _v: c64) -> NortonSource {
+        self.norton_source(zsorce, x)
+    }
     /// The voltage behind the source impedance at state `x`, with the rotor-frame rotation it was
     /// computed with. The network stage computes it and the device stage hands it back to
     /// [`outputs_at`](Self::outputs_at) for the same `x`: one sin/cos per machine per evaluation.

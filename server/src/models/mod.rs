@@ -1,10 +1,11 @@
 //! The dynamic device library: one folder per family, one file per PSS/E model.
 //!
-//! * [`machine`] - GENCLS, GENROU, GENSAL.
+//! * [`machine`] - GENCLS, GENROU, GENSAL, GENROE, GENSAE; CSVGN1 (static var compensator, a
+//!   PSS/E machine model).
 //! * [`exciter`] - IEEET1, ESDC1A, ESDC2A, EXAC1, EXAC2, ESAC1A, ESAC6A, ESST4B, EXPIC1, SCRX, SEXS,
 //!   EXST1.
-//! * [`governor`] - TGOV1, IEEEG1, IEESGO, HYGOV, GGOV1.
-//! * [`stabilizer`] - IEEEST.
+//! * [`governor`] - TGOV1, IEEEG1, IEESGO, HYGOV, GGOV1, GAST.
+//! * [`stabilizer`] - IEEEST, PSS2A.
 //!
 //! Each model file declares its DYR parameters with `params::dyr_params!`. [`REGISTRY`] is the
 //! one list of supported DYR model names; the DYR reader ([`crate::io::dyr`]) looks names up there.
@@ -197,6 +198,9 @@ pub static REGISTRY: &[ModelEntry] = &[
     entry!("GENCLS", Machine, 0, 2, GenclsParams),
     entry!("GENROU", Machine, 0, 14, GenrouParams),
     entry!("GENSAL", Machine, 0, 12, GensalParams),
+    entry!("GENROE", Machine, 0, 14, GenroeParams),
+    entry!("GENSAE", Machine, 0, 12, GensaeParams),
+    entry!("CSVGN1", Machine, 0, 10, Csvgn1Params),
     entry!("IEEET1", Exciter, 0, 14, Ieeet1Params),
     entry!("ESDC1A", Exciter, 0, 16, Esdc1aParams),
     entry!("ESDC2A", Exciter, 0, 16, Esdc2aParams),
@@ -214,7 +218,9 @@ pub static REGISTRY: &[ModelEntry] = &[
     entry!("IEESGO", Governor, 0, 11, IeesgoParams),
     entry!("HYGOV", Governor, 0, 12, HygovParams),
     entry!("GGOV1", Governor, 2, 33, Ggov1Params),
+    entry!("GAST", Governor, 0, 9, GastParams),
     entry!("IEEEST", Stabilizer, 2, 17, IeeestParams),
+    entry!("PSS2A", Stabilizer, 6, 17, Pss2aParams),
 ];
 
 /// The registry entry for a DYR model name or alias (case-insensitive, surrounding blanks ignored).
@@ -289,7 +295,7 @@ mod tests {
                 assert!(seen.insert(n.to_ascii_uppercase()), "{n} listed twice");
             }
         }
-        assert_eq!(REGISTRY.len(), 21);
+        assert_eq!(REGISTRY.len(), 28);
     }
 
     #[test]
@@ -299,7 +305,7 @@ mod tests {
             lookup(" Ggov1 ").map(|e| (e.family, e.icon_count, e.con_count)),
             Some((ModelFamily::Governor, 2, 33))
         );
-        assert!(lookup("GAST").is_none());
+        assert!(lookup("TGOV5").is_none());
         assert!(lookup("").is_none());
     }
 

@@ -2,12 +2,14 @@
 //!
 //! One file per PSS/E model; the family enum below has one variant per model.
 
+pub mod gast;
 pub mod ggov1;
 pub mod hygov;
 pub mod ieeeg1;
 pub mod ieesgo;
 pub mod tgov1;
 
+pub use gast::GastParams;
 pub use ggov1::Ggov1Params;
 pub use hygov::HygovParams;
 pub use ieeeg1::Ieeeg1Params;
@@ -29,6 +31,8 @@ family_enum! {
         Hygov(HygovParams),
         /// GGOV1: GE general governor/turbine.
         Ggov1(Ggov1Params),
+        /// GAST: gas turbine-governor.
+        Gast(GastParams),
     }
 }
 
@@ -44,13 +48,13 @@ macro_rules! each_governor {
             GovernorParams::Ieesgo($p) => $e,
             GovernorParams::Hygov($p) => $e,
             GovernorParams::Ggov1($p) => $e,
+            GovernorParams::Gast($p) => $e,
         }
     };
 }
 
 impl GovernorParams {
-    /// The model's equations. Every governor of the family is implemented, so this never fails
-    /// today; `Err(model name)` is kept for models added to the enum before their equations.
+    /// The model's equations (every governor model is implemented in full).
     pub fn model(&self) -> Result<&dyn GovernorModel, &'static str> {
         Ok(each_governor!(self, p => p as &dyn GovernorModel))
     }

@@ -4,7 +4,7 @@
 
 use faer::c64;
 
-use crate::models::blocks::QuadraticSaturation;
+use crate::models::blocks::MachineSaturation;
 use crate::models::interface::{DynamicModel, MachineInit, MachineModel, MachineOutputs, NortonSource};
 use crate::models::params::dyr_params;
 
@@ -66,7 +66,7 @@ pub struct GenrouConsts {
     gd2: f64,
     gq2: f64,
     gqd: f64,
-    sat: Option<QuadraticSaturation>,
+    sat: Option<MachineSaturation>,
     inv_tpdo: f64,
     inv_tppdo: f64,
     inv_tpqo: f64,
@@ -84,6 +84,12 @@ struct Air {
 impl GenrouParams {
     /// The derived constants (see [`GenrouConsts`]).
     pub fn consts(&self) -> GenrouConsts {
+        self.consts_with_saturation(MachineSaturation::quadratic(self.s10, self.s12))
+    }
+
+    /// The derived constants with the saturation curve `sat` (GENROE shares these equations
+    /// with its exponential curve).
+    pub(crate) fn consts_with_saturation(&self, sat: Option<MachineSaturation>) -> GenrouConsts {
         let xpp = self.xppd;
         GenrouConsts {
             gd1: (xpp - self.xl) / (self.xpd - self.xl),
@@ -91,7 +97,7 @@ impl GenrouParams {
             gd2: (self.xpd - xpp) / (self.xpd - self.xl).powi(2),
             gq2: (self.xpq - xpp) / (self.xpq - self.xl).powi(2),
             gqd: (self.xq - self.xl) / (self.xd - self.xl),
-            sat: QuadraticSaturation::from_points(1.0, self.s10, 1.2, self.s12),
+            sat,
             inv_tpdo: 1.0 / self.tpdo,
             inv_tppdo: 1.0 / self.tppdo,
             inv_tpqo: 1.0 / self.tpqo,
@@ -210,28 +216,7 @@ impl MachineModel for GenrouParams {
     }
 
     fn init(&self, zsorce: c64, v: c64, i: c64, x: &mut [f64]) -> MachineInit {
-        let c = self.consts();
-        let psi_pp = v + self.source_impedance(zsorce) * i;
-        let sat0 = c.sat.as_ref().map_or(0.0, |s| s.factor(psi_pp.norm()));
-        let k = 1.0 + sat0 * c.gqd;
-        // q-axis position: k·E''d = (Xq − X'')·iq (dE'd/dt = dψkq/dt = 0).
-        let delta = (k * psi_pp + c64::new(0.0, self.xq - self.xppd) * i).arg();
-        let i_dq = to_dq(i, delta);
-        let epp = to_dq(psi_pp, delta);
-        let (id, iq) = (i_dq.re, i_dq.im);
-        let psikd = epp.im - c.gd1 * (self.xpd - self.xl) * id;
-        let psikq = epp.re + c.gq1 * (self.xpq - self.xl) * iq;
-        x[DELTA] = delta;
-        x[SPEED_DEV] = 0.0;
-        x[PSIKD] = psikd;
-        x[EPQ] = psikd + (self.xpd - self.xl) * id;
-        x[PSIKQ] = psikq;
-        x[EPD] = psikq - (self.xpq - self.xl) * iq;
-        let a = self.air(&c, Self::epp_dq(&(c.gd1, c.gq1), x), x, i_dq);
-        MachineInit {
-            efd0: a.xadifd,
-            pmech0: a.telec,
-        }
+        self.init_with(&self.consts(), zsorce, v, i, x)
     }
 
     fn norton_source(&self, _zsorce: c64, x: &[f64]) -> NortonSource {
@@ -252,6 +237,33 @@ impl MachineModel for GenrouParams {
         dx: &mut [f64],
     ) {
         self.derivatives_with(&self.consts(), x, out, efd, pmech, omega0, dx);
+    }
+}
+
+impl GenrouParams {
+    /// [`MachineModel::init`] with stored constants.
+    pub fn init_with(&self, c: &GenrouConsts, zsorce: c64, v: c64, i: c64, x: &mut [f64]) -> MachineInit {
+        let psi_pp = v + self.source_impedance(zsorce) * i;
+        let sat0 = c.sat.as_ref().map_or(0.0, |s| s.factor(psi_pp.norm()));
+        let k = 1.0 + sat0 * c.gqd;
+        // q-axis position: k·E''d = (Xq − X'')·iq (dE'd/dt = dψkq/dt = 0).
+        let delta = (k * psi_pp + c64::new(0.0, self.xq - self.xppd) * i).arg();
+        let i_dq = to_dq(i, delta);
+        let epp = to_dq(psi_pp, delta);
+        let (id, iq) = (i_dq.re, i_dq.im);
+        let psikd = epp.im - c.gd1 * (self.xpd - self.xl) * id;
+        let psikq = epp.re + c.gq1 * (self.xpq - self.xl) * iq;
+        x[DELTA] = delta;
+        x[SPEED_DEV] = 0.0;
+        x[PSIKD] = psikd;
+        x[EPQ] = psikd + (self.xpd - self.xl) * id;
+        x[PSIKQ] = psikq;
+        x[EPD] = psikq - (self.xpq - self.xl) * iq;
+        let a = self.air(c, Self::epp_dq(&(c.gd1, c.gq1), x), x, i_dq);
+        MachineInit {
+            efd0: a.xadifd,
+            pmech0: a.telec,
+        }
     }
 }
 

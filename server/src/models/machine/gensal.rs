@@ -4,7 +4,7 @@
 
 use faer::c64;
 
-use crate::models::blocks::QuadraticSaturation;
+use crate::models::blocks::{MachineSaturation, QuadraticSaturation};
 use crate::models::interface::{DynamicModel, MachineInit, MachineModel, MachineOutputs, NortonSource};
 use crate::models::params::dyr_params;
 
@@ -55,6 +55,18 @@ const EPPD: usize = 4;
 struct Air {
     xadifd: f64,
     telec: f64,
+    /// The q-axis saturation term of dE''d/dt (GENSAE's `Sat·γqd·E''d`; 0 for GENSAL).
+    q_sat: f64,
+}
+
+/// Where a salient-pole machine saturates; GENSAL and GENSAE share every other equation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum SalientSaturation {
+    /// GENSAL: `SE(E'q)·E'q` added to XadIfd, d axis only (quadratic curve).
+    Field(Option<QuadraticSaturation>),
+    /// GENSAE: `Sat = SE(|ψ''|)` multiplies E''q in XadIfd and `γqd·E''d` in the q-axis
+    /// subtransient equation (psse-models-2.md §2.2).
+    AirGap(Option<MachineSaturation>),
 }
 
 impl GensalParams {
@@ -71,24 +83,91 @@ impl GensalParams {
         QuadraticSaturation::from_points(1.0, self.s10, 1.2, self.s12)
     }
 
+    /// `γqd = (Xq − Xl)/(Xd − Xl)`, which refers d-axis saturation to the q axis (GENSAE).
+    fn gamma_qd(&self) -> f64 {
+        (self.xq - self.xl) / (self.xd - self.xl)
+    }
+
     /// E''d + jE''q from the states.
     fn epp_dq(&self, x: &[f64]) -> c64 {
         let (gd1, _) = self.gammas();
         c64::new(x[EPPD], gd1 * x[EPQ] + (1.0 - gd1) * x[PSIKD])
     }
 
-    fn air(&self, x: &[f64], i_dq: c64) -> Air {
+    fn air(&self, sat: &SalientSaturation, x: &[f64], i_dq: c64) -> Air {
         let (_, gd2) = self.gammas();
         let epp = self.epp_dq(x);
         let (id, iq) = (i_dq.re, i_dq.im);
-        let sat = self.sat().as_ref().map_or(0.0, |s| s.excess(x[EPQ]));
+        let (d_sat, q_sat) = match sat {
+            SalientSaturation::Field(s) => (s.as_ref().map_or(0.0, |s| s.excess(x[EPQ])), 0.0),
+            SalientSaturation::AirGap(s) => {
+                let f = s.as_ref().map_or(0.0, |s| s.factor(epp.norm()));
+                (f * epp.im, f * self.gamma_qd() * epp.re)
+            }
+        };
         let xadifd = x[EPQ]
             + (self.xd - self.xpd) * (id + gd2 * (x[EPQ] - x[PSIKD] - (self.xpd - self.xl) * id))
-            + sat;
+            + d_sat;
         Air {
             xadifd,
             telec: epp.im * iq + epp.re * id,
+            q_sat,
         }
+    }
+
+    /// [`MachineModel::init`] with saturation `sat`. The q-axis steady state is
+    /// `k·E''d = (Xq − X'')·iq` with `k = 1 + Sat0·γqd` for GENSAE, `k = 1` for GENSAL.
+    pub(crate) fn init_with(&self, sat: &SalientSaturation, zsorce: c64, v: c64, i: c64, x: &mut [f64]) -> MachineInit {
+        let (gd1, _) = self.gammas();
+        let psi_pp = v + self.source_impedance(zsorce) * i;
+        // q-axis position: k·E''d = (Xq − X'')·iq (dE''d/dt = 0).
+        let delta = match sat {
+            SalientSaturation::Field(_) => (psi_pp + c64::new(0.0, self.xq - self.xppd) * i).arg(),
+            SalientSaturation::AirGap(s) => {
+                let k = 1.0 + s.as_ref().map_or(0.0, |s| s.factor(psi_pp.norm())) * self.gamma_qd();
+                (k * psi_pp + c64::new(0.0, self.xq - self.xppd) * i).arg()
+            }
+        };
+        let i_dq = to_dq(i, delta);
+        let epp = to_dq(psi_pp, delta);
+        let id = i_dq.re;
+        let psikd = epp.im - gd1 * (self.xpd - self.xl) * id;
+        x[DELTA] = delta;
+        x[SPEED_DEV] = 0.0;
+        x[PSIKD] = psikd;
+        x[EPQ] = psikd + (self.xpd - self.xl) * id;
+        x[EPPD] = epp.re;
+        let a = self.air(sat, x, i_dq);
+        MachineInit {
+            efd0: a.xadifd,
+            pmech0: a.telec,
+        }
+    }
+
+    /// [`MachineModel::outputs_at`] with saturation `sat`.
+    pub(crate) fn outputs_at_with(&self, sat: &SalientSaturation, zsorce: c64, source: &NortonSource, x: &[f64], v: c64) -> MachineOutputs {
+        let mut out = stator_outputs(source.e, self.source_impedance(zsorce), v, x);
+        out.i_dq = out.i * source.rotor.conj();
+        let a = self.air(sat, x, out.i_dq);
+        out.telec = a.telec;
+        out.xadifd = a.xadifd;
+        // The q-axis saturation term travels in the q-axis slot GENROU uses for XaqI1q.
+        out.xaqi1q = a.q_sat;
+        out
+    }
+
+    /// [`MachineModel::derivatives`]; `out.xaqi1q` carries the q-axis saturation term from
+    /// [`Self::outputs_at_with`].
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn derivatives_of(&self, x: &[f64], out: &MachineOutputs, efd: f64, pmech: f64, omega0: f64, dx: &mut [f64]) {
+        // The air-gap quantities at this state are in `out` (from `outputs_at`).
+        let (id, iq) = (out.i_dq.re, out.i_dq.im);
+        let dw = x[SPEED_DEV];
+        dx[DELTA] = omega0 * dw;
+        dx[SPEED_DEV] = ((pmech - self.d * dw) / (1.0 + dw) - out.telec) / (2.0 * self.h);
+        dx[EPQ] = (efd - out.xadifd) / self.tpdo;
+        dx[PSIKD] = (x[EPQ] - x[PSIKD] - (self.xpd - self.xl) * id) / self.tppdo;
+        dx[EPPD] = (-x[EPPD] + (self.xq - self.xppd) * iq - out.xaqi1q) / self.tppqo;
     }
 }
 
@@ -127,24 +206,7 @@ impl MachineModel for GensalParams {
     }
 
     fn init(&self, zsorce: c64, v: c64, i: c64, x: &mut [f64]) -> MachineInit {
-        let (gd1, _) = self.gammas();
-        let psi_pp = v + self.source_impedance(zsorce) * i;
-        // q-axis position: E''d = (Xq − X'')·iq (dE''d/dt = 0).
-        let delta = (psi_pp + c64::new(0.0, self.xq - self.xppd) * i).arg();
-        let i_dq = to_dq(i, delta);
-        let epp = to_dq(psi_pp, delta);
-        let id = i_dq.re;
-        let psikd = epp.im - gd1 * (self.xpd - self.xl) * id;
-        x[DELTA] = delta;
-        x[SPEED_DEV] = 0.0;
-        x[PSIKD] = psikd;
-        x[EPQ] = psikd + (self.xpd - self.xl) * id;
-        x[EPPD] = epp.re;
-        let a = self.air(x, i_dq);
-        MachineInit {
-            efd0: a.xadifd,
-            pmech0: a.telec,
-        }
+        self.init_with(&SalientSaturation::Field(self.sat()), zsorce, v, i, x)
     }
 
     fn norton_source(&self, _zsorce: c64, x: &[f64]) -> NortonSource {
@@ -154,12 +216,7 @@ impl MachineModel for GensalParams {
     }
 
     fn outputs_at(&self, zsorce: c64, source: &NortonSource, x: &[f64], v: c64) -> MachineOutputs {
-        let mut out = stator_outputs(source.e, self.source_impedance(zsorce), v, x);
-        out.i_dq = out.i * source.rotor.conj();
-        let a = self.air(x, out.i_dq);
-        out.telec = a.telec;
-        out.xadifd = a.xadifd;
-        out
+        self.outputs_at_with(&SalientSaturation::Field(self.sat()), zsorce, source, x, v)
     }
 
     fn derivatives(
@@ -171,14 +228,7 @@ impl MachineModel for GensalParams {
         omega0: f64,
         dx: &mut [f64],
     ) {
-        // The air-gap quantities at this state are in `out` (from `outputs_at`).
-        let (id, iq) = (out.i_dq.re, out.i_dq.im);
-        let dw = x[SPEED_DEV];
-        dx[DELTA] = omega0 * dw;
-        dx[SPEED_DEV] = ((pmech - self.d * dw) / (1.0 + dw) - out.telec) / (2.0 * self.h);
-        dx[EPQ] = (efd - out.xadifd) / self.tpdo;
-        dx[PSIKD] = (x[EPQ] - x[PSIKD] - (self.xpd - self.xl) * id) / self.tppdo;
-        dx[EPPD] = (-x[EPPD] + (self.xq - self.xppd) * iq) / self.tppqo;
+        self.derivatives_of(x, out, efd, pmech, omega0, dx);
     }
 }
 

@@ -1,4 +1,5 @@
-//! Synchronous machine models (the rotor and stator of a generator).
+//! Synchronous machine models (the rotor and stator of a generator): GENCLS, GENROU, GENROE,
+//! GENSAL, GENSAE.
 //!
 //! One file per PSS/E model; the family enum below has one variant per model. Each model
 //! implements [`DynamicModel`](crate::models::interface::DynamicModel) and [`MachineModel`]
@@ -18,12 +19,18 @@
 //! GENSAL take the reactance from the DYR X''d (PSS/E requires ZX = X''d; the engine should log a
 //! mismatch), GENCLS uses ZSORCE as it is.
 
+pub mod csvgn1;
 pub mod gencls;
+pub mod genroe;
 pub mod genrou;
+pub mod gensae;
 pub mod gensal;
 
+pub use csvgn1::Csvgn1Params;
 pub use gencls::GenclsParams;
+pub use genroe::GenroeParams;
 pub use genrou::GenrouParams;
+pub use gensae::GensaeParams;
 pub use gensal::GensalParams;
 
 use std::f64::consts::FRAC_PI_2;
@@ -42,6 +49,12 @@ family_enum! {
         Genrou(GenrouParams),
         /// GENSAL: salient-pole machine.
         Gensal(GensalParams),
+        /// GENROE: round-rotor machine, exponential saturation (GENROU's equations).
+        Genroe(GenroeParams),
+        /// GENSAE: salient-pole machine, exponential saturation (GENSAL's equations).
+        Gensae(GensaeParams),
+        /// CSVGN1: static var compensator (PSS/E files it with the machine models).
+        Csvgn1(Csvgn1Params),
     }
 }
 
@@ -52,6 +65,9 @@ macro_rules! each_machine {
             MachineParams::Gencls($p) => $e,
             MachineParams::Genrou($p) => $e,
             MachineParams::Gensal($p) => $e,
+            MachineParams::Genroe($p) => $e,
+            MachineParams::Gensae($p) => $e,
+            MachineParams::Csvgn1($p) => $e,
         }
     };
 }
@@ -63,10 +79,12 @@ impl MachineParams {
     }
 
     /// The constants the model derives from its parameters, for the `*_with` calls below (only
-    /// GENROU has any worth storing: it is most of the machines of large cases).
+    /// GENROU has any worth storing: it is most of the machines of large cases; GENROE runs
+    /// GENROU's equations with them).
     pub fn consts(&self) -> MachineConsts {
         match self {
             Self::Genrou(p) => MachineConsts::Genrou(p.consts()),
+            Self::Genroe(p) => MachineConsts::Genroe(p.consts()),
             _ => MachineConsts::None,
         }
     }
@@ -75,10 +93,14 @@ impl MachineParams {
     // model's code can inline into the loop, where a trait object costs an indirect call each.
     // `c` is `self.consts()`, computed once per unit.
 
+    /// `v` is the engine's latest estimate of the terminal voltage (read only by models whose
+    /// source depends on it, [`MachineModel::source_depends_on_voltage`]).
     #[inline]
-    pub fn norton_source_with(&self, c: &MachineConsts, zsorce: c64, x: &[f64]) -> NortonSource {
+    pub fn norton_source_with(&self, c: &MachineConsts, zsorce: c64, x: &[f64], v: c64) -> NortonSource {
         match (self, c) {
+            (Self::Csvgn1(p), _) => p.norton_source_at(zsorce, x, v),
             (Self::Genrou(p), MachineConsts::Genrou(c)) => p.norton_source_with(c, x),
+            (Self::Genroe(_), MachineConsts::Genroe(c)) => c.machine.norton_source_with(&c.consts, x),
             _ => each_machine!(self, p => p.norton_source(zsorce, x)),
         }
     }
@@ -86,6 +108,7 @@ impl MachineParams {
     pub fn outputs_at_with(&self, c: &MachineConsts, zsorce: c64, source: &NortonSource, x: &[f64], v: c64) -> MachineOutputs {
         match (self, c) {
             (Self::Genrou(p), MachineConsts::Genrou(c)) => p.outputs_at_with(c, zsorce, source, x, v),
+            (Self::Genroe(_), MachineConsts::Genroe(c)) => c.machine.outputs_at_with(&c.consts, zsorce, source, x, v),
             _ => each_machine!(self, p => p.outputs_at(zsorce, source, x, v)),
         }
     }
@@ -94,6 +117,7 @@ impl MachineParams {
     pub fn derivatives_with(&self, c: &MachineConsts, x: &[f64], out: &MachineOutputs, efd: f64, pmech: f64, omega0: f64, dx: &mut [f64]) {
         match (self, c) {
             (Self::Genrou(p), MachineConsts::Genrou(c)) => p.derivatives_with(c, x, out, efd, pmech, omega0, dx),
+            (Self::Genroe(_), MachineConsts::Genroe(c)) => c.machine.derivatives_with(&c.consts, x, out, efd, pmech, omega0, dx),
             // (GENCLS as an infinite bus writes zero derivatives itself.)
             _ => each_machine!(self, p => p.derivatives(x, out, efd, pmech, omega0, dx)),
         }
@@ -110,6 +134,7 @@ impl MachineParams {
 pub enum MachineConsts {
     None,
     Genrou(genrou::GenrouConsts),
+    Genroe(genroe::GenroeConsts),
 }
 
 /// Index of the rotor angle δ (rad) in every machine's state slice.
