@@ -810,7 +810,7 @@ mod tests {
                     line: 2,
                     bus: 1,
                     machine_id: "1".into(),
-                    model_name: "TGOV5".into()
+                    model_name: "URGS3T".into()
                 },
                 SkippedRecord {
                     line: 3,
@@ -820,7 +820,7 @@ mod tests {
                 },
             ]
         );
-        assert_eq!(data.skipped_counts().get("TGOV5"), Some(&1));
+        assert_eq!(data.skipped_counts().get("URGS3T"), Some(&1));
         // A model PSS/E has but gridsim does not is never silently taken for another.
         assert!(matches!(
             parse("1 'ESST1A' 1 0 /"),

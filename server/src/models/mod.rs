@@ -280,9 +280,9 @@ mod tests {
         assert_eq!(nearest_name("GENRUO"), Some("GENROU")); // neighbours swapped
         assert_eq!(nearest_name("SEXSS"), Some("SEXS"));
         // Real PSS/E models gridsim does not have are not taken for another.
-        assert_eq!(nearest_name("GAST"), None);
+        assert_eq!(nearest_name("GAST"), Some("GAST")); // built now: the exact name
         assert_eq!(nearest_name("ESST1A"), None);
-        assert_eq!(nearest_name("PSS2A"), None);
+        assert_eq!(nearest_name("PSS3B"), None);
         assert_eq!(edit_distance("kitten", "sitting"), 3);
         assert_eq!(edit_distance("", "ab"), 2);
     }
@@ -295,7 +295,7 @@ mod tests {
                 assert!(seen.insert(n.to_ascii_uppercase()), "{n} listed twice");
             }
         }
-        assert_eq!(REGISTRY.len(), 28);
+        assert_eq!(REGISTRY.len(), 26);
     }
 
     #[test]
