@@ -9,6 +9,7 @@ use std::net::TcpStream;
 use std::time::Duration;
 
 use server_support::*;
+use tonic::Code;
 
 /// Status, headers (lower-cased names) and body of `GET path` (HTTP/1.1, one connection per call).
 fn get(addr: &str, path: &str, authorization: Option<&str>) -> (u16, String, String) {
@@ -71,18 +72,30 @@ async fn metrics_count_the_calls_made() {
     }
     c.step(pb::StepRequest { session_id: "no-such-session".into(), action: aref.clone() }).await.unwrap_err();
     c.close_session(pb::CloseSessionRequest { session_id: a.clone() }).await.unwrap();
+    // A StepBatch of two items on session b (one good, one unknown session): one more step.
+    let batch = c
+        .step_batch(pb::StepBatchRequest {
+            steps: vec![pb::StepRequest { session_id: b.clone(), action: vec![1.05, 1.02] }, pb::StepRequest { session_id: "no-such-session".into(), action: vec![1.05, 1.02] }],
+        })
+        .await
+        .unwrap()
+        .into_inner();
+    assert_eq!(batch.results.iter().map(|r| r.code).collect::<Vec<_>>(), vec![0, Code::NotFound as i32]);
+    let snap = c.snapshot(pb::SnapshotRequest { session_id: b.clone() }).await.unwrap().into_inner();
 
     let (st, head, text) = get(&http, "/metrics", None);
     assert_eq!(st, 200, "{text}");
     assert!(head.contains("content-type: text/plain; version=0.0.4"), "{head}");
     let m = |series: &str| sample(&text, series).unwrap_or_else(|| panic!("no sample {series} in\n{text}"));
-    assert_eq!(m("gridsim_steps_total{case=\"ieee9\"}"), 10.0);
+    assert_eq!(m("gridsim_steps_total{case=\"ieee9\"}"), 11.0);
+    assert_eq!(m("gridsim_snapshots"), 1.0);
+    assert_eq!(m("gridsim_snapshot_memory_bytes"), snap.memory_bytes as f64);
     assert_eq!(m("gridsim_resets_total{case=\"ieee9\"}"), 2.0);
     assert_eq!(m("gridsim_sessions_created_total"), 2.0);
     assert_eq!(m("gridsim_sessions_closed_total"), 1.0);
     assert_eq!(m("gridsim_sessions_reaped_total"), 0.0);
     assert_eq!(m("gridsim_sessions_open"), 1.0);
-    assert_eq!(m("gridsim_step_duration_seconds_count{case=\"ieee9\"}"), 10.0);
+    assert_eq!(m("gridsim_step_duration_seconds_count{case=\"ieee9\"}"), 11.0);
     assert_eq!(m("gridsim_reset_duration_seconds_count{case=\"ieee9\"}"), 2.0);
     // Every Step call is timed, the refused one too; it is also the only error.
     assert_eq!(m("gridsim_rpc_duration_seconds_count{method=\"Step\"}"), 11.0);

@@ -37,6 +37,7 @@ pub const VOLTAGE_BAND_PU: [f64; 2] = [0.98, 1.02];
 pub struct HttpState {
     pub sessions: Arc<SessionSet>,
     pub metrics: Arc<Metrics>,
+    pub snapshots: Arc<super::snapshot::SnapshotStore>,
     /// `Bearer TOKEN` when the server has a token.
     pub bearer: Option<String>,
 }
@@ -88,7 +89,7 @@ async fn healthz(State(state): State<HttpState>) -> Json<serde_json::Value> {
 }
 
 async fn metrics(State(state): State<HttpState>) -> impl IntoResponse {
-    ([(header::CONTENT_TYPE, "text/plain; version=0.0.4; charset=utf-8")], state.metrics.render(&state.sessions))
+    ([(header::CONTENT_TYPE, "text/plain; version=0.0.4; charset=utf-8")], state.metrics.render(&state.sessions, &state.snapshots))
 }
 
 /// The page, with its style and script inlined (so a `?token=` load needs no further requests

@@ -10,6 +10,7 @@ use std::sync::Arc;
 use std::task::{Context, Poll};
 use std::time::{Duration, Instant};
 
+use super::snapshot::SnapshotStore;
 use prometheus::{HistogramOpts, HistogramVec, IntCounter, IntCounterVec, IntGauge, Opts, Registry};
 
 use super::pb;
@@ -42,6 +43,8 @@ pub struct Metrics {
     rpc_seconds: HistogramVec,
     rpc_errors: IntCounterVec,
     resident_memory_bytes: IntGauge,
+    snapshots: IntGauge,
+    snapshot_memory_bytes: IntGauge,
 }
 
 impl Default for Metrics {
@@ -64,6 +67,8 @@ impl Metrics {
         let histogram_vec = |name: &str, help: &str, label: &str| reg(&registry, HistogramVec::new(HistogramOpts::new(name, help).buckets(latency_buckets()), &[label]).unwrap());
         Self {
             sessions_open: gauge("gridsim_sessions_open", "Sessions held now."),
+            snapshots: gauge("gridsim_snapshots", "Snapshots held now (Snapshot RPC; bounded by --max-snapshots)."),
+            snapshot_memory_bytes: gauge("gridsim_snapshot_memory_bytes", "Estimated memory of the snapshots held now, bytes."),
             sessions_created: counter("gridsim_sessions_created_total", "Sessions created (by a Reset without a session id)."),
             sessions_closed: counter("gridsim_sessions_closed_total", "Sessions closed by CloseSession."),
             sessions_reaped: counter("gridsim_sessions_reaped_total", "Sessions closed for being idle longer than --session-idle-timeout."),
@@ -120,8 +125,10 @@ impl Metrics {
     }
 
     /// The metrics in Prometheus' text format, with the gauges read now.
-    pub fn render(&self, sessions: &SessionSet) -> String {
+    pub fn render(&self, sessions: &SessionSet, snapshots: &SnapshotStore) -> String {
         self.sessions_open.set(sessions.len() as i64);
+        self.snapshots.set(snapshots.len() as i64);
+        self.snapshot_memory_bytes.set(i64::try_from(snapshots.memory_bytes()).unwrap_or(i64::MAX));
         if let Some(rss) = resident_memory_bytes() {
             self.resident_memory_bytes.set(rss as i64);
         }
@@ -196,7 +203,8 @@ mod tests {
         m.session_closed();
         m.rpc_done("Step", tonic::Code::NotFound, Duration::from_millis(3));
         m.rpc_done("Step", tonic::Code::Ok, Duration::from_millis(1));
-        let text = m.render(&SessionSet::new(4, Duration::from_secs(1)));
+        let text = m.render(&SessionSet::new(4, Duration::from_secs(1)), &SnapshotStore::new(4));
+        assert!(text.contains("gridsim_snapshots 0\n"), "{text}");
         assert!(text.contains("gridsim_sessions_closed_total 1\n"), "{text}");
         assert!(text.contains("gridsim_sessions_open 0\n"), "{text}");
         assert!(text.contains("gridsim_rpc_errors_total{code=\"NotFound\",method=\"Step\"} 1\n"), "{text}");

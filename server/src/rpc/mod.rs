@@ -182,7 +182,7 @@ pub async fn serve(config: ServerConfig, on_bound: impl FnOnce(BoundAddrs), shut
             let listener = tokio::net::TcpListener::bind(at).await.map_err(|source| ServeError::Bind { addr: at, source })?;
             let bound = listener.local_addr().map_err(|source| ServeError::Bind { addr: at, source })?;
             http::warn_if_exposed(bound, config.auth_token.is_some());
-            let state = http::HttpState { sessions: sessions.clone(), metrics: metrics.clone(), bearer: token_header(&config.auth_token) };
+            let state = http::HttpState { sessions: sessions.clone(), metrics: metrics.clone(), snapshots: snapshots.clone(), bearer: token_header(&config.auth_token) };
             Some((bound, tokio::spawn(http::serve(listener, state))))
         }
         None => None,
