@@ -66,9 +66,8 @@ async fn metrics_count_the_calls_made() {
         c.step(pb::StepRequest { session_id: a.clone(), action: aref.clone() }).await.unwrap();
     }
     let (b, _) = reset_ieee9(&mut c, 2).await;
-    let mut last = None;
     for _ in 0..3 {
-        last = Some(c.step(pb::StepRequest { session_id: b.clone(), action: vec![1.05, 1.02] }).await.unwrap().into_inner());
+        c.step(pb::StepRequest { session_id: b.clone(), action: vec![1.05, 1.02] }).await.unwrap();
     }
     c.step(pb::StepRequest { session_id: "no-such-session".into(), action: aref.clone() }).await.unwrap_err();
     c.close_session(pb::CloseSessionRequest { session_id: a.clone() }).await.unwrap();
@@ -81,6 +80,8 @@ async fn metrics_count_the_calls_made() {
         .unwrap()
         .into_inner();
     assert_eq!(batch.results.iter().map(|r| r.code).collect::<Vec<_>>(), vec![0, Code::NotFound as i32]);
+    // The dashboard's last point is the batch's step.
+    let last = batch.results[0].response.clone();
     let snap = c.snapshot(pb::SnapshotRequest { session_id: b.clone() }).await.unwrap().into_inner();
 
     let (st, head, text) = get(&http, "/metrics", None);
@@ -102,8 +103,8 @@ async fn metrics_count_the_calls_made() {
     assert_eq!(m("gridsim_rpc_duration_seconds_count{method=\"Reset\"}"), 2.0);
     assert_eq!(m("gridsim_rpc_errors_total{code=\"NotFound\",method=\"Step\"}"), 1.0);
     assert_eq!(text.lines().filter(|l| l.starts_with("gridsim_rpc_errors_total{")).count(), 1, "{text}");
-    // 10 agent steps of 1 s each.
-    assert!((m("gridsim_simulated_seconds_total{case=\"ieee9\"}") - 10.0).abs() < 1e-6);
+    // 11 agent steps of 1 s each (10 Steps and the batch's good item).
+    assert!((m("gridsim_simulated_seconds_total{case=\"ieee9\"}") - 11.0).abs() < 1e-6);
     let wall = m("gridsim_simulation_wall_seconds_total{case=\"ieee9\"}");
     assert!(wall > 0.0 && wall <= m("gridsim_step_duration_seconds_sum{case=\"ieee9\"}") + m("gridsim_reset_duration_seconds_sum{case=\"ieee9\"}") + 1e-9);
     assert!(m("process_resident_memory_bytes") > 1e6);
@@ -116,7 +117,7 @@ async fn metrics_count_the_calls_made() {
     assert_eq!(sessions.len(), 1, "{body}");
     let s = &sessions[0];
     let last = last.unwrap();
-    assert_eq!((s["id"].as_str().unwrap(), s["case"].as_str().unwrap(), s["step"].as_u64().unwrap(), s["episode"].as_u64().unwrap()), (b.as_str(), "ieee9", 3, 1));
+    assert_eq!((s["id"].as_str().unwrap(), s["case"].as_str().unwrap(), s["step"].as_u64().unwrap(), s["episode"].as_u64().unwrap()), (b.as_str(), "ieee9", 4, 1));
     let rc = last.info.as_ref().unwrap().reward_components.unwrap();
     assert_eq!(s["last_reward"]["voltage"].as_f64().unwrap(), rc.voltage);
     assert_eq!(s["voltage_labels"], serde_json::json!(["vm_bus5", "vm_bus6", "vm_bus8"]));
@@ -125,13 +126,17 @@ async fn metrics_count_the_calls_made() {
     assert_eq!(st, 200, "{body}");
     let d = json(&body);
     let points = d["points"].as_array().unwrap();
-    assert_eq!(points.iter().map(|p| p["step"].as_u64().unwrap()).collect::<Vec<_>>(), [0, 1, 2, 3]);
-    assert_eq!(points[3]["vm_pu"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect::<Vec<_>>(), last.observation.unwrap().values);
-    assert_eq!(points[3]["vref_pu"], serde_json::json!([1.05, 1.02]));
+    assert_eq!(points.iter().map(|p| p["step"].as_u64().unwrap()).collect::<Vec<_>>(), [0, 1, 2, 3, 4]);
+    // serde_json's default float parsing may round the last bit: compare to 1e-12.
+    let shown: Vec<f64> = points[4]["vm_pu"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+    let sent = last.observation.unwrap().values;
+    assert_eq!(shown.len(), sent.len());
+    assert!(shown.iter().zip(&sent).all(|(a, b)| (a - b).abs() < 1e-12), "{shown:?} vs {sent:?}");
+    assert_eq!(points[4]["vref_pu"], serde_json::json!([1.05, 1.02]));
     assert_eq!(d["voltage_band_pu"], serde_json::json!([0.98, 1.02]));
     assert!((d["return_so_far"].as_f64().unwrap() - points.iter().map(|p| p["reward"].as_f64().unwrap()).sum::<f64>()).abs() < 1e-12);
     let (_, _, body) = get(&http, &format!("/api/sessions/{b}?after=2"), None);
-    assert_eq!(json(&body)["points"].as_array().unwrap().len(), 1);
+    assert_eq!(json(&body)["points"].as_array().unwrap().len(), 2);
     let (st, _, _) = get(&http, &format!("/api/sessions/{a}"), None);
     assert_eq!(st, 404);
 

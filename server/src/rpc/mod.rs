@@ -171,7 +171,7 @@ pub async fn serve(config: ServerConfig, on_bound: impl FnOnce(BoundAddrs), shut
             None => Err(tonic::Status::unauthenticated("this server requires 'authorization: Bearer <token>'")),
         }
     };
-    let service = service::GridSimService { cases: cases.clone(), sessions: sessions.clone(), metrics: metrics.clone(), snapshots, pool };
+    let service = service::GridSimService { cases: cases.clone(), sessions: sessions.clone(), metrics: metrics.clone(), snapshots: snapshots.clone(), pool };
     let grid = pb::grid_sim_server::GridSimServer::with_interceptor(service, check);
 
     let listener = tokio::net::TcpListener::bind(config.listen).await.map_err(|source| ServeError::Bind { addr: config.listen, source })?;
