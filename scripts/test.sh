@@ -7,9 +7,7 @@
 #      the tests start;
 #   2. rust tests: runs them (the cross-component tests start the real binaries; the benches run
 #      once each, as a smoke test);
-#   3. release server build: the fat-LTO gridsim-server, for the one Python test that compares with
-#      results the release binary produced (test_committed_results.py);
-#   3b. python env: installs (or reuses) the client's venv at .venv (client-py/scripts/install.sh);
+#   3. python env: installs (or reuses) the client's venv at .venv (client-py/scripts/install.sh);
 #   4. python tests: pytest on client-py/tests against target/debug/gridsim-server, which phase 1
 #      built (the fixture's cargo build is then a no-op).
 # Reference data is read from ../shared (override with GRIDSIM_SHARED_DIR /
@@ -36,8 +34,6 @@ phase() {
 
 phase "rust build" cargo test --workspace --all-targets --no-run
 phase "rust tests" cargo test --workspace --all-targets
-# The release server: test_committed_results.py compares with summaries the release binary made.
-phase "release server build" cargo build --release -p gridsim --bin gridsim-server
 phase "python env" client-py/scripts/install.sh
 phase "python tests" .venv/bin/python -m pytest -q --durations=10 client-py/tests
 printf '%s\n' "${summary[@]}"

@@ -62,35 +62,6 @@ def server(server_bin):
         srv.stop()
 
 
-RELEASE_BIN = REPO / "target" / "release" / "gridsim-server"
-
-
-@pytest.fixture(scope="session")
-def release_server():
-    """A gridsim-server of the release profile (fat LTO), for the tests that compare with results
-    the release binary produced (test_committed_results.py): the dev profile's binary differs from
-    it by a few 1e-6 in the evaluation summaries (measured: 2.1e-6 on case1-deviation-s2's total
-    variation), more than those tests' 1e-6. $GRIDSIM_RELEASE_SERVER_BIN overrides; otherwise
-    `cargo build --release -p gridsim --bin gridsim-server` (what scripts/run.sh builds too)."""
-    env = os.environ.get("GRIDSIM_RELEASE_SERVER_BIN")
-    if env:
-        binary = Path(env)
-    else:
-        cargo = shutil.which("cargo")
-        if cargo is None and not RELEASE_BIN.is_file():
-            pytest.fail("the release gridsim-server is not built and cargo is not on PATH (set GRIDSIM_RELEASE_SERVER_BIN)")
-        if cargo is not None:
-            r = subprocess.run([cargo, "build", "--release", "-p", "gridsim", "--bin", "gridsim-server"], cwd=REPO, capture_output=True, text=True)
-            if r.returncode != 0:
-                pytest.fail(f"cargo build --release of gridsim-server failed:\n{r.stderr[-4000:]}")
-        binary = RELEASE_BIN
-    srv = LocalServer(binary, args=["--session-idle-timeout", "120"]).start()
-    try:
-        yield srv.target
-    finally:
-        srv.stop()
-
-
 @pytest.fixture
 def free_port() -> int:
     """A loopback port nothing listens on."""

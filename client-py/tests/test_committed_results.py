@@ -17,10 +17,23 @@ RESULTS = Path(__file__).resolve().parents[2] / "results"
 IEEE9_RUNS = sorted(p.parent.parent for p in (RESULTS / "ieee9").glob("*/eval/summary.json"))
 
 
+# Floats agree to this, everything else exactly. The actor runs in float32, whose kernels round
+# differently on another CPU or torch build, and a closed-loop episode carries that rounding on:
+# on the session-4 machine (torch 2.15.0) the committed summaries, made on another, came back
+# within 2.3e-5 (a final bus voltage of case3-rate-c4x10, whose agent limit-cycles) and 2e-6 to
+# 5e-6 elsewhere, with the dev and the release server alike; 1e-6 failed there.
+# A total variation (the sum of |dv| over the episode) adds those differences up over every step:
+# on case3-rate-c4x10's limit cycle it came back 3.7e-4 (0.024 %) off, so it is compared
+# relatively, to 0.1 %.
+FLOAT_TOLERANCE = 1e-4
+TOTAL_VARIATION_REL_TOLERANCE = 1e-3
+
+
 def _close(a, b, path="") -> None:
-    """Equal, floats to 1e-6 (torch's float32 kernels may round differently on another CPU)."""
+    """Equal, floats to FLOAT_TOLERANCE (total variations to TOTAL_VARIATION_REL_TOLERANCE)."""
     if isinstance(a, float) or isinstance(b, float):
-        assert a is not None and b is not None and math.isclose(a, b, rel_tol=0, abs_tol=1e-6), f"{path}: {a} != {b}"
+        rel = TOTAL_VARIATION_REL_TOLERANCE if path.endswith("total_variation_pu") else 0.0
+        assert a is not None and b is not None and math.isclose(a, b, rel_tol=rel, abs_tol=FLOAT_TOLERANCE), f"{path}: {a} != {b}"
     elif isinstance(a, dict):
         assert a.keys() == b.keys(), f"{path}: keys {sorted(a)} != {sorted(b)}"
         for k in a:
@@ -43,9 +56,8 @@ def test_the_9bus_results_are_committed():
 
 
 @pytest.mark.parametrize("run", IEEE9_RUNS, ids=[p.name for p in IEEE9_RUNS])
-def test_gridsim_eval_reproduces_the_committed_summary(release_server, run, tmp_path):
-    # The committed summaries come from the release binary (see conftest.release_server).
+def test_gridsim_eval_reproduces_the_committed_summary(server, run, tmp_path):
     committed = json.loads((run / "eval" / "summary.json").read_text())
-    args = ["--target", release_server, "--checkpoint", str(run / "actor.pt"), "--out", str(tmp_path)] + committed["eval_args"]
+    args = ["--target", server, "--checkpoint", str(run / "actor.pt"), "--out", str(tmp_path)] + committed["eval_args"]
     assert eval_main(args) == 0
     _close(json.loads((tmp_path / "summary.json").read_text()), committed, "summary")
