@@ -7,7 +7,8 @@
 #      the tests start;
 #   2. rust tests: runs them (the cross-component tests start the real binaries; the benches run
 #      once each, as a smoke test);
-#   3. python env: installs (or reuses) the client's venv at .venv (client-py/scripts/install.sh);
+#   3. python env: installs (or reuses) the client's venv at .venv (client-py/scripts/install.sh),
+#      and Debian's chromium for the dashboard's browser test (scripts/ensure-chromium.sh);
 #   4. python tests: pytest on client-py/tests against target/debug/gridsim-server, which phase 1
 #      built (the fixture's cargo build is then a no-op).
 # Reference data is read from ../shared (override with GRIDSIM_SHARED_DIR /
@@ -35,6 +36,7 @@ phase() {
 phase "rust build" cargo test --workspace --all-targets --no-run
 phase "rust tests" cargo test --workspace --all-targets
 phase "python env" client-py/scripts/install.sh
+phase "chromium" scripts/ensure-chromium.sh   # headless Chromium for the dashboard's browser test
 phase "python tests" .venv/bin/python -m pytest -q --durations=10 client-py/tests
 printf '%s\n' "${summary[@]}"
 echo "== all tests passed ($((SECONDS - start)) s)"
