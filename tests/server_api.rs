@@ -423,6 +423,65 @@ async fn case_with_a_dyr_typo() {
     let _ = std::fs::remove_dir_all(&root);
 }
 
+/// The server and the CLI load a case through the same checks: every DYR that `gridsim simulate`
+/// refuses is refused by the server's Reset too (FAILED_PRECONDITION naming the DYR's path and
+/// line), and the case folder of a good variant next to them still serves.
+#[tokio::test]
+async fn server_refuses_every_dyr_the_cli_refuses() {
+    let root = std::env::temp_dir().join(format!("gridsim-bad-dyrs-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    let ieee9 = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../cases/ieee9");
+    let dyr = std::fs::read_to_string(ieee9.join("ieee9.dyr")).unwrap();
+    let exciter_of_gen3 = "     3 'IEEET1' 1    0.0000       20.000       0.20000       5.0000      -5.0000\n     1.0000       0.31400      0.63000E-01  0.35000      0.0000       1.5000\n     0.40180E-01  2.5000       0.19028    /\n";
+    assert!(dyr.contains(exciter_of_gen3));
+    // (case name, DYR text, what the message must name)
+    let variants: Vec<(&str, String, &str)> = vec![
+        ("Typo", dyr.replacen("'IEEET1'", "'IEET1'", 1), "'IEET1'"),
+        ("UnknownMachine", format!("{dyr}{}", exciter_of_gen3.replacen("     3 'IEEET1' 1", "     7 'IEEET1' 1", 1)), "bus 7"),
+        ("SecondExciter", format!("{dyr}{exciter_of_gen3}"), "IEEET1"),
+        ("WrongMachineId", format!("{dyr}{}", exciter_of_gen3.replacen("'IEEET1' 1", "'IEEET1' 2", 1)), "bus 3"),
+        ("ShortRecord", dyr.replacen("0.40180E-01  2.5000       0.19028    /", "0.40180E-01  2.5000   /", 1), "IEEET1"),
+    ];
+    for (name, text, _) in &variants {
+        let dir = root.join(name);
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::copy(ieee9.join("ieee9.raw"), dir.join("ieee9.raw")).unwrap();
+        std::fs::copy(ieee9.join("scenario.toml"), dir.join("scenario.toml")).unwrap();
+        std::fs::write(dir.join("ieee9.dyr"), text).unwrap();
+    }
+    let good = root.join("Good");
+    std::fs::create_dir_all(&good).unwrap();
+    for f in ["ieee9.raw", "ieee9.dyr", "scenario.toml"] {
+        std::fs::copy(ieee9.join(f), good.join(f)).unwrap();
+    }
+    let server = TestServer::start(&["--case-dir", root.to_str().unwrap()]);
+    let mut c = server.client().await;
+    for (name, _, names) in &variants {
+        let dir = root.join(name);
+        let dyr_path = dir.join("ieee9.dyr");
+        let cli = std::process::Command::new(env!("CARGO_BIN_EXE_gridsim"))
+            .args(["simulate", "--raw"])
+            .arg(dir.join("ieee9.raw"))
+            .arg("--dyr")
+            .arg(&dyr_path)
+            .args(["--t-end", "0.1"])
+            .output()
+            .unwrap();
+        let cli_err = String::from_utf8_lossy(&cli.stderr).to_string();
+        assert!(!cli.status.success(), "{name}: the CLI accepted it");
+        assert!(cli_err.contains(names), "{name}: CLI: {cli_err}");
+        let (cd, msg) = code(c.reset(reset_request(name, 0)).await);
+        assert_eq!(cd, Code::FailedPrecondition, "{name}: {msg}");
+        let path = dyr_path.display().to_string();
+        assert!(msg.contains(&format!("{path}:")), "{name}: the message gives the DYR's path and line: {msg}");
+        assert!(msg.contains(names), "{name}: {msg}");
+    }
+    reset_ieee9(&mut c, 1).await;
+    let good = c.reset(reset_request("Good", 0)).await;
+    assert!(good.is_ok(), "{good:?}");
+    let _ = std::fs::remove_dir_all(&root);
+}
+
 /// A log written to a file (not a terminal) has no ANSI colour codes.
 #[test]
 fn log_to_a_file_is_plain_text() {

@@ -262,6 +262,9 @@ impl CaseEntry {
                 (net, dyr, raw.display().to_string())
             }
         };
+        // The same cross-check as the CLI's: a record for a machine the RAW lacks, or two models of
+        // one family on a machine, is an error naming the DYR's line (not a silent last-wins).
+        dyr.check_against(&net).map_err(|e| failed(e.to_string()))?;
         let pf = crate::powerflow::solve(&net, &PowerFlowOptions::default()).map_err(|e| failed(format!("power flow: {e}")))?;
         if !pf.converged {
             return Err(failed(format!("power flow did not converge: {}", pf.message.clone().unwrap_or_default())));
