@@ -79,13 +79,16 @@ class LocalServer:
         with LocalServer() as srv:
             env = GridSimEnv(srv.target)
 
+    listen: the address to listen on (default a free loopback port; a fixed one lets a test
+    restart a server at the same address).
     die_with_parent: on Linux, the server is sent SIGTERM when the process (precisely: the thread)
     that started it dies, even by SIGKILL; the Ray env runners use it so that a killed worker leaves
     no orphaned server behind.
     """
 
-    def __init__(self, binary: str | Path | None = None, *, args: list[str] | None = None, startup_timeout: float = 30.0, log_level: str = "warn", die_with_parent: bool = False):
+    def __init__(self, binary: str | Path | None = None, *, args: list[str] | None = None, startup_timeout: float = 30.0, log_level: str = "warn", die_with_parent: bool = False, listen: str = "127.0.0.1:0"):
         self.binary = Path(binary) if binary else find_server_binary()
+        self.listen = listen
         self.args = list(args or [])
         self.die_with_parent = die_with_parent and sys.platform.startswith("linux")
         self.startup_timeout = startup_timeout
@@ -98,7 +101,7 @@ class LocalServer:
         self._log = tempfile.NamedTemporaryFile(prefix="gridsim-server-", suffix=".log", delete=False)
         env = dict(os.environ)
         env.setdefault("RUST_LOG", self.log_level)
-        cmd = [str(self.binary), "--listen", "127.0.0.1:0", *self.args]
+        cmd = [str(self.binary), "--listen", self.listen, *self.args]
         self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=self._log, stdin=subprocess.DEVNULL, env=env, text=True, start_new_session=True, preexec_fn=_exit_with_parent if self.die_with_parent else None)
         found: list[str] = []
         ready = threading.Event()
@@ -177,7 +180,31 @@ class _Target:
             return self.target
         self.server = LocalServer(args=self.args).start()
         if self.log is not None:
-            self.log(f"no --target given: started {self.server.binary} at {self.server.target}")
+            self.log(f"no --target given: started {self.server.binary} at {self.server.target} (pid {self.server.proc.pid})")
+        return self.server.target
+
+    def gone(self) -> str | None:
+        """When the local server started here has exited: how (e.g. "was killed by SIGKILL"); else None."""
+        if self.server is None or self.server.proc is None:
+            return None
+        code = self.server.proc.poll()
+        if code is None:
+            return None
+        if code < 0:
+            try:
+                return f"was killed by {signal.Signals(-code).name}"
+            except ValueError:
+                return f"was killed by signal {-code}"
+        return f"exited with code {code}"
+
+    def restart(self) -> str:
+        """Starts another local server in place of the one that exited; returns its target."""
+        assert self.server is not None
+        old = self.server
+        old.stop()
+        self.server = LocalServer(old.binary, args=self.args).start()
+        if self.log is not None:
+            self.log(f"started another {self.server.binary} at {self.server.target} (pid {self.server.proc.pid})")
         return self.server.target
 
     def __exit__(self, *exc) -> None:

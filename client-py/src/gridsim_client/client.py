@@ -37,6 +37,7 @@ __all__ = [
     "UnknownSessionError",
     "pb",
     "reset_request",
+    "wait_for_server",
 ]
 
 DEFAULT_TARGET = "127.0.0.1:50051"
@@ -58,7 +59,12 @@ class GridSimError(RuntimeError):
 
 
 class GridSimConnectionError(GridSimError, ConnectionError):
-    """No gridsim server answers at the target."""
+    """No gridsim server answers at the target. `detail`: what failed, without the advice around
+    it (e.g. "StepBatch: Socket closed")."""
+
+    def __init__(self, message: str, code: grpc.StatusCode | None = None, reason: str = "", detail: str = ""):
+        super().__init__(message, code, reason)
+        self.detail = detail
 
 
 class UnknownCaseError(GridSimError, ValueError):
@@ -165,10 +171,12 @@ class GridSimClient:
         except grpc.RpcError as e:
             code = e.code() if hasattr(e, "code") else None
             if code == grpc.StatusCode.DEADLINE_EXCEEDED:
-                raise GridSimConnectionError(_no_server_message(self.target, f"nothing answered within {timeout:g} s"), code) from None
+                detail = f"nothing answered within {timeout:g} s"
+                raise GridSimConnectionError(_no_server_message(self.target, detail), code, detail=detail) from None
             if code == grpc.StatusCode.UNAVAILABLE:
                 details = e.details() if hasattr(e, "details") else str(e)
-                raise GridSimConnectionError(_no_server_message(self.target, f"connection refused or unreachable: {details}"), code) from None
+                detail = f"connection refused or unreachable: {details}"
+                raise GridSimConnectionError(_no_server_message(self.target, detail), code, detail=detail) from None
             # Any other status is an answer: a server is there (one without the health service
             # says UNIMPLEMENTED; its GridSim calls give their own errors).
 
@@ -198,7 +206,7 @@ class GridSimClient:
         reason = _reason_of(e)
         # UNAVAILABLE is the transport's (the server answers its own errors with other codes).
         if code == grpc.StatusCode.UNAVAILABLE:
-            return GridSimConnectionError(_no_server_message(self.target, f"{what}: {details}"), code, reason)
+            return GridSimConnectionError(_no_server_message(self.target, f"{what}: {details}"), code, reason, detail=f"{what}: {details}")
         if code == grpc.StatusCode.NOT_FOUND and reason == "UNKNOWN_CASE":
             return UnknownCaseError(details, code, reason)
         if code == grpc.StatusCode.NOT_FOUND and reason == "UNKNOWN_SESSION":
@@ -292,3 +300,36 @@ class GridSimClient:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def wait_for_server(target: str, timeout: float, *, token: str | None = None, root_certificates: bytes | None = None, poll_s: float = 0.5) -> float:
+    """Waits until a gridsim server answers at `target` (a server being restarted), for at most
+    `timeout` seconds; returns the seconds waited, or raises GridSimConnectionError.
+
+    Each try is a fresh channel with its own subchannel (`grpc.use_local_subchannel_pool`) and a
+    fail-fast health check, every `poll_s` seconds: a channel that saw the server die backs off
+    its reconnections exponentially (to 2 minutes), and would notice the new server late.
+    """
+    import time
+
+    t0 = time.monotonic()
+    deadline = t0 + max(0.0, timeout)
+    options = [("grpc.use_local_subchannel_pool", 1), ("grpc.enable_http_proxy", 0)]
+    metadata = (("authorization", f"Bearer {token}"),) if token else None
+    last = ""
+    while True:
+        channel = grpc.secure_channel(target, grpc.ssl_channel_credentials(root_certificates=root_certificates), options=options) if root_certificates is not None else grpc.insecure_channel(target, options=options)
+        try:
+            channel.unary_unary(_HEALTH_CHECK)(b"", timeout=max(0.1, min(2.0, deadline - time.monotonic())), metadata=metadata)
+            return time.monotonic() - t0
+        except grpc.RpcError as e:
+            code = e.code() if hasattr(e, "code") else None
+            if code not in (grpc.StatusCode.UNAVAILABLE, grpc.StatusCode.DEADLINE_EXCEEDED):
+                return time.monotonic() - t0  # an answer (e.g. UNIMPLEMENTED): a server is there
+            last = e.details() if hasattr(e, "details") else str(e)
+        finally:
+            channel.close()
+        if time.monotonic() + poll_s > deadline:
+            detail = f"no server came back within {timeout:g} s (last try: {last})"
+            raise GridSimConnectionError(_no_server_message(target, detail), grpc.StatusCode.UNAVAILABLE, detail=detail)
+        time.sleep(poll_s)

@@ -30,12 +30,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import torch
 
-from .agents.ddpg import load_actor
+# torch, the agent and matplotlib are imported where they are used: `gridsim-eval --help` does
+# without them.
 from .client import DEFAULT_TARGET, GridSimClient, pb
 from .env import GridSimEnv
-from .plots import plot_voltages, plot_vref
 from .train import WEIGHTS, add_reward_arguments, reward_from_args
 
 
@@ -90,6 +89,8 @@ def time_to_band(t: np.ndarray, v: np.ndarray, band: tuple[float, float], t_star
 
 def run_once(env: GridSimEnv, seed: int, actor=None) -> dict[str, Any]:
     """One episode, with the actor or with Vref held at its initial value."""
+    import torch
+
     obs, info = env.reset(options={"server_seed": seed})
     n = len(env.monitored_buses)
     t, vm, vref, rew = [info["t"]], [obs[:n].astype(np.float64)], [env.initial_vref.copy()], [0.0]
@@ -151,6 +152,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def run(a: argparse.Namespace, target: str, log=print) -> dict[str, Any]:
+    from .agents.ddpg import load_actor
+    from .plots import plot_voltages, plot_vref
+
     ckpt = Path(a.checkpoint)
     if not ckpt.is_file():
         raise FileNotFoundError(f"--checkpoint {ckpt}: no such file")

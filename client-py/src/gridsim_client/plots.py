@@ -11,11 +11,18 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Sequence
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+
+def _pyplot():
+    """matplotlib.pyplot on the Agg backend, imported at the first figure (not with this module:
+    the commands' --help and `moving_average` do without it)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
 
 
 def moving_average(x: Sequence[float], window: int) -> np.ndarray:
@@ -30,6 +37,7 @@ def moving_average(x: Sequence[float], window: int) -> np.ndarray:
 
 
 def plot_training(returns: Sequence[float], path: str | Path, window: int = 20, title: str = "") -> None:
+    plt = _pyplot()
     returns = np.asarray(returns, dtype=np.float64)
     ep = np.arange(1, returns.size + 1)
     fig, ax = plt.subplots(figsize=(7, 4))
@@ -47,6 +55,7 @@ def plot_training(returns: Sequence[float], path: str | Path, window: int = 20, 
 
 def plot_voltages(t_agent, vm_agent, t_base, vm_base, buses: Sequence[int], path: str | Path, band=(0.98, 1.02), title: str = "") -> None:
     """vm_*: (samples, buses) arrays."""
+    plt = _pyplot()
     vm_agent, vm_base = np.asarray(vm_agent), np.asarray(vm_base)
     fig, axes = plt.subplots(1, 2, figsize=(11, 4), sharey=True)
     for ax, t, vm, name in ((axes[0], t_base, vm_base, "without agent (Vref held)"), (axes[1], t_agent, vm_agent, "with agent")):
@@ -66,6 +75,7 @@ def plot_voltages(t_agent, vm_agent, t_base, vm_base, buses: Sequence[int], path
 
 
 def plot_vref(t_agent, vref_agent, t_base, vref_base, labels: Sequence[str], path: str | Path, bounds=None, title: str = "") -> None:
+    plt = _pyplot()
     vref_agent, vref_base = np.asarray(vref_agent), np.asarray(vref_base)
     fig, ax = plt.subplots(figsize=(7, 4))
     for k, name in enumerate(labels):

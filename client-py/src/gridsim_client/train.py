@@ -24,23 +24,43 @@ import sys
 import time
 from dataclasses import asdict, fields
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import torch
 from google.protobuf import json_format
 
-from gymnasium.vector import AutoresetMode
+# torch, the agent, the environments and matplotlib are imported by the functions that use them,
+# so that `gridsim-train --help` (and the argument errors) answer without loading them.
+from .agents.args import Args
+from .client import DEFAULT_TARGET, GridSimConnectionError
+from .plots import moving_average
 
-from .agents.ddpg import DDPG, Args, EpisodeStats, evaluate, save_actor, seed_everything, train_vector
-from .client import DEFAULT_TARGET
-from .env import GridSimEnv
-from .vector_env import GridSimVectorEnv
-from .plots import moving_average, plot_training
+if TYPE_CHECKING:
+    from .agents.ddpg import DDPG
 
 REWARD_CHOICES = ("deviation", "history", "rate")
 WEIGHTS = ("c1", "c2", "c3", "c4", "window_s", "vref_pu", "divergence_penalty")
 CKPT_FORMAT = "gridsim-ddpg-checkpoint/1"
+
+
+class ServerLostError(GridSimConnectionError):
+    """The server went away in the middle of a run (killed, crashed, its host lost): the run
+    stopped, and `checkpoint` (None when none was written yet) holds its first
+    `checkpoint_episodes` episodes, from which --resume finishes it. gridsim-train reports it in
+    one line and exits with status 3."""
+
+    def __init__(self, message: str, *, target: str, detail: str, episodes_done: int, episodes: int, checkpoint: Path | None, checkpoint_episodes: int):
+        super().__init__(message, detail=detail)
+        self.target = target
+        self.episodes_done = episodes_done
+        self.episodes = episodes
+        self.checkpoint = checkpoint
+        self.checkpoint_episodes = checkpoint_episodes
+
+    def with_message(self, message: str) -> "ServerLostError":
+        e = ServerLostError(message, target=self.target, detail=self.detail, episodes_done=self.episodes_done, episodes=self.episodes, checkpoint=self.checkpoint, checkpoint_episodes=self.checkpoint_episodes)
+        e.code = self.code
+        return e
 
 
 def field_docs(cls) -> dict[str, str]:
@@ -139,6 +159,8 @@ def _write_csv(path: Path, rows: list[dict[str, Any]], window: int) -> None:
 
 
 def _atomic_save(obj: Any, path: Path) -> None:
+    import torch
+
     tmp = path.with_name(path.name + ".tmp")
     torch.save(obj, tmp)
     os.replace(tmp, path)
@@ -167,6 +189,9 @@ def run_meta(env, case: str, preset: str, scenario_override: dict[str, Any], rew
 def save_run(out: Path, agent: DDPG, history: list[dict[str, Any]], meta: dict[str, Any], ma_window: int, final: bool = False) -> None:
     """Writes checkpoint.pt, actor.pt and returns.csv of the episodes so far (and, when `final`,
     reward.png)."""
+    from .agents.ddpg import save_actor
+    from .plots import plot_training
+
     _atomic_save({"format": CKPT_FORMAT, "agent": agent.state_dict(), "history": history, "meta": {**meta, "episodes": len(history)}}, out / "checkpoint.pt")
     save_actor(out / "actor.pt", agent.actor, {**meta, "episodes": len(history), "train_args": asdict(agent.args)})
     _write_csv(out / "returns.csv", history, ma_window)
@@ -204,8 +229,25 @@ def run_summary(history: list[dict[str, Any]], start: int, wall: float, agent: D
     }
 
 
-def run(a: argparse.Namespace, target: str, log=print) -> dict[str, Any]:
-    """Trains as the parsed arguments say, against the server at `target`."""
+def eval_server_seeds(seed: int, n: int) -> list[int]:
+    """Server seeds of the n held-out evaluation episodes (--eval-every) of a run seeded `seed`:
+    training seeds come from (seed, episode) with episode < 2**31, so these never coincide with a
+    training episode's."""
+    return [int(np.random.SeedSequence([seed, 2**31 + i]).generate_state(1, np.uint64)[0] >> np.uint64(1)) for i in range(max(0, n))]
+
+
+def run(a: argparse.Namespace, target: str, log=print, extra_summary: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Trains as the parsed arguments say, against the server at `target`. A server that goes
+    away during the training raises ServerLostError (after the last checkpoint's episodes).
+    `extra_summary`: more keys for train_summary.json."""
+    import torch
+    from gymnasium.vector import AutoresetMode
+
+    from .agents.ddpg import DDPG, EpisodeStats, evaluate, save_actor, seed_everything, train_vector
+    from .env import GridSimEnv
+    from .plots import plot_training
+    from .vector_env import GridSimVectorEnv
+
     resume_state = None
     if a.resume:
         resume_state = torch.load(a.resume, map_location="cpu", weights_only=True)
@@ -240,9 +282,7 @@ def run(a: argparse.Namespace, target: str, log=print) -> dict[str, Any]:
     out.mkdir(parents=True, exist_ok=True)
 
     seed_everything(args.seed, args.torch_deterministic, args.torch_threads)
-    # Server seeds of the held-out evaluation episodes: training seeds come from (seed, episode)
-    # with episode < 2**31, so these never coincide with a training episode's.
-    eval_seeds = [int(np.random.SeedSequence([args.seed, 2**31 + i]).generate_state(1, np.uint64)[0] >> np.uint64(1)) for i in range(max(0, a.eval_episodes))]
+    eval_seeds = eval_server_seeds(args.seed, a.eval_episodes)
     tb = None
     if a.tensorboard:
         from .tensorboard import TensorBoardLogger
@@ -289,8 +329,11 @@ def run(a: argparse.Namespace, target: str, log=print) -> dict[str, Any]:
         envs_text = f", {num_envs} environments" if num_envs > 1 else ""
         log(f"gridsim-train: case {case}, reward {reward_name(meta['reward'].get('kind'))}, {obs_dim} observations, {act_dim} actions{envs_text}, episodes {start + 1}..{a.episodes}, out {out}")
 
+        saved = {"episodes": 0}  # what this run's checkpoint.pt holds (0: not written yet)
+
         def save(final: bool = False) -> None:
             hist = history
+            saved["episodes"] = len(hist)
             _atomic_save({"format": CKPT_FORMAT, "agent": agent.state_dict(), "history": hist, "meta": {**meta, "episodes": len(hist)}}, out / "checkpoint.pt")
             save_actor(out / "actor.pt", agent.actor, {**meta, "episodes": len(hist), "train_args": asdict(agent.args)})
             _write_csv(out / "returns.csv", hist, a.ma_window)
@@ -332,6 +375,16 @@ def run(a: argparse.Namespace, target: str, log=print) -> dict[str, Any]:
             save(final=True)
             log(f"\ninterrupted after {len(history)} episodes: resume with --resume {out / 'checkpoint.pt'}")
             raise
+        except GridSimConnectionError as e:
+            # Not saved now: the agent has learnt from the unfinished round, and a checkpoint holds
+            # whole rounds (so that the resumed run is the uninterrupted one). The last one stands.
+            ckpt = out / "checkpoint.pt" if saved["episodes"] else (Path(a.resume) if a.resume else None)
+            held = saved["episodes"] or start
+            detail = e.detail or str(e)
+            raise ServerLostError(
+                f"the gridsim server at {target} is gone ({detail}) after {len(history)} of {a.episodes} episodes",
+                target=target, detail=detail, episodes_done=len(history), episodes=a.episodes, checkpoint=ckpt, checkpoint_episodes=held,
+            ) from None
         finally:
             if bar is not None:
                 bar.close()
@@ -371,6 +424,7 @@ def run(a: argparse.Namespace, target: str, log=print) -> dict[str, Any]:
             "other": wall - sim_s - learn_s,
         },
         "files": ["actor.pt", "checkpoint.pt", "returns.csv", "reward.png", "train_summary.json"],
+        **(extra_summary or {}),
     }
     if num_envs > 1:
         # The sessions simulate side by side: their simulation times add up to more than the
@@ -390,6 +444,14 @@ def run(a: argparse.Namespace, target: str, log=print) -> dict[str, Any]:
     return summary
 
 
+def resume_hint(e: ServerLostError, target_given: bool) -> str:
+    """How to finish a run that lost its server."""
+    if e.checkpoint is None:
+        return "no checkpoint was written yet: start the run again"
+    cmd = f"gridsim-train --resume {e.checkpoint} --episodes {e.episodes}" + (f" --target {e.target}" if target_given else "")
+    return f"{e.checkpoint} holds {e.checkpoint_episodes} episodes: finish the run with `{cmd}` once a server is back (or give --wait-for-server SECONDS to wait for it)"
+
+
 def main(argv: list[str] | None = None) -> int:
     from ._server import local_server_args, target_or_local
 
@@ -402,6 +464,35 @@ def main(argv: list[str] | None = None) -> int:
 
         run_on_ray(a, log=log)
         return 0
-    with target_or_local(a.target, log=log, args=local_server_args(a.case_dir)) as target:
-        run(a, target, log=log)
-    return 0
+    local = target_or_local(a.target, log=log, args=local_server_args(a.case_dir))
+    with local as target:
+        losses: list[dict[str, Any]] = []
+        while True:
+            try:
+                run(a, target, log=log, extra_summary={"server_lost": losses} if losses else None)
+                return 0
+            except ServerLostError as e:
+                how = local.gone()
+                if how is not None:  # the server this command started
+                    e = e.with_message(f"the gridsim-server this run started ({target}) {how} after {e.episodes_done} of {e.episodes} episodes")
+                if a.wait_for_server <= 0:
+                    raise e.with_message(f"{e}; {resume_hint(e, a.target is not None)}") from None
+                t0 = time.perf_counter()
+                if how is not None:
+                    log(f"gridsim-train: {e}; --wait-for-server: starting another local server")
+                    target = local.restart()
+                else:
+                    log(f"gridsim-train: {e}; waiting up to {a.wait_for_server:g} s for a server at {target}")
+                    from .client import wait_for_server
+
+                    try:
+                        wait_for_server(target, a.wait_for_server, token=a.token or os.environ.get("GRIDSIM_AUTH_TOKEN") or None)
+                    except GridSimConnectionError as w:
+                        raise e.with_message(f"{e}; {w.detail}; {resume_hint(e, a.target is not None)}") from None
+                waited = time.perf_counter() - t0
+                losses.append({"after_episodes": e.episodes_done, "resumed_from_episodes": e.checkpoint_episodes if e.checkpoint else 0, "waited_s": round(waited, 3), "detail": e.detail})
+                if e.checkpoint is not None:
+                    a.resume = str(e.checkpoint)
+                    log(f"gridsim-train: a server answers at {target} after {waited:.1f} s: resuming from {e.checkpoint} ({e.checkpoint_episodes} episodes)")
+                else:
+                    log(f"gridsim-train: a server answers at {target} after {waited:.1f} s: no checkpoint yet, starting the run again")

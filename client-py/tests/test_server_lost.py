@@ -1,0 +1,178 @@
+"""gridsim-train against a server killed with SIGKILL in the middle of a run (issue 17).
+
+The trainer runs as the installed command does, in its own process (`python -m gridsim_client.cli
+train`), against a real gridsim-server on a fixed free loopback port; once the run has written its
+first checkpoint, the server is killed with SIGKILL. Without --wait-for-server the trainer says in
+one line that the server is gone, with the resume command, and exits with status 3; --resume from
+its checkpoint against a restarted server finishes the run with the uninterrupted run's returns.
+With --wait-for-server it waits for a server restarted at the same address and finishes by itself,
+with the same returns; without --target it restarts the server it started itself.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+from gridsim_client._server import LocalServer
+from gridsim_client.cli import train_main
+
+EPISODES = 6
+# Checkpoints every 2 episodes; a smaller warm-up and batch so that the agent learns from the
+# first episode on (the resumed run must restore a trained agent, not an initial one).
+COMMON = ["--case", "ieee9", "--seed", "7", "--episodes", str(EPISODES), "--checkpoint-every", "2", "--no-progress", "--learning-starts", "32", "--batch-size", "32"]
+
+
+def _returns(path: Path) -> list[float]:
+    with open(path) as f:
+        return [float(r["return"]) for r in csv.DictReader(f)]
+
+
+def _rows(path: Path) -> int:
+    try:
+        return len(_returns(path))
+    except (OSError, KeyError, ValueError):  # not written yet (it is replaced atomically)
+        return 0
+
+
+@pytest.fixture(scope="module")
+def reference(server, tmp_path_factory) -> list[float]:
+    """The returns of the uninterrupted run."""
+    out = tmp_path_factory.mktemp("reference")
+    assert train_main(["--target", server, *COMMON, "--out", str(out)]) == 0
+    return _returns(out / "returns.csv")
+
+
+class Trainer:
+    """gridsim-train in a subprocess; its stderr is collected line by line as it comes."""
+
+    def __init__(self, args: list[str], env: dict[str, str] | None = None):
+        self.proc = subprocess.Popen([sys.executable, "-m", "gridsim_client.cli", "train", *args], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, stdin=subprocess.DEVNULL, text=True, env=env)
+        self.lines: list[str] = []
+        self._reader = threading.Thread(target=self._read, daemon=True)
+        self._reader.start()
+
+    def _read(self) -> None:
+        assert self.proc.stderr is not None
+        for line in self.proc.stderr:
+            self.lines.append(line.rstrip("\n"))
+
+    def wait_for(self, what, timeout: float = 120.0) -> None:
+        t0 = time.monotonic()
+        while not what():
+            assert self.proc.poll() is None, f"gridsim-train exited early ({self.proc.returncode}):\n" + "\n".join(self.lines)
+            assert time.monotonic() - t0 < timeout, "timed out; gridsim-train said:\n" + "\n".join(self.lines)
+            time.sleep(0.02)
+
+    def finish(self, timeout: float = 180.0) -> int:
+        try:
+            code = self.proc.wait(timeout)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait()
+            pytest.fail("gridsim-train did not finish; it said:\n" + "\n".join(self.lines))
+        self._reader.join(10)
+        return code
+
+    def kill(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.kill()
+            self.proc.wait()
+
+
+def _kill(srv: LocalServer) -> None:
+    assert srv.proc is not None
+    srv.proc.send_signal(signal.SIGKILL)
+    srv.proc.wait(10)
+
+
+def test_killed_server_one_line_exit_3_and_resume_finishes(server_bin, reference, free_port, tmp_path):
+    address = f"127.0.0.1:{free_port}"
+    out = tmp_path / "run"
+    srv = LocalServer(server_bin, listen=address).start()
+    trainer = Trainer(["--target", address, *COMMON, "--out", str(out)])
+    try:
+        trainer.wait_for(lambda: _rows(out / "returns.csv") >= 2)  # the first checkpoint is written
+        _kill(srv)
+        code = trainer.finish()
+    finally:
+        trainer.kill()
+        srv.stop()
+    said = "\n".join(trainer.lines)
+    assert code == 3, said
+    assert "Traceback" not in said
+    # The run's start line, then the one error line (nothing else: no traceback, no gRPC log).
+    first, *rest = [line for line in trainer.lines if line.strip()]
+    assert first.startswith("gridsim-train: case ieee9"), said
+    assert len(rest) == 1, said
+    [error] = rest
+    m = re.fullmatch(rf"gridsim-train: error: the gridsim server at {re.escape(address)} is gone \((.+)\) after (\d) of {EPISODES} episodes; (.+) holds (\d) episodes: finish the run with `gridsim-train --resume (\S+) --episodes {EPISODES} --target {re.escape(address)}` once a server is back \(or give --wait-for-server SECONDS to wait for it\)", error)
+    assert m, error
+    done, ckpt, held = int(m.group(2)), Path(m.group(3)), int(m.group(4))
+    assert ckpt == out / "checkpoint.pt" and m.group(5) == str(ckpt)
+    assert 2 <= held <= done < EPISODES and held % 2 == 0
+    assert _rows(out / "returns.csv") == held  # what the checkpoint holds, not the lost episodes
+
+    # A restarted server at the same address; the command the message gives finishes the run.
+    srv = LocalServer(server_bin, listen=address).start()
+    try:
+        assert train_main(["--resume", str(ckpt), "--episodes", str(EPISODES), "--target", address, "--no-progress"]) == 0
+    finally:
+        srv.stop()
+    assert _returns(out / "returns.csv") == reference
+    assert json.loads((out / "train_summary.json").read_text())["episodes"] == EPISODES
+
+
+def test_wait_for_server_resumes_by_itself(server_bin, reference, free_port, tmp_path):
+    address = f"127.0.0.1:{free_port}"
+    out = tmp_path / "run"
+    srv = LocalServer(server_bin, listen=address).start()
+    trainer = Trainer(["--target", address, "--wait-for-server", "60", *COMMON, "--out", str(out)])
+    try:
+        trainer.wait_for(lambda: _rows(out / "returns.csv") >= 2)
+        _kill(srv)
+        trainer.wait_for(lambda: any("waiting up to 60 s for a server at " + address in line for line in trainer.lines))
+        time.sleep(1.0)  # the trainer retries meanwhile
+        srv = LocalServer(server_bin, listen=address).start()
+        code = trainer.finish()
+    finally:
+        trainer.kill()
+        srv.stop()
+    said = "\n".join(trainer.lines)
+    assert code == 0, said
+    assert "Traceback" not in said
+    assert re.search(r"a server answers at \S+ after [\d.]+ s: resuming from \S+checkpoint\.pt \([24] episodes\)", said), said
+    assert _returns(out / "returns.csv") == reference
+    s = json.loads((out / "train_summary.json").read_text())
+    assert s["episodes"] == EPISODES
+    [lost] = s["server_lost"]
+    assert lost["resumed_from_episodes"] in (2, 4) and lost["after_episodes"] >= lost["resumed_from_episodes"] and lost["waited_s"] >= 1.0
+
+
+def test_wait_for_server_restarts_its_own_server(server_bin, reference, tmp_path):
+    # No --target: gridsim-train started the server, and starts another when that one is killed.
+    out = tmp_path / "run"
+    trainer = Trainer(["--wait-for-server", "60", *COMMON, "--out", str(out)], env={**os.environ, "GRIDSIM_SERVER_BIN": str(server_bin)})
+    try:
+        trainer.wait_for(lambda: _rows(out / "returns.csv") >= 2)
+        [started] = [line for line in trainer.lines if line.startswith("no --target given: started")]
+        pid = int(re.search(r"\(pid (\d+)\)", started).group(1))
+        os.kill(pid, signal.SIGKILL)
+        code = trainer.finish()
+    finally:
+        trainer.kill()
+    said = "\n".join(trainer.lines)
+    assert code == 0, said
+    assert re.search(r"the gridsim-server this run started \(\S+\) was killed by SIGKILL after \d of 6 episodes", said), said
+    assert "started another" in said
+    assert _returns(out / "returns.csv") == reference
