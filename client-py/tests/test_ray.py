@@ -15,7 +15,9 @@ import signal
 import subprocess
 import sys
 
+import numpy as np
 import pytest
+import torch
 
 from gridsim_client.agents.ddpg import load_actor
 from gridsim_client.cli import train_main
@@ -62,10 +64,64 @@ def _server_pids(binary) -> set[int]:
     return {int(p) for p in r.stdout.split()}
 
 
+def test_runner_collects_what_single_environments_give(server):
+    # An env runner (no Ray needed to build one) steps its episodes on one GridSimVectorEnv; each
+    # episode must be what a GridSimEnv of its own gives for the same server seed (the plain
+    # run's episode_server_seed), actor and noise, also in a partial collection (2 episodes on 3
+    # environments: the third one idles).
+    from gridsim_client import GridSimEnv
+    from gridsim_client.agents.ddpg import Actor, episode_server_seed, seed_everything
+    from gridsim_client.ray_train import EnvRunner, RunnerConfig
+
+    seed, short = 11, {"max_steps": 8}
+    seed_everything(seed)
+    actor = Actor(3, 2)
+    weights = actor.state_dict()
+    config = RunnerConfig(target=server, case_dirs=[], case="ieee9", preset="", scenario_override=short, reward={}, token=None, num_envs=3, hidden=32, obs_loc=1.0, obs_scale=0.05)
+    runner = EnvRunner(config, 0)
+    try:
+        collections = [([0, 1, 2], [0.5, 0.4, 0.3]), ([3, 4], [0.2, 0.1])]
+        results = [runner.collect(weights, episodes, noises, seed) for episodes, noises in collections]
+    finally:
+        runner.close()
+    env = GridSimEnv(server, scenario=short)
+    try:
+        for (episodes, noises), res in zip(collections, results):
+            alone = []  # per episode: its transitions, played alone
+            for j, noise in zip(episodes, noises):
+                obs, info = env.reset(options={"server_seed": episode_server_seed(seed, j)})
+                rng = np.random.default_rng([seed, j, 1])
+                steps, done = [], bool(info["terminated"])
+                while not done:
+                    with torch.no_grad():
+                        a = actor(torch.as_tensor(obs[None]))[0].numpy()
+                    a += rng.normal(0.0, noise * actor.action_scale.numpy())
+                    a = np.clip(a, -1.0, 1.0).astype(np.float32)
+                    next_obs, r, term, trunc, _ = env.step(a)
+                    steps.append((obs, a, r, next_obs, float(term)))
+                    obs, done = next_obs, term or trunc
+                alone.append(steps)
+            eps = res["episodes"]
+            assert [e["episode"] for e in eps] == episodes
+            assert [e["server_seed"] for e in eps] == [episode_server_seed(seed, j) for j in episodes]
+            assert [e["length"] for e in eps] == [len(s) for s in alone]
+            assert [e["ret"] for e in eps] == pytest.approx([sum(t[2] for t in s) for s in alone], rel=1e-6)
+            # The batch is step-major: at step k, the transitions of the episodes still running.
+            expected = [s[k] for k in range(max(len(s) for s in alone)) for s in alone if k < len(s)]
+            tr = res["transitions"]
+            assert len(tr["rewards"]) == len(expected)
+            for name, col in zip(("obs", "actions", "rewards", "next_obs", "terminated"), range(5)):
+                np.testing.assert_allclose(tr[name], np.array([t[col] for t in expected]), rtol=1e-5, atol=1e-6, err_msg=name)
+    finally:
+        env.close()
+
+
 def test_ray_run_with_two_workers(local_ray, server_bin, tmp_path):
     out = tmp_path / "ray"
+    tb = tmp_path / "tb"
     before = _server_pids(server_bin)
-    code = train_main(["--ray", "--workers", "2", "--num-envs", "2", "--case", "ieee9", "--episodes", "6", "--seed", "3", "--out", str(out), "--no-progress"])
+    code = train_main(["--ray", "--workers", "2", "--num-envs", "2", "--case", "ieee9", "--episodes", "6", "--seed", "3", "--out", str(out), "--no-progress",
+                       "--tensorboard", str(tb), "--eval-every", "3", "--eval-episodes", "2"])
     assert code == 0
     for f in FILES:
         assert (out / f).is_file(), f
@@ -73,8 +129,10 @@ def test_ray_run_with_two_workers(local_ray, server_bin, tmp_path):
     assert [int(r["episode"]) for r in rows] == list(range(1, 7))
     # 50 steps, or fewer when the simulation diverged (an episode of heavy exploration noise may).
     assert all(int(r["length"]) == 50 or (0 < int(r["length"]) < 50 and r["terminated"] == "1") for r in rows)
-    # Six distinct episodes (distinct server seeds); episode j's noise is 1.6 * 0.99^j, as in a plain run.
-    assert len({r["server_seed"] for r in rows}) == 6
+    # The plain run's six episodes (server seeds), in arrival order; episode j's noise is 1.6 * 0.99^j, as in a plain run.
+    from gridsim_client.agents.ddpg import episode_server_seed
+
+    assert sorted(int(r["server_seed"]) for r in rows) == sorted(episode_server_seed(3, j) for j in range(6))
     assert sorted(float(r["noise"]) for r in rows) == pytest.approx(sorted(1.6 * 0.99**j for j in range(6)))
     s = json.loads((out / "train_summary.json").read_text())
     assert s["episodes"] == 6 and s["steps_this_run"] == sum(int(r["length"]) for r in rows) > 250
@@ -83,6 +141,18 @@ def test_ray_run_with_two_workers(local_ray, server_bin, tmp_path):
     started = s["ray"]["workers_at_start"]
     assert len({w["pid"] for w in started}) == 2 and len({w["target"] for w in started}) == 2  # two servers
     assert s["time_s"]["simulation"] > 0 and s["time_s"]["of_which_learner_updates"] > 0
+    # --eval-every 3: two evaluations of the 2 held-out episodes (the plain run's), in the summary
+    # and in TensorBoard, with the training scalars.
+    assert [e["after_episodes"] for e in s["evaluations"]] == [3, 6] and all(len(e["returns"]) == 2 for e in s["evaluations"])
+    from tensorboard.backend.event_processing import event_accumulator
+
+    acc = event_accumulator.EventAccumulator(str(tb))
+    acc.Reload()
+    assert [e.step for e in acc.Scalars("train/episode_return")] == list(range(1, 7))
+    assert [e.value for e in acc.Scalars("train/episode_return")] == pytest.approx([float(r["return"]) for r in rows], rel=1e-6)
+    assert [e.step for e in acc.Scalars("eval/return_mean")] == [3, 6]
+    assert [e.value for e in acc.Scalars("eval/return_mean")] == pytest.approx([float(np.mean(e["returns"])) for e in s["evaluations"]], rel=1e-6)
+    assert acc.Scalars("train/critic_loss")
     actor, meta = load_actor(out / "actor.pt")
     assert meta["case"] == "ieee9" and meta["monitored_buses"] == [5, 6, 8] and meta["episodes"] == 6
     # The learner learnt: its actor is no longer the initial one (same seed, same initialisation).
@@ -129,7 +199,7 @@ def test_ray_run_survives_a_killed_worker(local_ray, server_bin, tmp_path):
 
 def test_plain_paths_do_not_import_ray():
     # Ray is imported by --ray runs only: the package, gridsim-train's parser and ray_train itself
-    # load without it.
-    code = "import sys, gridsim_client, gridsim_client.train as t, gridsim_client.ray_train; t.build_parser().parse_args(['--ray']); assert 'ray' not in sys.modules, 'ray imported'"
+    # load without it (and without torch, which the runners and the learner import when they start).
+    code = "import sys, gridsim_client, gridsim_client.train as t, gridsim_client.ray_train; t.build_parser().parse_args(['--ray']); loaded = [m for m in ('ray', 'torch') if m in sys.modules]; assert not loaded, f'{loaded} imported'"
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr

@@ -4,7 +4,9 @@ The learner is this (the driver) process: it owns the DDPG agent (agents/ddpg.py
 memory and its updates, exactly as plain gridsim-train. The environments run in K Ray actors, the
 "env runners". Each runner starts its own gridsim-server on its node (the node's installed binary,
 found like gridsim-train finds it, on a free loopback port), or uses --target, and steps N
-environments (a `GridSimVectorEnv`, one StepBatch per step) with the actor weights it is handed.
+environments (a `GridSimVectorEnv`, one StepBatch per step for all N, autoreset DISABLED: an
+environment whose episode ended, or that has no episode in a last, partial collection, is not
+stepped) with the actor weights it is handed.
 
 The loop (asynchronous, one task in flight per runner):
 
@@ -16,10 +18,16 @@ The loop (asynchronous, one task in flight per runner):
 
 So the learner trains while the runners simulate, and a runner plays with weights that are at
 most the other runners' collections old. Episode j has the disturbance and the exploration noise
-of a plain run's episode j (the env seed from `episode_server_seed(seed, j)`, the noise xi_j
+of a plain run's episode j (the server seed `episode_server_seed(seed, j)`, the noise xi_j
 decayed once per earlier episode), but the order in which the runners' episodes arrive (and so
 what the agent has learnt when each is played) depends on timing: a Ray run is not reproducible
 bit for bit.
+
+--tensorboard DIR writes the plain run's scalars (the losses of the updates learnt from a
+collection go to its first episode). --eval-every K: after every K episodes the learner has the
+runner whose collection it just learnt from play the held-out evaluation episodes (the plain run's
+server seeds) with the current actor, deterministically, on a GridSimEnv of its own, and logs their
+returns; the learner waits for it (the other runners go on collecting).
 
 Fault tolerance is Ray's: the runners are actors with `max_restarts` (--max-restarts) and
 `max_task_retries`, so a runner whose process (or node) dies is started again by Ray (a new
@@ -46,21 +54,24 @@ from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any, Callable
 
-import gymnasium as gym
 import numpy as np
-import torch
+from gymnasium.vector import AutoresetMode
 
-from .agents.ddpg import DDPG, Actor, Args, EpisodeStats, describe_disturbances, episode_server_seed, seed_everything
+# torch and the agent are imported where they are used (in the runners and the learner), as in
+# train.py: importing this module stays light (tests/test_ray.py imports it without Ray).
+from .agents.args import Args
 from .env import GridSimEnv
 from .plots import moving_average
+from .vector_env import GridSimVectorEnv
 
 __all__ = ["EnvRunner", "run_on_ray", "make_vector_env"]
 
 
-def make_vector_env(target: str, num_envs: int, **env_kwargs: Any) -> gym.vector.VectorEnv:
-    """`num_envs` environments of one case as a gymnasium VectorEnv (autoreset NEXT_STEP), with
+def make_vector_env(target: str, num_envs: int, **env_kwargs: Any) -> GridSimVectorEnv:
+    """`num_envs` environments of one case as a GridSimVectorEnv (one StepBatch per step) with
+    autoreset DISABLED (`collect` resets the environments of each collection itself), with
     GridSimEnv's keyword arguments."""
-    return gym.vector.SyncVectorEnv([lambda: GridSimEnv(target, **env_kwargs) for _ in range(num_envs)])
+    return GridSimVectorEnv(target, num_envs=num_envs, autoreset_mode=AutoresetMode.DISABLED, **env_kwargs)
 
 
 @dataclass
@@ -92,6 +103,10 @@ class EnvRunner:
 
         from ._server import LocalServer, local_server_args
 
+        import torch
+
+        from .agents.ddpg import Actor
+
         torch.set_num_threads(1)  # the actor network is tiny; the server gets the cores
         self.index = index
         self.pid = os.getpid()
@@ -102,13 +117,13 @@ class EnvRunner:
             self.server = LocalServer(args=local_server_args(config.case_dirs), die_with_parent=True).start()
             target = self.server.target
         self.target = target
-        env_kwargs = dict(case=config.case, preset=config.preset, scenario=config.scenario_override or None, reward=config.reward or None, token=config.token, info_timing=True)
-        self.envs = make_vector_env(target, config.num_envs, **env_kwargs)
+        self.env_kwargs = dict(case=config.case, preset=config.preset, scenario=config.scenario_override or None, reward=config.reward or None, token=config.token, info_timing=True)
+        self.envs = make_vector_env(target, config.num_envs, **self.env_kwargs)
         self.num_envs = config.num_envs
-        first = self.envs.envs[0] if hasattr(self.envs, "envs") else self.envs  # the description attributes
+        self.eval_env: GridSimEnv | None = None  # opened by the first `evaluate`
         from .train import run_meta
 
-        self.meta = run_meta(first, config.case, config.preset, config.scenario_override, config.reward)
+        self.meta = run_meta(self.envs, config.case, config.preset, config.scenario_override, config.reward)
         obs_dim = self.envs.single_observation_space.shape[0]
         act_dim = self.envs.single_action_space.shape[0]
         self.actor = Actor(obs_dim, act_dim, config.hidden, config.obs_loc, config.obs_scale)
@@ -131,19 +146,26 @@ class EnvRunner:
         """Plays episodes `episodes` (at most num_envs of them, one per environment, in lockstep)
         with the actor `weights` plus Gaussian exploration noise (std `noises[i]` in episode i);
         returns their transitions and per-episode statistics."""
+        import torch
+
+        from .agents.ddpg import describe_disturbances, episode_server_seed
+
         n = len(episodes)
         assert 1 <= n <= self.num_envs, (n, self.num_envs)
         self.actor.load_state_dict(weights)
-        # Environments beyond n (a last, partial collection) play along unrecorded.
-        seeds = [episode_server_seed(seed, j) for j in episodes] + [episode_server_seed(seed, episodes[-1]) + 1 + i for i in range(self.num_envs - n)]
+        # Environments 0..n-1 play the episodes; those beyond n (a last, partial collection) are
+        # not reset, so not stepped either (autoreset DISABLED).
+        mask = np.zeros(self.num_envs, dtype=np.bool_)
+        mask[:n] = True
+        seeds = [episode_server_seed(seed, j) for j in episodes] + [0] * (self.num_envs - n)
         # The noise of episode j's steps comes from (seed, j): the same whichever runner plays it.
         rngs = [np.random.default_rng([seed, j, 1]) for j in episodes]
         scale = self.actor.action_scale.numpy()
         sim_s = server_s = act_s = 0.0
 
         t = time.perf_counter()
-        # GridSimEnv.reset(seed=s) draws its server seed from s, so each episode is fixed by j.
-        obs, infos = self.envs.reset(seed=seeds)
+        # Episode j's server seed is the plain run's (episode_server_seed(seed, j)).
+        obs, infos = self.envs.reset(options={"reset_mask": mask, "server_seed": seeds})
         sim_s += time.perf_counter() - t
         server_ms = float(np.sum(infos["server_wall_ms"][:n]))
         server_seeds = [int(s) for s in infos["server_seed"][:n]]
@@ -158,7 +180,7 @@ class EnvRunner:
             t = time.perf_counter()
             with torch.no_grad():
                 actions = self.actor(torch.as_tensor(obs, dtype=torch.float32)).numpy()
-            for i in range(n):
+            for i in range(n):  # (rows beyond n are not sent)
                 actions[i] += rngs[i].normal(0.0, noises[i] * scale)
             actions = np.clip(actions, -scale, scale).astype(np.float32)
             act_s += time.perf_counter() - t
@@ -186,8 +208,20 @@ class EnvRunner:
             ],
         }
 
+    def evaluate(self, weights: dict[str, torch.Tensor], server_seeds: list[int]) -> list[float]:
+        """Returns of the deterministic actor `weights` on episodes with these server seeds
+        (agents.ddpg.evaluate, as plain gridsim-train's --eval-every), on an environment of its own."""
+        from .agents.ddpg import evaluate
+
+        self.actor.load_state_dict(weights)
+        if self.eval_env is None:
+            self.eval_env = GridSimEnv(self.target, **self.env_kwargs)
+        return [float(r) for r in evaluate(self.eval_env, self.actor, server_seeds)]
+
     def close(self) -> None:
         self.envs.close()
+        if self.eval_env is not None:
+            self.eval_env.close()
         if self.server is not None:
             self.server.stop()
             self.server = None
@@ -232,7 +266,8 @@ def run_on_ray(a: argparse.Namespace, log: Callable[[str], None] = print, on_res
         raise RuntimeError("--ray needs Ray: pip install 'gridsim-client[ray]' (or 'ray[default]')") from None
     from tqdm.auto import tqdm
 
-    from .train import reward_from_args, reward_name, run_summary, save_run
+    from .agents.ddpg import DDPG, EpisodeStats, seed_everything
+    from .train import eval_server_seeds, reward_from_args, reward_name, run_summary, save_run
 
     if a.resume:
         raise ValueError("--resume is not supported with --ray (resume a plain run, or start a new one)")
@@ -252,6 +287,7 @@ def run_on_ray(a: argparse.Namespace, log: Callable[[str], None] = print, on_res
     seed_everything(args.seed, args.torch_deterministic, args.torch_threads)
 
     started_ray = _init_ray(a.ray, a.workers)
+    tb = None
     try:
         resources = ray.cluster_resources()
         nodes = [n for n in ray.nodes() if n.get("Alive")]
@@ -279,6 +315,11 @@ def run_on_ray(a: argparse.Namespace, log: Callable[[str], None] = print, on_res
             log(f"gridsim-train: worker {w.index}: pid {d['pid']} on {d['node']}, {num_envs} environment(s) on {'its own server' if d['own_server'] else 'the server'} at {d['target']}")
         obs_dim, act_dim, meta = descs[0]["obs_dim"], descs[0]["act_dim"], descs[0]["meta"]
         agent = DDPG(obs_dim, act_dim, args)
+        if a.tensorboard:
+            from .tensorboard import TensorBoardLogger
+
+            tb = TensorBoardLogger(a.tensorboard)
+            tb.watch(agent)
         history: list[dict[str, Any]] = []
         log(f"gridsim-train: case {case}, reward {reward_name(meta['reward'].get('kind'))}, {obs_dim} observations, {act_dim} actions, episodes 1..{a.episodes}, "
             f"{a.workers} Ray worker(s) x {num_envs} environment(s), out {out}")
@@ -290,7 +331,9 @@ def run_on_ray(a: argparse.Namespace, log: Callable[[str], None] = print, on_res
         pending: dict[Any, tuple[Worker, list[int]]] = {}
         weights_ref = None
         weights_version = -1
-        updates_s = wait_s = 0.0
+        updates_s = wait_s = eval_s = 0.0
+        eval_seeds = eval_server_seeds(args.seed, a.eval_episodes)
+        evaluations: list[dict[str, Any]] = []
 
         def current_weights():
             nonlocal weights_ref, weights_version
@@ -366,12 +409,28 @@ def run_on_ray(a: argparse.Namespace, log: Callable[[str], None] = print, on_res
                     agent.end_episode()
                     st = EpisodeStats(len(history), ep["ret"], ep["length"], ep["terminated"], ep["noise"], ep["server_seed"], ep["disturbance"], ep["sim_s"], ep["server_s"], ep["act_s"] + learn_s / len(res["episodes"]))
                     history.append(asdict(st))
+                    ma = float(moving_average([h["ret"] for h in history], a.ma_window)[-1])
                     if bar is not None:
                         bar.set_postfix(ret=f"{st.ret:.3f}", noise=f"{st.noise:.3f}", refresh=False)
                         bar.update(1)
                     elif len(history) % 10 == 0 or len(history) == a.episodes:
-                        ma = float(moving_average([h["ret"] for h in history], a.ma_window)[-1])
                         log(f"episode {len(history)}/{a.episodes}: return {st.ret:.4f}, moving average {ma:.4f}, noise {st.noise:.4f} (worker {w.index})")
+                    if tb is not None:
+                        tb.episode(st, ma)
+                    if a.eval_every > 0 and eval_seeds and len(history) % a.eval_every == 0:
+                        # On the runner that just returned (it has nothing queued), with the
+                        # weights learnt so far; the other runners go on collecting meanwhile.
+                        t = time.perf_counter()
+                        try:
+                            returns = ray.get(w.handle.evaluate.remote(current_weights(), eval_seeds))
+                        except (RayActorError, ActorUnavailableError) as e:
+                            log(f"gridsim-train: evaluation after episode {len(history)} on worker {w.index} failed ({type(e).__name__}); skipped")
+                        else:
+                            evaluations.append({"after_episodes": len(history), "worker": w.index, "returns": returns})
+                            log(f"evaluation after episode {len(history)}: mean return {np.mean(returns):.4f} over {len(returns)} held-out episodes (worker {w.index})")
+                            if tb is not None:
+                                tb.evaluation(len(history), returns)
+                        eval_s += time.perf_counter() - t
                     if len(history) % max(1, a.checkpoint_every) == 0:
                         save_run(out, agent, history, meta, a.ma_window)
                 submit(w)
@@ -395,6 +454,8 @@ def run_on_ray(a: argparse.Namespace, log: Callable[[str], None] = print, on_res
         for w in workers:
             ray.kill(w.handle, no_restart=True)
     finally:
+        if tb is not None:
+            tb.close()
         if started_ray:
             ray.shutdown()
 
@@ -403,8 +464,11 @@ def run_on_ray(a: argparse.Namespace, log: Callable[[str], None] = print, on_res
     t["learning"] = sum(h["learn_s"] for h in history)
     t["of_which_learner_updates"] = updates_s
     t["learner_waiting_for_workers"] = wait_s
-    t["other"] = wall - updates_s - wait_s  # on the learner: bookkeeping, checkpoints
+    t["learner_evaluating"] = eval_s  # waiting for the --eval-every evaluations
+    t["other"] = wall - updates_s - wait_s - eval_s  # on the learner: bookkeeping, checkpoints
     summary["worker_restarts"] = restarts
+    if a.eval_every > 0:
+        summary["evaluations"] = evaluations
     summary["workers_lost"] = lost
     summary["ray"] = {
         "address": a.ray,

@@ -457,8 +457,6 @@ def main(argv: list[str] | None = None) -> int:
 
     a = build_parser().parse_args(argv)
     log = lambda m: print(m, file=sys.stderr, flush=True)  # noqa: E731
-    if a.ray is not None and (a.tensorboard or a.eval_every):
-        raise ValueError("--tensorboard and --eval-every are not available with --ray yet")
     if a.ray is not None:  # the Ray workers start their own servers (or use --target)
         from .ray_train import run_on_ray
 
