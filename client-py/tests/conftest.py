@@ -68,3 +68,15 @@ def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
+
+
+@pytest.fixture
+def no_figures(monkeypatch):
+    """gridsim-eval without its two figures, for tests that check its other outputs: the figures
+    are most of an evaluation's time (about 2.5 s of 3 s on a loaded 2-core machine), and
+    test_train_eval.py::test_eval_writes_its_files checks them. gridsim-eval looks the plotting
+    functions up in gridsim_client.plots when it runs."""
+    import gridsim_client.plots as plots
+
+    monkeypatch.setattr(plots, "plot_voltages", lambda *a, **k: None)
+    monkeypatch.setattr(plots, "plot_vref", lambda *a, **k: None)

@@ -1,7 +1,9 @@
 """The commands answer --help and argument errors without importing torch, matplotlib or Ray
-(issue 20: they used to load torch and matplotlib first, a second or more before printing a line).
-Each check runs in a fresh interpreter, so that what this test session imported does not count."""
+(issue 20: they used to load torch and matplotlib first, 10-15 s on a loaded 2-core machine before
+printing a line). The calls run in one fresh interpreter (so that what this test session imported
+does not count), one after the other; the modules loaded are looked at after all of them."""
 
+import json
 import subprocess
 import sys
 
@@ -9,43 +11,57 @@ import pytest
 
 HEAVY = ("torch", "matplotlib", "ray", "tensorboard", "gridsim_client.agents.ddpg")
 
+CALLS = {
+    "train-help": ("train_main", ["--help"]),
+    "eval-help": ("eval_main", ["--help"]),
+    "bad-episodes": ("train_main", ["--episodes", "many"]),
+    "bad-reward": ("train_main", ["--reward", "bogus"]),
+    "bad-num-envs": ("train_main", ["--num-envs", "two"]),
+    "eval-no-checkpoint": ("eval_main", ["--target", "127.0.0.1:1"]),
+}
+
 SCRIPT = """
-import sys
-from gridsim_client.cli import {main}
-try:
-    code = {main}({argv!r})
-except SystemExit as e:
-    code = e.code
-print("exit", code, file=sys.stderr)
-print(sorted(m for m in {heavy!r} if m in sys.modules), file=sys.stderr)
+import contextlib, io, json, sys
+from gridsim_client import cli
+out = {}
+for name, (main, argv) in json.loads(sys.argv[1]).items():
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf), contextlib.redirect_stderr(buf):
+        try:
+            code = getattr(cli, main)(argv)
+        except SystemExit as e:
+            code = e.code
+    out[name] = {"code": code, "output": buf.getvalue()}
+out["loaded"] = sorted(m for m in json.loads(sys.argv[2]) if m in sys.modules)
+print(json.dumps(out))
 """
 
 
-def _run(main: str, argv: list[str]) -> tuple[str, list[str]]:
-    r = subprocess.run([sys.executable, "-c", SCRIPT.format(main=main, argv=argv, heavy=HEAVY)], capture_output=True, text=True, timeout=120)
+@pytest.fixture(scope="module")
+def calls() -> dict:
+    r = subprocess.run([sys.executable, "-c", SCRIPT, json.dumps(CALLS), json.dumps(HEAVY)], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
-    lines = r.stderr.strip().splitlines()
-    return r.stdout + "\n".join(lines[:-2]), lines[-2:]
+    return json.loads(r.stdout)
 
 
-@pytest.mark.parametrize("main,prog", [("train_main", "gridsim-train"), ("eval_main", "gridsim-eval")])
-def test_help_does_not_import_torch_or_matplotlib(main, prog):
-    out, (code, loaded) = _run(main, ["--help"])
-    assert out.startswith(f"usage: {prog}"), out
-    assert code == "exit 0"
-    assert loaded == "[]", f"{prog} --help imported {loaded}"
+def test_no_heavy_module_is_imported(calls):
+    assert calls["loaded"] == [], f"--help and argument errors imported {calls['loaded']}"
 
 
-def test_train_help_lists_the_agent_options():
+@pytest.mark.parametrize("name,prog", [("train-help", "gridsim-train"), ("eval-help", "gridsim-eval")])
+def test_help(calls, name, prog):
+    assert calls[name]["code"] == 0
+    assert calls[name]["output"].startswith(f"usage: {prog}"), calls[name]["output"]
+
+
+def test_train_help_lists_the_agent_options(calls):
     # The DDPG options come from Args (agents/args.py, no torch), with their docstrings.
-    out, _ = _run("train_main", ["--help"])
-    out = " ".join(out.split())  # argparse wraps the help text
+    out = " ".join(calls["train-help"]["output"].split())  # argparse wraps the help text
     assert "--exploration-noise" in out and "initial standard deviation" in out and "(default 1.6)" in out
 
 
-@pytest.mark.parametrize("argv", [["--episodes", "many"], ["--reward", "bogus"], ["--num-envs", "two"]])
-def test_argument_errors_do_not_import_torch(argv):
-    out, (code, loaded) = _run("train_main", argv)
-    assert code == "exit 2", out
-    assert "error" in out
-    assert loaded == "[]", f"gridsim-train {' '.join(argv)} imported {loaded}"
+@pytest.mark.parametrize("name,says", [("bad-episodes", "--episodes: invalid int value"), ("bad-reward", "--reward: invalid choice"), ("bad-num-envs", "--num-envs: invalid int value"),
+                                       ("eval-no-checkpoint", "the following arguments are required: --checkpoint")])
+def test_argument_errors(calls, name, says):
+    assert calls[name]["code"] == 2
+    assert says in calls[name]["output"], calls[name]["output"]

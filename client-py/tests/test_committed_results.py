@@ -56,8 +56,9 @@ def test_the_9bus_results_are_committed():
 
 
 @pytest.mark.parametrize("run", IEEE9_RUNS, ids=[p.name for p in IEEE9_RUNS])
-def test_gridsim_eval_reproduces_the_committed_summary(server, run, tmp_path):
+def test_gridsim_eval_reproduces_the_committed_summary(server, run, tmp_path, no_figures):
     committed = json.loads((run / "eval" / "summary.json").read_text())
     args = ["--target", server, "--checkpoint", str(run / "actor.pt"), "--out", str(tmp_path)] + committed["eval_args"]
     assert eval_main(args) == 0
+    assert not list(tmp_path.glob("*.png"))  # the figures were left out (see no_figures)
     _close(json.loads((tmp_path / "summary.json").read_text()), committed, "summary")

@@ -27,10 +27,10 @@ import pytest
 from gridsim_client._server import LocalServer
 from gridsim_client.cli import train_main
 
-EPISODES = 6
-# Checkpoints every 2 episodes; a smaller warm-up and batch so that the agent learns from the
-# first episode on (the resumed run must restore a trained agent, not an initial one).
-COMMON = ["--case", "ieee9", "--seed", "7", "--episodes", str(EPISODES), "--checkpoint-every", "2", "--no-progress", "--learning-starts", "32", "--batch-size", "32"]
+EPISODES = 4
+# A checkpoint after every episode (the kill comes after the first); a smaller warm-up and batch so
+# that the agent learns from the first episode on (the resumed run must restore a trained agent).
+COMMON = ["--case", "ieee9", "--seed", "7", "--episodes", str(EPISODES), "--checkpoint-every", "1", "--no-progress", "--learning-starts", "32", "--batch-size", "32"]
 
 
 def _returns(path: Path) -> list[float]:
@@ -102,7 +102,7 @@ def test_killed_server_one_line_exit_3_and_resume_finishes(server_bin, reference
     srv = LocalServer(server_bin, listen=address).start()
     trainer = Trainer(["--target", address, *COMMON, "--out", str(out)])
     try:
-        trainer.wait_for(lambda: _rows(out / "returns.csv") >= 2)  # the first checkpoint is written
+        trainer.wait_for(lambda: _rows(out / "returns.csv") >= 1)  # the first checkpoint is written
         _kill(srv)
         code = trainer.finish()
     finally:
@@ -120,7 +120,7 @@ def test_killed_server_one_line_exit_3_and_resume_finishes(server_bin, reference
     assert m, error
     done, ckpt, held = int(m.group(2)), Path(m.group(3)), int(m.group(4))
     assert ckpt == out / "checkpoint.pt" and m.group(5) == str(ckpt)
-    assert 2 <= held <= done < EPISODES and held % 2 == 0
+    assert 1 <= held <= done < EPISODES
     assert _rows(out / "returns.csv") == held  # what the checkpoint holds, not the lost episodes
 
     # A restarted server at the same address; the command the message gives finishes the run.
@@ -133,46 +133,83 @@ def test_killed_server_one_line_exit_3_and_resume_finishes(server_bin, reference
     assert json.loads((out / "train_summary.json").read_text())["episodes"] == EPISODES
 
 
-def test_wait_for_server_resumes_by_itself(server_bin, reference, free_port, tmp_path):
+class AfterFirstCheckpoint(threading.Thread):
+    """Runs `act` in a thread once the run in `out` has written its first checkpoint (while the
+    run goes on in the test's thread); `check()` re-raises what failed there."""
+
+    def __init__(self, out: Path, act, timeout: float = 120.0):
+        super().__init__(daemon=True)
+        self.out, self.act, self.timeout, self.error = out, act, timeout, None
+        self.start()
+
+    def run(self) -> None:
+        try:
+            t0 = time.monotonic()
+            while _rows(self.out / "returns.csv") < 1:
+                assert time.monotonic() - t0 < self.timeout, "no checkpoint written"
+                time.sleep(0.02)
+            self.act()
+        except BaseException as e:  # noqa: BLE001  (re-raised by check)
+            self.error = e
+
+    def check(self) -> None:
+        self.join(60)
+        if self.error is not None:
+            raise self.error
+
+
+def test_wait_for_server_resumes_by_itself(server_bin, reference, free_port, tmp_path, capfd):
+    # In this process (the CLI's own process and output are the first test's): the server is
+    # killed and, 1.5 s later, started again at the same address.
     address = f"127.0.0.1:{free_port}"
     out = tmp_path / "run"
-    srv = LocalServer(server_bin, listen=address).start()
-    trainer = Trainer(["--target", address, "--wait-for-server", "60", *COMMON, "--out", str(out)])
+    servers = [LocalServer(server_bin, listen=address).start()]
+
+    def kill_and_restart() -> None:
+        _kill(servers[0])
+        time.sleep(1.5)  # the trainer notices and waits meanwhile
+        servers.append(LocalServer(server_bin, listen=address).start())
+
+    capfd.readouterr()
+    killer = AfterFirstCheckpoint(out, kill_and_restart)
     try:
-        trainer.wait_for(lambda: _rows(out / "returns.csv") >= 2)
-        _kill(srv)
-        trainer.wait_for(lambda: any("waiting up to 60 s for a server at " + address in line for line in trainer.lines))
-        time.sleep(1.0)  # the trainer retries meanwhile
-        srv = LocalServer(server_bin, listen=address).start()
-        code = trainer.finish()
+        code = train_main(["--target", address, "--wait-for-server", "60", *COMMON, "--out", str(out)])
+        killer.check()
     finally:
-        trainer.kill()
-        srv.stop()
-    said = "\n".join(trainer.lines)
+        for srv in servers:
+            srv.stop()
+    said = capfd.readouterr().err
     assert code == 0, said
     assert "Traceback" not in said
-    assert re.search(r"a server answers at \S+ after [\d.]+ s: resuming from \S+checkpoint\.pt \([24] episodes\)", said), said
+    assert re.search(rf"gridsim-train: the gridsim server at {re.escape(address)} is gone \(.+\) after \d of {EPISODES} episodes; waiting up to 60 s for a server at {re.escape(address)}\n", said), said
+    assert re.search(r"a server answers at \S+ after [\d.]+ s: resuming from \S+checkpoint\.pt \([123] episodes\)", said), said
     assert _returns(out / "returns.csv") == reference
     s = json.loads((out / "train_summary.json").read_text())
     assert s["episodes"] == EPISODES
     [lost] = s["server_lost"]
-    assert lost["resumed_from_episodes"] in (2, 4) and lost["after_episodes"] >= lost["resumed_from_episodes"] and lost["waited_s"] >= 1.0
+    assert 1 <= lost["resumed_from_episodes"] < EPISODES and lost["after_episodes"] >= lost["resumed_from_episodes"] and lost["waited_s"] > 0
 
 
-def test_wait_for_server_restarts_its_own_server(server_bin, reference, tmp_path):
+def test_wait_for_server_restarts_its_own_server(server_bin, reference, tmp_path, capfd, monkeypatch):
     # No --target: gridsim-train started the server, and starts another when that one is killed.
+    # The servers it starts are recorded (LocalServer.start, unchanged otherwise) to kill the first.
+    monkeypatch.setenv("GRIDSIM_SERVER_BIN", str(server_bin))
+    started: list[LocalServer] = []
+    start = LocalServer.start
+
+    def recording_start(self):
+        started.append(self)
+        return start(self)
+
+    monkeypatch.setattr(LocalServer, "start", recording_start)
     out = tmp_path / "run"
-    trainer = Trainer(["--wait-for-server", "60", *COMMON, "--out", str(out)], env={**os.environ, "GRIDSIM_SERVER_BIN": str(server_bin)})
-    try:
-        trainer.wait_for(lambda: _rows(out / "returns.csv") >= 2)
-        [started] = [line for line in trainer.lines if line.startswith("no --target given: started")]
-        pid = int(re.search(r"\(pid (\d+)\)", started).group(1))
-        os.kill(pid, signal.SIGKILL)
-        code = trainer.finish()
-    finally:
-        trainer.kill()
-    said = "\n".join(trainer.lines)
+    capfd.readouterr()
+    killer = AfterFirstCheckpoint(out, lambda: os.kill(started[0].proc.pid, signal.SIGKILL))
+    code = train_main(["--wait-for-server", "60", *COMMON, "--out", str(out)])
+    killer.check()
+    said = capfd.readouterr().err
     assert code == 0, said
-    assert re.search(r"the gridsim-server this run started \(\S+\) was killed by SIGKILL after \d of 6 episodes", said), said
-    assert "started another" in said
+    assert re.search(rf"the gridsim-server this run started \(\S+\) was killed by SIGKILL after \d of {EPISODES} episodes; --wait-for-server: starting another local server", said), said
+    assert len(started) == 2 and f"started another {server_bin} at {started[1].target}" in said
+    assert started[1].proc is None  # stopped at the end, like the first command's server
     assert _returns(out / "returns.csv") == reference

@@ -92,7 +92,7 @@ def test_eval_writes_its_files(server, trained, tmp_path):
     assert json.loads((out2 / "summary.json").read_text()) == s
 
 
-def test_eval_disturbance_specs(server, trained, tmp_path):
+def test_eval_disturbance_specs(server, trained, tmp_path, no_figures):
     out = tmp_path / "e"
     assert eval_main(["--target", server, "--checkpoint", str(trained / "checkpoint.pt"), "--disturbance", "5:6:40,15:8:20", "--steps", "15", "--out", str(out)]) == 0
     d = json.loads((out / "details.json").read_text())
@@ -105,7 +105,7 @@ def test_eval_disturbance_specs(server, trained, tmp_path):
     assert eval_main(["--target", server, "--checkpoint", str(trained / "actor.pt"), "--disturbance", "bogus", "--out", str(out)]) == 2
 
 
-def test_commands_start_a_local_server(server_bin, trained, tmp_path, monkeypatch, capsys):
+def test_commands_start_a_local_server(server_bin, trained, tmp_path, monkeypatch, capsys, no_figures):
     monkeypatch.setenv("GRIDSIM_SERVER_BIN", str(server_bin))
     assert eval_main(["--checkpoint", str(trained / "actor.pt"), "--steps", "3", "--out", str(tmp_path)]) == 0
     assert "no --target given: started" in capsys.readouterr().err
