@@ -190,18 +190,38 @@ def test_wait_for_server_resumes_by_itself(server_bin, reference, free_port, tmp
     assert 1 <= lost["resumed_from_episodes"] < EPISODES and lost["after_episodes"] >= lost["resumed_from_episodes"] and lost["waited_s"] > 0
 
 
-def test_wait_for_server_restarts_its_own_server(server_bin, reference, tmp_path, capfd, monkeypatch):
-    # No --target: gridsim-train started the server, and starts another when that one is killed.
-    # The servers it starts are recorded (LocalServer.start, unchanged otherwise) to kill the first.
+@pytest.fixture
+def started(server_bin, monkeypatch) -> list[LocalServer]:
+    """The local servers gridsim-train starts (without --target), recorded as LocalServer.start
+    is called (it is unchanged otherwise), so that a test can kill one."""
     monkeypatch.setenv("GRIDSIM_SERVER_BIN", str(server_bin))
-    started: list[LocalServer] = []
+    servers: list[LocalServer] = []
     start = LocalServer.start
 
     def recording_start(self):
-        started.append(self)
+        servers.append(self)
         return start(self)
 
     monkeypatch.setattr(LocalServer, "start", recording_start)
+    return servers
+
+
+def test_own_server_killed_says_so(started, tmp_path, capfd):
+    out = tmp_path / "run"
+    capfd.readouterr()
+    killer = AfterFirstCheckpoint(out, lambda: os.kill(started[0].proc.pid, signal.SIGKILL))
+    code = train_main([*COMMON, "--out", str(out)])
+    killer.check()
+    said = capfd.readouterr().err
+    assert code == 3, said
+    ckpt = out / "checkpoint.pt"
+    assert re.search(rf"gridsim-train: error: the gridsim-server this run started \(\S+\) was killed by SIGKILL after \d of {EPISODES} episodes; {re.escape(str(ckpt))} holds \d episodes: "
+                     rf"finish the run with `gridsim-train --resume {re.escape(str(ckpt))} --episodes {EPISODES}` \(it starts another local server; with --wait-for-server SECONDS the run does so by itself\)\n", said), said
+    assert len(started) == 1
+
+
+def test_wait_for_server_restarts_its_own_server(started, server_bin, reference, tmp_path, capfd):
+    # No --target: gridsim-train started the server, and starts another when that one is killed.
     out = tmp_path / "run"
     capfd.readouterr()
     killer = AfterFirstCheckpoint(out, lambda: os.kill(started[0].proc.pid, signal.SIGKILL))

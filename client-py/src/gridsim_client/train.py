@@ -448,8 +448,11 @@ def resume_hint(e: ServerLostError, target_given: bool) -> str:
     """How to finish a run that lost its server."""
     if e.checkpoint is None:
         return "no checkpoint was written yet: start the run again"
-    cmd = f"gridsim-train --resume {e.checkpoint} --episodes {e.episodes}" + (f" --target {e.target}" if target_given else "")
-    return f"{e.checkpoint} holds {e.checkpoint_episodes} episodes: finish the run with `{cmd}` once a server is back (or give --wait-for-server SECONDS to wait for it)"
+    if target_given:
+        cmd = f"gridsim-train --resume {e.checkpoint} --episodes {e.episodes} --target {e.target}"
+        return f"{e.checkpoint} holds {e.checkpoint_episodes} episodes: finish the run with `{cmd}` once a server is back (or give --wait-for-server SECONDS to wait for it)"
+    cmd = f"gridsim-train --resume {e.checkpoint} --episodes {e.episodes}"
+    return f"{e.checkpoint} holds {e.checkpoint_episodes} episodes: finish the run with `{cmd}` (it starts another local server; with --wait-for-server SECONDS the run does so by itself)"
 
 
 def main(argv: list[str] | None = None) -> int:
