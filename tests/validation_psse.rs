@@ -75,6 +75,8 @@ struct Case {
     /// Models the case needs that gridsim does not have yet: building it must fail with an
     /// error naming one of them.
     missing: &'static [&'static str],
+    /// The system frequency the reference run used, Hz, where it differs from the RAW's BASFRQ.
+    frequency_hz: Option<f64>,
 }
 
 fn trip(from_bus: u32, to_bus: u32, circuit: &str) -> (f64, EventKind) {
@@ -86,7 +88,7 @@ fn set_vref(bus: u32, value: f64) -> (f64, EventKind) {
 }
 
 fn case(name: &'static str, raw: &'static str, dyr: &'static str, csv: &'static str, event: (f64, EventKind), columns: Vec<Column>) -> Case {
-    Case { name, raw, dyr, csv, event, columns, dt: 0.005, samples_per_s: 1000.0, missing: &[] }
+    Case { name, raw, dyr, csv, event, columns, dt: 0.005, samples_per_s: 1000.0, missing: &[], frequency_hz: None }
 }
 
 /// The manifest's cases and compared columns (manifest.toml `[[case.columns]]` with compared = true).
@@ -142,12 +144,9 @@ fn cases() -> Vec<Case> {
             vec![col(2, "speed:1:1", 1e-4), col(3, "speed:2:1", 1e-4), col(4, "speed:3:1", 1e-4), col(5, "speed:6:1", 1e-4), col(6, "speed:8:1", 1e-4)],
         ),
         // Sampled every 1/240 s (the trace is probably PowerWorld's, see the manifest); absolute speed.
-        // DEGOV is held back: its first implementation missed this trace by 1.8x the tolerance
-        // (8.5e-5 vs 4.7e-5 on omega); until it matches, the case must fail naming the model.
         Case {
             dt: 1.0 / 240.0,
             samples_per_s: 240.0,
-            missing: &["DEGOV"],
             ..case("DEGOV_NO_DELAY", "DEGOV/ThreeBusMulti.raw", "DEGOV/ThreeBus_DEGOV_nodelay.dyr", "DEGOV/degov_nodelay_speed_final.csv", trip(101, 102, "1"), vec![col(2, "omega:102:1", 4.7e-5)])
         },
         // Stabilizers, after a step of the exciter's voltage reference at t = 1 s.
@@ -159,8 +158,15 @@ fn cases() -> Vec<Case> {
             set_vref(1, 1.04691),
             vec![mw_as_pu(2, "pelec:1:1", 5e-3), col(3, "vm:1", 2e-3), col(4, "omega:1:1", 1e-4)],
         ),
-        // STAB1 is held back: its first implementation missed vm:1 by 10x the tolerance.
-        Case { missing: &["STAB1"], ..case("STAB1", "STAB1/OMIB_SSS.raw", "STAB1/OMIB_SSS.dyr", "STAB1/results_PSSe.csv", set_vref(1, 1.0472), vec![col(2, "vm:1", 1e-3), col(3, "speed:1:1", 1e-3)]) },
+        // Column 3 is the speed deviation (PSID adds 1 to compare it with its omega). The RAW says
+        // 50 Hz, but the PSS/E run was at 60 Hz: the trace's rotor angle (column 4, degrees)
+        // moves at dδ/dt = ω0·Δω with ω0 = 377.0 rad/s (a least-squares fit of its finite
+        // differences on column 3 gives 60.003 Hz); at 50 Hz the oscillation is 6 % slower and
+        // vm:1 misses by 1e-2.
+        Case {
+            frequency_hz: Some(60.0),
+            ..case("STAB1", "STAB1/OMIB_SSS.raw", "STAB1/OMIB_SSS.dyr", "STAB1/results_PSSe.csv", set_vref(1, 1.0472), vec![col(2, "vm:1", 1e-3), col(3, "speed:1:1", 1e-3)])
+        },
         // Static var compensator: a 1e-4 s step over 0.07 s; PSID compares at round(t, 4).
         Case {
             dt: 1e-4,
@@ -271,7 +277,10 @@ impl From<String> for CaseError {
 }
 
 fn run_case(dir: &Path, case: &Case) -> Result<Vec<Outcome>, CaseError> {
-    let net = read_raw(&dir.join(case.raw)).map_err(|e| e.to_string())?;
+    let mut net = read_raw(&dir.join(case.raw)).map_err(|e| e.to_string())?;
+    if let Some(f) = case.frequency_hz {
+        net.frequency_hz = f;
+    }
     let dyr = match read_dyr(&dir.join(case.dyr), &DyrOptions::default()) {
         Ok(d) => d,
         Err(e @ gridsim::io::dyr::DyrError::UnknownModel { .. }) => return Err(CaseError::MissingModel(e.to_string())),
@@ -356,4 +365,23 @@ fn psse_traces_are_reproduced_within_psid_tolerance() {
         println!("{m}");
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// The STAB1 case's frequency override, from the trace itself: its rotor angle (column 4,
+/// degrees) and speed deviation (column 3, pu) obey dδ/dt = ω0·Δω with ω0 = 2π·60 rad/s, not the
+/// 2π·50 of the RAW's BASFRQ (least squares over central differences).
+#[test]
+fn stab1_trace_was_run_at_60_hz() {
+    let Some(dir) = common::require_data(&common::shared_dir().join("validation/psse"), "PSS/E validation traces") else { return };
+    let rows: Vec<Vec<f64>> = read_trace(&dir.join("STAB1/results_PSSe.csv"), 1000.0).into_values().collect();
+    let (mut num, mut den) = (0.0, 0.0);
+    for w in rows.windows(3) {
+        let rate = (w[2][3] - w[0][3]) * DEG / (w[2][0] - w[0][0]);
+        num += rate * w[1][2];
+        den += w[1][2] * w[1][2];
+    }
+    let f = num / den / (2.0 * std::f64::consts::PI);
+    assert!((f - 60.0).abs() < 0.05, "fitted base frequency {f} Hz");
+    let raw = read_raw(&dir.join("STAB1/OMIB_SSS.raw")).unwrap();
+    assert_eq!(raw.frequency_hz, 50.0);
 }

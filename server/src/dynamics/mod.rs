@@ -25,6 +25,7 @@ use faer::c64;
 use crate::io::dyr::DyrData;
 use crate::models::interface::{ExciterInputs, GovernorInputs, LimitViolation, MachineOutputs, NortonSource, StabilizerInputs};
 use crate::models::{ExciterParams, GovernorParams, MachineParams, ModelParams, StabilizerParams};
+use crate::models::blocks::DeadTime;
 use crate::models::governor::GovernorConsts;
 use crate::models::machine::MachineConsts;
 use crate::models::stabilizer::StabilizerConsts;
@@ -173,6 +174,11 @@ struct Unit {
     governor: Option<GovernorParams>,
     /// Constants the governor model derives from its parameters, computed once.
     governor_consts: GovernorConsts,
+    /// The history of a governor's dead-time input (DEGOV's TD), sized at build time; None
+    /// without a dead time.
+    dead_time: Option<DeadTime>,
+    /// The dead-time input at the last evaluation (stored into `dead_time` at an accepted step).
+    delay_now: f64,
     stabilizer: Option<StabilizerParams>,
     /// Constants the stabilizer model derives from its parameters, computed once.
     stabilizer_consts: StabilizerConsts,
@@ -278,6 +284,9 @@ pub struct Simulation {
     x_sub: Vec<f64>,
     /// Units whose exciter is sub-stepped.
     substepped: Vec<usize>,
+    /// Units whose stabilizer has discrete states (PSS2C's output switch), updated at each
+    /// accepted step.
+    discrete: Vec<usize>,
     f0: Vec<f64>,
     f1: Vec<f64>,
     v: Vec<c64>,
@@ -295,6 +304,9 @@ pub struct Simulation {
     voltage_dependent_sources: bool,
     /// The voltages of the previous repetition (only with `voltage_dependent_sources`).
     v_iterate: Vec<c64>,
+    /// Time of the evaluation in progress after the newest accepted step, s: 0 at `time`, the
+    /// step h at the predicted and the corrected state. Dead times read their history with it.
+    stage_offset: f64,
 }
 
 /// Most repetitions of the network solution for voltage-dependent sources, and the largest
@@ -379,6 +391,8 @@ impl Simulation {
                 exciter: None,
                 governor: None,
                 governor_consts: GovernorConsts::None,
+                dead_time: None,
+                delay_now: 0.0,
                 stabilizer: None,
                 stabilizer_consts: StabilizerConsts::None,
                 at_machine: n_states,
@@ -476,6 +490,7 @@ impl Simulation {
             x_pred: vec![0.0; n_states],
             x_sub: vec![0.0; n_states],
             substepped: Vec::new(),
+            discrete: Vec::new(),
             f0: vec![0.0; n_states],
             f1: vec![0.0; n_states],
             v: v0.clone(),
@@ -487,6 +502,7 @@ impl Simulation {
             v_previous_valid: false,
             voltage_dependent_sources: false,
             v_iterate: vec![zero; n],
+            stage_offset: 0.0,
         };
         sim.voltage_dependent_sources = sim.units.iter().any(|u| u.machine.as_ref().is_some_and(|m| m.model().source_depends_on_voltage()));
         sim.initialise(pf, &v0)?;
@@ -552,7 +568,7 @@ impl Simulation {
                 }
             }
             if let Some(g) = u.governor.clone() {
-                let inputs = GovernorInputs { speed_dev: 0.0, pelec: u.out.pelec, mbase_mva: u.mbase, pref: 0.0 };
+                let inputs = GovernorInputs { speed_dev: 0.0, pelec: u.out.pelec, mbase_mva: u.mbase, pref: 0.0, delayed: 0.0 };
                 let init_with = |p: &GovernorParams, v: &mut Vec<LimitViolation>, x: &mut [f64]| {
                     let model = p.model().expect("checked at build");
                     model.init(init.pmech0, &inputs, &mut x[..model.n_states()], v)
@@ -572,9 +588,19 @@ impl Simulation {
                     }
                     report.limit_violations.push((u.bus_number, u.id.clone(), name, violations));
                 }
+                // A dead time: its history, filled with the steady value of its input.
+                let g = u.governor.as_ref().expect("set above");
+                if g.dead_time() > 0.0 {
+                    let xg = &self.x[u.at_governor..u.at_governor + u.n_governor];
+                    let now = g.delay_input(xg, &GovernorInputs { pref: u.pref, ..inputs });
+                    u.delay_now = now;
+                    u.dead_time = Some(DeadTime::new(g.dead_time(), self.opts.dt, now));
+                }
             }
         }
         self.substepped = (0..self.units.len()).filter(|&k| self.units[k].exciter_substeps > 1).collect();
+        let discrete = |u: &Unit| u.stabilizer.as_ref().is_some_and(|s| s.model().is_ok_and(|m| m.has_discrete_states()));
+        self.discrete = (0..self.units.len()).filter(|&k| discrete(&self.units[k])).collect();
         self.rebuild_network()?;
         // The t = 0 network solution must reproduce the power flow.
         let mut v = v0.to_vec();
@@ -671,6 +697,7 @@ impl Simulation {
         #[cfg(debug_assertions)]
         dx.fill(UNWRITTEN_DERIVATIVE);
         // The family enums' methods dispatch statically (the models were checked at build).
+        let stage_offset = self.stage_offset;
         for u in self.units.iter_mut() {
             let Some(machine) = &u.machine else {
                 u.zero_derivatives(dx);
@@ -704,7 +731,11 @@ impl Simulation {
             u.pmech = u.pmech0;
             if let Some(g) = &u.governor {
                 let r = u.governor_states();
-                let inputs = GovernorInputs { speed_dev: u.out.speed_dev, pelec: u.out.pelec, mbase_mva: u.mbase, pref: u.pref };
+                let mut inputs = GovernorInputs { speed_dev: u.out.speed_dev, pelec: u.out.pelec, mbase_mva: u.mbase, pref: u.pref, delayed: 0.0 };
+                if let Some(d) = &u.dead_time {
+                    u.delay_now = g.delay_input(&x[r.clone()], &inputs);
+                    inputs.delayed = d.read(stage_offset, u.delay_now);
+                }
                 u.pmech = g.pmech_and_derivatives_with(&u.governor_consts, &x[r.clone()], &inputs, &mut dx[r]);
             }
             machine.derivatives_with(&u.machine_consts, &x[rm.clone()], &u.out, u.efd, u.pmech, self.omega0, &mut dx[rm]);
@@ -872,6 +903,7 @@ impl Simulation {
                 }
             }
             Self::enforce_limits(&self.units, &mut xp);
+            self.stage_offset = h;
             // Start the predictor's network solution from the voltages extrapolated one step
             // ahead (the load-current iterations then start much closer to the solution).
             if self.v_previous_valid {
@@ -910,8 +942,29 @@ impl Simulation {
             // The derivatives at the accepted state: the next step's predictor slope, and the
             // algebraic variables (voltages, unit signals) that the caller samples now.
             self.derivatives(&x, &mut f0)?;
+            // Dead times store their input at the accepted state (no allocation: fixed buffers).
+            for u in self.units.iter_mut() {
+                if let Some(d) = &mut u.dead_time {
+                    d.push(u.delay_now);
+                }
+            }
+            self.stage_offset = 0.0; // the newest history sample is now at the accepted state
+            // Discrete stabilizer states (PSS2C's output switch) follow the accepted state; when
+            // one changes, the outputs jump: evaluate again.
+            let mut switched = false;
+            for &k in &self.discrete {
+                let u = &self.units[k];
+                if let (true, Some(s)) = (u.in_service, &u.stabilizer) {
+                    let model = s.model().expect("checked at build");
+                    switched |= model.update_discrete(&mut x[u.stabilizer_states()], &stabilizer_inputs(&u.out, u.pmech));
+                }
+            }
+            if switched {
+                self.derivatives(&x, &mut f0)?;
+            }
             Ok(())
         })();
+        self.stage_offset = 0.0;
         if result.is_ok() {
             self.f0_valid = true;
         }
@@ -1022,7 +1075,7 @@ impl Simulation {
             + vec_bytes_with(&r.zsorce_mismatches, |(_, id, _, _)| id.capacity())
             + vec_bytes_with(&r.substepped_exciters, |(_, id, _, _)| id.capacity());
         self.net.heap_bytes()
-            + vec_bytes_with(&self.units, |u| u.id.capacity())
+            + vec_bytes_with(&self.units, |u| u.id.capacity() + u.dead_time.as_ref().map_or(0, DeadTime::heap_bytes))
             + vec_bytes(&self.loads)
             + vec_bytes(&self.source_shunt)
             + vec_bytes(&self.fault_shunt)
@@ -1031,6 +1084,7 @@ impl Simulation {
             + vec_bytes_with(&self.events, event_strings)
             + [&self.x, &self.x_pred, &self.x_sub, &self.f0, &self.f1].into_iter().map(vec_bytes).sum::<usize>()
             + vec_bytes(&self.substepped)
+            + vec_bytes(&self.discrete)
             + [&self.v, &self.norton, &self.v_previous].into_iter().map(vec_bytes).sum::<usize>()
             + report
             + self.diverged.as_ref().map_or(0, |(_, m)| m.capacity())

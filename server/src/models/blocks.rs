@@ -111,6 +111,79 @@ pub fn washout_tc(x: f64, u: f64, k: f64, t: TimeConstant) -> BlockOut {
     BlockOut { y: k * rate, dx: rate }
 }
 
+/// A pure dead time `e^{−s·TD}` on a fixed integration step h (DEGOV's engine delay; psse-models-2.md
+/// §0.4, §4.4): the history of its input at the accepted steps, in a ring buffer whose size
+/// (⌈TD/h⌉ + 2 samples) is fixed when the simulation is built; pushing and reading never allocate.
+///
+/// The output at time `t_k + s` (t_k the newest accepted step, 0 ≤ s ≤ h) is the input at
+/// `t_k + s − TD`, interpolated linearly between the stored samples. When that instant lies after
+/// t_k (TD < s, a dead time shorter than the step) it is interpolated between the newest sample
+/// and the present input `u_now`, so TD = 0 gives the input itself.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DeadTime {
+    td: f64,
+    h: f64,
+    /// The samples at the accepted steps; `buf[head]` is the newest (time t_k), the one before it
+    /// at `head − 1` (cyclically), and so on.
+    buf: Vec<f64>,
+    head: usize,
+}
+
+impl DeadTime {
+    /// A dead time of `td` s (≥ 0) on step `h` s (> 0), its whole history at `initial` (the input's
+    /// steady value at initialisation).
+    pub fn new(td: f64, h: f64, initial: f64) -> Self {
+        let td = td.max(0.0);
+        let n = (td / h).ceil() as usize + 2;
+        Self { td, h, buf: vec![initial; n], head: 0 }
+    }
+
+    /// The dead time, s.
+    pub fn delay(&self) -> f64 {
+        self.td
+    }
+
+    /// Samples held (the buffer's fixed length).
+    pub fn capacity(&self) -> usize {
+        self.buf.len()
+    }
+
+    /// Stores the input at a newly accepted step (one step h after the previous newest sample).
+    pub fn push(&mut self, u: f64) {
+        self.head = (self.head + 1) % self.buf.len();
+        self.buf[self.head] = u;
+    }
+
+    /// The sample `k` steps before the newest (k = 0: the newest), k < capacity.
+    fn back(&self, k: usize) -> f64 {
+        let n = self.buf.len();
+        self.buf[(self.head + n - k % n) % n]
+    }
+
+    /// The delayed input at time `t_k + s` (s ≥ 0 after the newest sample), where the input is
+    /// `u_now`.
+    pub fn read(&self, s: f64, u_now: f64) -> f64 {
+        let before = self.td - s; // how long before t_k the wanted instant is
+        if before <= 0.0 {
+            if s <= 0.0 {
+                return u_now;
+            }
+            let newest = self.back(0);
+            return newest + (u_now - newest) * ((s - self.td) / s);
+        }
+        let steps = before / self.h;
+        let i = (steps.floor() as usize).min(self.buf.len() - 2);
+        let f = (steps - i as f64).clamp(0.0, 1.0);
+        let (a, b) = (self.back(i), self.back(i + 1));
+        a + (b - a) * f
+    }
+
+    /// Bytes of the history buffer.
+    pub fn heap_bytes(&self) -> usize {
+        self.buf.capacity() * std::mem::size_of::<f64>()
+    }
+}
+
 /// PSS/E's quadratic saturation through two points (x1, S1), (x2, S2):
 /// `SE(x) = B (x − A)² / x` for x > A, else 0. Used for machines (S(1.0), S(1.2)) and exciters
 /// (E1, SE(E1), E2, SE(E2)).
@@ -310,6 +383,42 @@ mod tests {
         // initial slope of y is a1/b2 · u (the lead over the second-order lag).
         let (y, dz) = lead_lag_2nd([0.0, 0.0], 1.0, 12.0, 0.0, 5.2, 1.0);
         assert_eq!((y, dz), (0.0, [0.0, 1.0]));
+    }
+
+    #[test]
+    fn dead_time_delays_a_ramp_by_td() {
+        // A ramp u(t) = t sampled every h = 0.01 s; TD = 0.037 s (not a multiple of h).
+        let (h, td) = (0.01, 0.037);
+        let mut d = DeadTime::new(td, h, 0.0);
+        assert_eq!(d.capacity(), 6);
+        let mut t = 0.0;
+        for _ in 0..20 {
+            t += h;
+            d.push(t);
+        }
+        // At the newest step (s = 0) and half a step later the output is the ramp TD earlier;
+        // the ramp is linear, so the interpolation is exact.
+        assert!((d.read(0.0, t) - (t - td)).abs() < 1e-12, "{}", d.read(0.0, t));
+        assert!((d.read(0.005, t + 0.005) - (t + 0.005 - td)).abs() < 1e-12);
+        assert!((d.read(h, t + h) - (t + h - td)).abs() < 1e-12);
+        // Before the ramp had reached it, the history holds the initial value.
+        let mut d = DeadTime::new(td, h, 0.5);
+        d.push(1.0);
+        assert_eq!(d.read(0.0, 1.0), 0.5);
+        // TD = 0 passes the present input; TD shorter than the step interpolates towards it.
+        let d0 = DeadTime::new(0.0, h, 0.0);
+        assert_eq!(d0.read(0.0, 0.3), 0.3);
+        assert_eq!(d0.read(h, 0.3), 0.3);
+        let mut short = DeadTime::new(0.004, h, 0.0);
+        short.push(1.0);
+        assert!((short.read(h, 2.0) - 1.6).abs() < 1e-12); // 1 + (2 − 1)·(0.01 − 0.004)/0.01
+        // A whole-step dead time: exactly the sample TD/h steps back.
+        let mut whole = DeadTime::new(3.0 * h, h, 0.0);
+        for k in 1..=10 {
+            whole.push(k as f64);
+        }
+        assert!((whole.read(0.0, 10.0) - 7.0).abs() < 1e-12);
+        assert!((whole.read(h, 11.0) - 8.0).abs() < 1e-12);
     }
 
     #[test]

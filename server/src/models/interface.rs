@@ -237,6 +237,11 @@ pub struct GovernorInputs {
     pub mbase_mva: f64,
     /// Load (power) reference, pu: set by initialisation, moved by `set_pref`.
     pub pref: f64,
+    /// For a model with a dead time ([`GovernorModel::dead_time`] > 0): its
+    /// [`delay_input`](GovernorModel::delay_input) that many seconds before this evaluation,
+    /// which the engine reads from the unit's history buffer ([`crate::models::blocks::DeadTime`]).
+    /// Unused (0) otherwise.
+    pub delayed: f64,
 }
 
 /// Turbine-governors.
@@ -247,6 +252,17 @@ pub trait GovernorModel: DynamicModel {
     /// Mechanical power, pu on MBASE.
     fn pmech(&self, x: &[f64], inputs: &GovernorInputs) -> f64;
     fn derivatives(&self, x: &[f64], inputs: &GovernorInputs, dx: &mut [f64]);
+    /// The dead time of a pure delay inside the model, s (DEGOV's TD); 0 (the default): none.
+    /// When it is positive the engine keeps the history of [`delay_input`](Self::delay_input)
+    /// and passes its delayed value in [`GovernorInputs::delayed`].
+    fn dead_time(&self) -> f64 {
+        0.0
+    }
+    /// The signal that enters the dead time, at state `x` (DEGOV: the actuator output). It may
+    /// depend on the states only, not on `inputs.delayed`.
+    fn delay_input(&self, _x: &[f64], _inputs: &GovernorInputs) -> f64 {
+        0.0
+    }
     /// PMECH and the derivatives in one evaluation (what the step loop calls); see
     /// [`ExciterModel::efd_and_derivatives`].
     fn pmech_and_derivatives(&self, x: &[f64], inputs: &GovernorInputs, dx: &mut [f64]) -> f64 {
@@ -281,5 +297,16 @@ pub trait StabilizerModel: DynamicModel {
     fn output_and_derivatives(&self, x: &[f64], inputs: &StabilizerInputs, dx: &mut [f64]) -> f64 {
         self.derivatives(x, inputs, dx);
         self.output(x, inputs)
+    }
+    /// True when the model has discrete states (PSS2C's output switch): states with zero
+    /// derivative that [`update_discrete`](Self::update_discrete) moves. The default has none.
+    fn has_discrete_states(&self) -> bool {
+        false
+    }
+    /// Updates the discrete states from the inputs at an accepted step (the engine calls it once
+    /// per step, after the step's last evaluation); true when one changed, so that the outputs
+    /// jump and the engine re-evaluates.
+    fn update_discrete(&self, _x: &mut [f64], _inputs: &StabilizerInputs) -> bool {
+        false
     }
 }

@@ -4,8 +4,8 @@
 //!   PSS/E machine model).
 //! * [`exciter`] - IEEET1, ESDC1A, ESDC2A, EXAC1, EXAC2, ESAC1A, ESAC6A, ESST4B, EXPIC1, SCRX, SEXS,
 //!   EXST1.
-//! * [`governor`] - TGOV1, IEEEG1, IEESGO, HYGOV, GGOV1, GAST.
-//! * [`stabilizer`] - IEEEST, PSS2A.
+//! * [`governor`] - TGOV1, IEEEG1, IEESGO, HYGOV, GGOV1, GAST, DEGOV.
+//! * [`stabilizer`] - IEEEST, PSS2A, PSS2B, PSS2C, STAB1.
 //!
 //! Each model file declares its DYR parameters with `params::dyr_params!`. [`REGISTRY`] is the
 //! one list of supported DYR model names; the DYR reader ([`crate::io::dyr`]) looks names up there.
@@ -219,8 +219,12 @@ pub static REGISTRY: &[ModelEntry] = &[
     entry!("HYGOV", Governor, 0, 12, HygovParams),
     entry!("GGOV1", Governor, 2, 33, Ggov1Params),
     entry!("GAST", Governor, 0, 9, GastParams),
+    entry!("DEGOV", Governor, 0, 10, DegovParams),
     entry!("IEEEST", Stabilizer, 2, 17, IeeestParams),
     entry!("PSS2A", Stabilizer, 6, 17, Pss2aParams),
+    entry!("PSS2B", Stabilizer, 6, 23, Pss2bParams),
+    entry!("PSS2C", Stabilizer, 6, 29, Pss2cParams),
+    entry!("STAB1", Stabilizer, 0, 7, Stab1Params),
 ];
 
 /// The registry entry for a DYR model name or alias (case-insensitive, surrounding blanks ignored).
@@ -282,7 +286,9 @@ mod tests {
         // Real PSS/E models gridsim does not have are not taken for another.
         assert_eq!(nearest_name("GAST"), Some("GAST")); // built now: the exact name
         assert_eq!(nearest_name("ESST1A"), None);
-        assert_eq!(nearest_name("PSS3B"), None);
+        assert_eq!(nearest_name("STAB2A"), None);
+        // (PSS3B is one substitution from PSS2B since PSS2B is built: it gets that hint.)
+        assert_eq!(nearest_name("PSS3B"), Some("PSS2B"));
         assert_eq!(edit_distance("kitten", "sitting"), 3);
         assert_eq!(edit_distance("", "ab"), 2);
     }
@@ -295,7 +301,7 @@ mod tests {
                 assert!(seen.insert(n.to_ascii_uppercase()), "{n} listed twice");
             }
         }
-        assert_eq!(REGISTRY.len(), 26);
+        assert_eq!(REGISTRY.len(), 30);
     }
 
     #[test]

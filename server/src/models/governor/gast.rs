@@ -136,7 +136,7 @@ mod tests {
     }
 
     fn at_equilibrium(p: &GastParams, pmech0: f64) -> (Vec<f64>, GovernorInputs, Vec<LimitViolation>) {
-        let mut inputs = GovernorInputs { speed_dev: 0.0, pelec: pmech0, mbase_mva: 100.0, pref: f64::NAN };
+        let mut inputs = GovernorInputs { speed_dev: 0.0, pelec: pmech0, mbase_mva: 100.0, pref: f64::NAN, delayed: 0.0 };
         let mut x = vec![f64::NAN; p.n_states()];
         let mut v = Vec::new();
         inputs.pref = p.init(pmech0, &inputs, &mut x, &mut v);

@@ -577,6 +577,7 @@ mod tests {
             pelec: pmech0,
             mbase_mva: mbase,
             pref: f64::NAN,
+            delayed: 0.0,
         };
         let mut x = vec![f64::NAN; p.n_states()];
         let mut v = Vec::new();

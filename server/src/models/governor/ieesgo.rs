@@ -183,6 +183,7 @@ mod tests {
             pelec: pmech0,
             mbase_mva: 100.0,
             pref: f64::NAN,
+            delayed: 0.0,
         };
         let mut x = vec![f64::NAN; p.n_states()];
         let mut v = Vec::new();

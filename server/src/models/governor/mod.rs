@@ -2,6 +2,7 @@
 //!
 //! One file per PSS/E model; the family enum below has one variant per model.
 
+pub mod degov;
 pub mod gast;
 pub mod ggov1;
 pub mod hygov;
@@ -9,6 +10,7 @@ pub mod ieeeg1;
 pub mod ieesgo;
 pub mod tgov1;
 
+pub use degov::DegovParams;
 pub use gast::GastParams;
 pub use ggov1::Ggov1Params;
 pub use hygov::HygovParams;
@@ -33,6 +35,8 @@ family_enum! {
         Ggov1(Ggov1Params),
         /// GAST: gas turbine-governor.
         Gast(GastParams),
+        /// DEGOV: Woodward diesel governor.
+        Degov(DegovParams),
     }
 }
 
@@ -49,6 +53,7 @@ macro_rules! each_governor {
             GovernorParams::Hygov($p) => $e,
             GovernorParams::Ggov1($p) => $e,
             GovernorParams::Gast($p) => $e,
+            GovernorParams::Degov($p) => $e,
         }
     };
 }
@@ -81,6 +86,15 @@ impl GovernorParams {
     #[inline]
     pub fn enforce_limits(&self, x: &mut [f64]) {
         each_governor!(self, p => p.enforce_limits(x))
+    }
+    /// [`GovernorModel::dead_time`] of the model inside.
+    pub fn dead_time(&self) -> f64 {
+        each_governor!(self, p => p.dead_time())
+    }
+    /// [`GovernorModel::delay_input`] of the model inside.
+    #[inline]
+    pub fn delay_input(&self, x: &[f64], inputs: &GovernorInputs) -> f64 {
+        each_governor!(self, p => p.delay_input(x, inputs))
     }
 }
 

@@ -1,12 +1,20 @@
 //! Power system stabilizer models (they write the exciter's auxiliary input VOTHSG).
 //!
-//! One file per PSS/E model; the family enum below has one variant per model.
+//! One file per PSS/E model; the family enum below has one variant per model. PSS2A, PSS2B and
+//! PSS2C share their signal chain ([`dual_input`]).
 
+pub(crate) mod dual_input;
 pub mod ieeest;
 pub mod pss2a;
+pub mod pss2b;
+pub mod pss2c;
+pub mod stab1;
 
 pub use ieeest::IeeestParams;
 pub use pss2a::Pss2aParams;
+pub use pss2b::Pss2bParams;
+pub use pss2c::Pss2cParams;
+pub use stab1::Stab1Params;
 
 use crate::models::params::family_enum;
 
@@ -17,6 +25,12 @@ family_enum! {
         Ieeest(IeeestParams),
         /// PSS2A: IEEE dual-input stabilizer.
         Pss2a(Pss2aParams),
+        /// PSS2B: IEEE dual-input stabilizer with input limits and a third lead-lag.
+        Pss2b(Pss2bParams),
+        /// PSS2C: IEEE 421.5-2016 dual-input stabilizer with an output switch.
+        Pss2c(Pss2cParams),
+        /// STAB1: speed-sensitive stabilizer.
+        Stab1(Stab1Params),
     }
 }
 
@@ -31,14 +45,20 @@ pub enum StabilizerConsts {
 
 impl StabilizerParams {
     /// The model's equations, or `Err(model name)` where they are not implemented: IEEEST with
-    /// MODE 6 (derivative of bus voltage), MODE 5 on a remote bus, or an unknown MODE; PSS2A
-    /// with such an input code, or a ramp-tracking filter of more than 8 states.
+    /// MODE 6 (derivative of bus voltage), MODE 5 on a remote bus, or an unknown MODE; PSS2A,
+    /// PSS2B and PSS2C with such an input code (or PSS2C's code 7, compensated frequency), or a
+    /// ramp-tracking filter of more than 8 states.
     pub fn model(&self) -> Result<&dyn StabilizerModel, &'static str> {
         match self {
             Self::Ieeest(p) if p.input_supported() => Ok(p),
             Self::Ieeest(p) => Err(p.model_name()),
             Self::Pss2a(p) if p.input_supported() => Ok(p),
             Self::Pss2a(p) => Err(p.model_name()),
+            Self::Pss2b(p) if p.input_supported() => Ok(p),
+            Self::Pss2b(p) => Err(p.model_name()),
+            Self::Pss2c(p) if p.input_supported() => Ok(p),
+            Self::Pss2c(p) => Err(p.model_name()),
+            Self::Stab1(p) => Ok(p),
         }
     }
 
@@ -61,6 +81,9 @@ impl StabilizerParams {
             (Self::Ieeest(p), StabilizerConsts::Ieeest(c)) => p.output_and_derivatives_with(c, x, inputs, dx),
             (Self::Ieeest(p), _) => p.output_and_derivatives(x, inputs, dx),
             (Self::Pss2a(p), _) => p.output_and_derivatives(x, inputs, dx),
+            (Self::Pss2b(p), _) => p.output_and_derivatives(x, inputs, dx),
+            (Self::Pss2c(p), _) => p.output_and_derivatives(x, inputs, dx),
+            (Self::Stab1(p), _) => p.output_and_derivatives(x, inputs, dx),
         }
     }
     #[inline]
@@ -68,6 +91,9 @@ impl StabilizerParams {
         match self {
             Self::Ieeest(p) => p.enforce_limits(x),
             Self::Pss2a(p) => p.enforce_limits(x),
+            Self::Pss2b(p) => p.enforce_limits(x),
+            Self::Pss2c(p) => p.enforce_limits(x),
+            Self::Stab1(p) => p.enforce_limits(x),
         }
     }
 }

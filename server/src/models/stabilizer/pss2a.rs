@@ -3,7 +3,7 @@
 //! The DYR parameters, then the states, initialisation and equations (see the doc comment on
 //! the `DynamicModel` implementation).
 
-use crate::models::blocks::{lag, lead_lag, washout, BlockOut};
+use super::dual_input::DualInputChain;
 use crate::models::interface::{DynamicModel, StabilizerInputs, StabilizerModel};
 use crate::models::params::dyr_params;
 
@@ -63,7 +63,8 @@ dyr_params! {
     }
 }
 
-/// PSS2A equations (psse-models-2.md §5.2; PSID and OpenIPSL agree).
+/// PSS2A equations (psse-models-2.md §5.2; PSID and OpenIPSL agree): the dual-input chain of
+/// [`super::dual_input`] with two lead-lags and no input clamps.
 ///
 /// ```text
 /// path 1: y1 = u1 ─► sTW1/(1+sTW1) ─► sTW2/(1+sTW2) ─► 1/(1+sT6)
@@ -91,118 +92,69 @@ impl DynamicModel for Pss2aParams {
     }
 }
 
-/// States of PSS2A, in slice order.
+/// States of PSS2A, in slice order (the dual-input chain's, [`super::dual_input`]).
 pub const STATES: &[&str] = &[
     "washout_1", "washout_2", "lag_1", "washout_3", "washout_4", "lag_2",
     "rtf_1", "rtf_2", "rtf_3", "rtf_4", "rtf_5", "rtf_6", "rtf_7", "rtf_8",
     "leadlag_1", "leadlag_2",
 ];
-const W1: usize = 0;
-const W2: usize = 1;
-const L1: usize = 2;
-const W3: usize = 3;
-const W4: usize = 4;
-const L2: usize = 5;
-const RTF: usize = 6;
-const LL1: usize = 14;
-const LL2: usize = 15;
 const N_STATES: usize = 16;
-
-/// A washout sTW/(1+sTW) (unit high-frequency gain), bypassed (y = u) when TW = 0.
-fn washout_or_bypass(x: f64, u: f64, tw: f64) -> BlockOut {
-    if tw == 0.0 {
-        BlockOut { y: u, dx: 0.0 }
-    } else {
-        washout(x, u, tw, tw)
-    }
-}
 
 impl Pss2aParams {
     /// True when both input codes (and remote buses) are ones this implementation reads, and
     /// the ramp-tracking filter fits its 8 states.
     pub fn input_supported(&self) -> bool {
-        let ok = |code: i64, bus: i64| matches!(code, 1..=4) || (code == 5 && bus == 0);
-        ok(self.ics1, self.rembus1) && ok(self.ics2, self.rembus2) && self.rtf_order() <= 8 && self.m >= 0 && self.n >= 0
+        self.chain().input_supported()
     }
 
-    fn rtf_order(&self) -> i64 {
-        if self.m == 0 || self.n == 0 || self.t9 == 0.0 { 0 } else { self.m * self.n }
-    }
-
-    fn input(code: i64, inputs: &StabilizerInputs) -> f64 {
-        match code {
-            1 => inputs.speed_dev,
-            2 => inputs.bus_freq_dev,
-            3 => inputs.pelec,
-            4 => inputs.pmech - inputs.pelec,
-            5 => inputs.eterm,
-            _ => 0.0,
+    /// The record as the shared dual-input chain: two lead-lags, no input clamps.
+    pub(crate) fn chain(&self) -> DualInputChain {
+        DualInputChain {
+            ics: [self.ics1, self.ics2],
+            rembus: [self.rembus1, self.rembus2],
+            m: self.m,
+            n: self.n,
+            tw1: self.tw1,
+            tw2: self.tw2,
+            t6: self.t6,
+            tw3: self.tw3,
+            tw4: self.tw4,
+            t7: self.t7,
+            ks2: self.ks2,
+            ks3: self.ks3,
+            t8: self.t8,
+            t9: self.t9,
+            ks1: self.ks1,
+            leadlags: [(self.t1, self.t2), (self.t3, self.t4), (0.0, 0.0), (0.0, 0.0)],
+            n_leadlags: 2,
+            vs: [(f64::NEG_INFINITY, f64::INFINITY); 2],
+            vst: (self.vstmin, self.vstmax),
         }
-    }
-
-    /// The unlimited output VST and every state's derivative.
-    fn evaluate(&self, x: &[f64], inputs: &StabilizerInputs, dx: &mut [f64]) -> f64 {
-        let w1 = washout(x[W1], Self::input(self.ics1, inputs), self.tw1, self.tw1);
-        let w2 = washout_or_bypass(x[W2], w1.y, self.tw2);
-        let l1 = lag(x[L1], w2.y, 1.0, self.t6);
-        let w3 = washout(x[W3], Self::input(self.ics2, inputs), self.tw3, self.tw3);
-        let w4 = washout_or_bypass(x[W4], w3.y, self.tw4);
-        let l2 = lag(x[L2], w4.y, self.ks2, self.t7);
-        // Ramp-tracking filter: N stages of M lags, the last lag of each stage with the lead.
-        let mut y = l1.y + self.ks3 * l2.y;
-        dx[RTF..RTF + 8].fill(0.0);
-        if self.rtf_order() > 0 {
-            let (m, n) = (self.m as usize, self.n as usize);
-            for stage in 0..n {
-                for k in 0..m {
-                    let s = RTF + stage * m + k;
-                    let t8 = if k + 1 == m { self.t8 } else { 0.0 };
-                    let b = lead_lag(x[s], y, t8, self.t9);
-                    dx[s] = b.dx;
-                    y = b.y;
-                }
-            }
-        }
-        let ll1 = lead_lag(x[LL1], self.ks1 * (y - l2.y), self.t1, self.t2);
-        let ll2 = lead_lag(x[LL2], ll1.y, self.t3, self.t4);
-        dx[W1] = w1.dx;
-        dx[W2] = w2.dx;
-        dx[L1] = l1.dx;
-        dx[W3] = w3.dx;
-        dx[W4] = w4.dx;
-        dx[L2] = l2.dx;
-        dx[LL1] = ll1.dx;
-        dx[LL2] = ll2.dx;
-        ll2.y
-    }
-
-    fn limited(&self, vst: f64) -> f64 {
-        vst.clamp(self.vstmin.min(self.vstmax), self.vstmax.max(self.vstmin))
     }
 }
 
 impl StabilizerModel for Pss2aParams {
     fn init(&self, inputs: &StabilizerInputs, x: &mut [f64]) {
-        x[..N_STATES].fill(0.0);
-        x[W1] = Self::input(self.ics1, inputs);
-        x[W3] = Self::input(self.ics2, inputs);
+        self.chain().init(inputs, x);
     }
 
     fn output(&self, x: &[f64], inputs: &StabilizerInputs) -> f64 {
-        self.limited(self.evaluate(x, inputs, &mut [0.0; N_STATES]))
+        self.output_and_derivatives(x, inputs, &mut [0.0; N_STATES])
     }
 
     fn derivatives(&self, x: &[f64], inputs: &StabilizerInputs, dx: &mut [f64]) {
-        self.evaluate(x, inputs, dx);
+        self.chain().evaluate(x, inputs, dx);
     }
 
     fn output_and_derivatives(&self, x: &[f64], inputs: &StabilizerInputs, dx: &mut [f64]) -> f64 {
-        self.limited(self.evaluate(x, inputs, dx))
+        let c = self.chain();
+        c.limited(c.evaluate(x, inputs, dx))
     }
 }
 
 #[cfg(test)]
 mod tests {
+    use super::super::dual_input::{L2, RTF, W3};
     use super::*;
     use crate::models::params::test_util::parse_one;
     use crate::models::{ModelParams, StabilizerParams};
