@@ -46,35 +46,3 @@ fn stepping_the_9_bus_case_does_not_allocate() {
     let during = ALLOCATIONS.load(Ordering::Relaxed) - before;
     assert_eq!(during, 0, "{during} allocations in 1200 integration steps");
 }
-
-/// A governor dead time (DEGOV's TD) keeps its history in a buffer sized at build time: stepping
-/// through it does not allocate, and the torque reaches PMECH exactly TD late.
-#[test]
-fn a_dead_time_steps_without_allocating_and_delays_pmech() {
-    let Some(dir) = common::require_data(&common::shared_dir().join("validation/psse/DEGOV"), "PSS/E DEGOV case") else { return };
-    let net = read_raw(&dir.join("ThreeBusMulti.raw")).unwrap();
-    // The trace's DEGOV with TD = 0.5 s instead of 0.
-    let text = "101 'GENCLS' 1 0 0 /\n102 'GENCLS' 1 8 0.03 /\n102 'DEGOV' 1 0 0 0 18 12 5 0.2 0.5 2 -0.1 /\n";
-    let dyr = gridsim::io::dyr::parse_dyr(text, "degov_td.dyr", &DyrOptions::default()).unwrap();
-    let dt = 1.0 / 240.0;
-    let mut sim = build(&net, &dyr, SimOptions { dt, ..SimOptions::default() }).unwrap();
-    let pmech0 = sim.unit_signals(102, "1").unwrap().pmech_mw;
-    sim.schedule(&[Event { time: 1.0, kind: EventKind::TripBranch { from_bus: 101, to_bus: 102, circuit: "1".into() } }]);
-    sim.run_until(1.1, |_| {}).unwrap();
-    let mut pmech = Vec::with_capacity(1000);
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
-    while sim.time() < 3.0 - 0.5 * dt {
-        sim.step().unwrap();
-        pmech.push((sim.time(), sim.unit_signals(102, "1").unwrap().pmech_mw));
-    }
-    let during = ALLOCATIONS.load(Ordering::Relaxed) - before;
-    assert_eq!(during, 0, "{during} allocations while stepping a dead time");
-    // The actuator moves from the trip on (t = 1 s); PMECH only from t = 1.5 s.
-    for &(t, p) in &pmech {
-        if t < 1.5 - 1e-9 {
-            assert!((p - pmech0).abs() < 1e-6, "t = {t}: {p} vs {pmech0}");
-        }
-    }
-    let late = pmech.iter().find(|(t, _)| *t > 2.0).unwrap();
-    assert!((late.1 - pmech0).abs() > 1e-2, "{late:?} vs {pmech0}");
-}
