@@ -10,6 +10,8 @@
 //!    every model's derivatives ([`crate::models::interface`]);
 //! 4. **integrate** with the explicit trapezoidal (Heun) predictor–corrector at a fixed step, as
 //!    PSS/E does (two network solutions per step), clamping non-windup states after each stage;
+//!    at the accepted state, dead times (DEGOV's TD, [`crate::models::blocks::DeadTime`]) store
+//!    their input and discrete stabilizer states (PSS2C's output switch) are updated;
 //! 5. **measure**: divergence checks (non-finite values, |V| outside [0, 2] pu, rotor-angle
 //!    separation), then the channels the caller asked for ([`channels`]).
 //!

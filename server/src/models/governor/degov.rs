@@ -37,8 +37,8 @@ dyr_params! {
     }
 }
 
-/// DEGOV equations (psse-models-2.md §4.2–4.4; the linear part and the speed multiplication as
-/// PSID and OpenIPSL agree).
+/// DEGOV equations (psse-models-2.md §4.2–4.4; the linear part as PSID and OpenIPSL agree, the
+/// output as PSID, see PMECH below).
 ///
 /// Block diagram, in words:
 ///
