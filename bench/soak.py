@@ -30,10 +30,13 @@ ACTIVSg2000 folder ($GRIDSIM_ACTIVSG2000_DIR, default ../shared/cases/ACTIVSg200
 4. reaper: after the load, it waits until ListCases reports 0 sessions (the disconnected and idle
    ones reaped), checks that every such session id is NOT_FOUND, lets the server settle and takes
    the **end RSS** (median over the last second). Goal: end <= (1 + --rss-tolerance) x baseline.
+   With --rounds R, steps 2 to 4 run R times on the same server (an end RSS after each round: a
+   leak grows from round to round, memory the allocator keeps for reuse does not); the goal is
+   checked on the last round's end.
 
 Meanwhile a thread samples the server's VmRSS (/proc/<pid>/status) every --rss-interval seconds
 and the live session count (ListCases) about once a second. Written to --out (default
-bench/out/): soak-rss.csv (t_s, rss_kib, sessions: the latest ListCases count, phase), soak-rss.png (matplotlib, unless
+bench/out/): soak-rss.csv (t_s, rss_kib, sessions: the latest ListCases count, phase, round), soak-rss.png (matplotlib, unless
 --no-plot or not installed) and soak.json (the summary: configuration, RSS start/baseline/peak/
 end, Step and Reset latency p50/p99 per case as the client sees it and the server's own
 simulation time, counts, every bad request kind with sent/as-expected counts, every unexpected
@@ -119,6 +122,7 @@ class SoakConfig:
     rss_interval: float = 0.25
     rss_tolerance: float = 0.10
     settle_s: float = 3.0
+    rounds: int = 1  # load phases one after the other on the same server (a leak grows per round)
     reap_timeout: float | None = None  # default: 3 x idle timeout + 30 s
     server_args: list[str] = dataclasses.field(default_factory=list)
     out: Path = OUT
@@ -152,7 +156,8 @@ class Sampler(threading.Thread):
         self.pid, self.target, self.interval = pid, target, interval
         self.t0 = time.monotonic()
         self.phase = "start"
-        self.rows: list[tuple[float, int, int | None, str]] = []
+        self.round = 0
+        self.rows: list[tuple[float, int, int | None, str, int]] = []
         self.sessions: int | None = None
         self._halt = threading.Event()
         self._lock = threading.Lock()
@@ -180,7 +185,7 @@ class Sampler(threading.Thread):
             if rss is None:
                 break
             with self._lock:
-                self.rows.append((time.monotonic() - self.t0, rss, self.sessions, self.phase))
+                self.rows.append((time.monotonic() - self.t0, rss, self.sessions, self.phase, self.round))
             self._halt.wait(self.interval)
 
     def stop(self) -> None:
@@ -188,8 +193,8 @@ class Sampler(threading.Thread):
         self.join(10)
         self._counter.join(35)
 
-    def set_phase(self, phase: str) -> None:
-        self.phase = phase
+    def set_phase(self, phase: str, rnd: int = 0) -> None:
+        self.phase, self.round = phase, rnd
 
     def now(self) -> float:
         return time.monotonic() - self.t0
@@ -206,7 +211,7 @@ class Sampler(threading.Thread):
             r = max(self.rows, key=lambda r: r[1])
         return r[1], r[0], r[3]
 
-    def snapshot(self) -> list[tuple[float, int, int | None, str]]:
+    def snapshot(self) -> list[tuple[float, int, int | None, str, int]]:
         with self._lock:
             return list(self.rows)
 
@@ -274,10 +279,10 @@ def _pct(values: list[float], q: float) -> float | None:
 class Worker:
     """One session: its own GridSimClient (own channel), its role, its random stream."""
 
-    def __init__(self, index: int, case: str, role: str, cfg: SoakConfig, target: str, tally: Tally):
+    def __init__(self, index: int, case: str, role: str, cfg: SoakConfig, target: str, tally: Tally, rnd: int = 0):
         self.index, self.case, self.role, self.cfg, self.target, self.tally = index, case, role, cfg, target, tally
-        self.name = f"#{index} {case} {role}"
-        self.rng = random.Random(cfg.seed * 1_000_003 + index)
+        self.name = f"#{index} {case} {role}" + (f" round {rnd + 1}" if rnd else "")
+        self.rng = random.Random((cfg.seed * 1_000_003 + index) * 7919 + rnd)
         self.bad_k = index  # rotation through the bad kinds, offset per session
         self.kinds = list(cfg.expected)
         self.client: GridSimClient | None = None
@@ -512,10 +517,10 @@ def plan(cfg: SoakConfig) -> list[tuple[str, str]]:
     return out
 
 
-def run_sessions(target: str, cfg: SoakConfig, log=print) -> Tally:
+def run_sessions(target: str, cfg: SoakConfig, log=print, tally: Tally | None = None, rnd: int = 0) -> Tally:
     """The load phase: every session in its own thread, all at once; returns when all ended."""
-    tally = Tally(cfg.expected)
-    workers = [Worker(i, case, role, cfg, target, tally) for i, (case, role) in enumerate(plan(cfg))]
+    tally = tally if tally is not None else Tally(cfg.expected)
+    workers = [Worker(i, case, role, cfg, target, tally, rnd) for i, (case, role) in enumerate(plan(cfg))]
     threads = [threading.Thread(target=w.run, name=f"soak-{w.index}", daemon=True) for w in workers]
     for t in threads:
         t.start()
@@ -610,18 +615,21 @@ def soak(binary: str | Path, cfg: SoakConfig, log=print) -> dict:
         baseline = sampler.median_since(sampler.now() - 1.0)
         log(f"warm-up done ({', '.join(cases)} loaded): baseline RSS {baseline / 1024:.1f} MiB")
 
-        sampler.set_phase("load")
-        t_load = time.monotonic()
-        tally = run_sessions(srv.target, cfg, log)
-        load_s = time.monotonic() - t_load
-        rss_load_end = rss_kib(pid)
-        log(f"load done in {load_s:.1f} s: {tally.steps} steps, {tally.episodes} episodes; RSS {rss_load_end / 1024:.1f} MiB")
-
-        sampler.set_phase("reaper")
-        summary["reaper"] = wait_reaped(srv.target, tally, cfg, log)
-        sampler.set_phase("settle-end")
-        time.sleep(cfg.settle_s)
-        end = sampler.median_since(sampler.now() - 1.0)
+        tally = Tally(cfg.expected)
+        load_s, end_by_round = 0.0, []
+        for rnd in range(cfg.rounds):
+            sampler.set_phase("load", rnd)
+            t_load = time.monotonic()
+            run_sessions(srv.target, cfg, log, tally, rnd)
+            load_s += time.monotonic() - t_load
+            rss_load_end = rss_kib(pid)
+            log(f"load{f' (round {rnd + 1} of {cfg.rounds})' if cfg.rounds > 1 else ''} done in {time.monotonic() - t_load:.1f} s: {tally.steps} steps, {tally.episodes} episodes so far; RSS {rss_load_end / 1024:.1f} MiB")
+            sampler.set_phase("reaper", rnd)
+            summary["reaper"] = wait_reaped(srv.target, tally, cfg, log)
+            sampler.set_phase("settle-end", rnd)
+            time.sleep(cfg.settle_s)
+            end_by_round.append(sampler.median_since(sampler.now() - 1.0))
+        end = end_by_round[-1]
         peak = sampler.peak()
         sampler.stop()
         exit_code_alive = srv.proc.poll()
@@ -642,6 +650,7 @@ def soak(binary: str | Path, cfg: SoakConfig, log=print) -> dict:
         "end": end,
         "end_is": "median VmRSS over the last 1 s of a settle period after every session was closed or reaped",
         "end_over_baseline": round(ratio, 4),
+        "end_by_round": end_by_round,
         "tolerance": cfg.rss_tolerance,
         "goal_met": rss_ok,
         "samples": len(rows),
@@ -686,9 +695,9 @@ def write_outputs(cfg: SoakConfig, rows, summary: dict) -> None:
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
     with open(out / "soak-rss.csv", "w") as f:
-        f.write("t_s,rss_kib,sessions,phase\n")
-        for t, rss, sessions, phase in rows:
-            f.write(f"{t:.3f},{rss},{'' if sessions is None else sessions},{phase}\n")
+        f.write("t_s,rss_kib,sessions,phase,round\n")
+        for t, rss, sessions, phase, rnd in rows:
+            f.write(f"{t:.3f},{rss},{'' if sessions is None else sessions},{phase},{rnd + 1}\n")
     summary["files"] = {"rss_csv": str(out / "soak-rss.csv"), "summary": str(out / "soak.json")}
     if cfg.plot and rows:
         png = plot_rss(rows, summary, out / "soak-rss.png")
@@ -723,12 +732,12 @@ def plot_rss(rows, summary: dict, path: Path) -> Path | None:
         ax2.legend(loc="upper right", fontsize=8)
     phases, last = [], None
     for r in rows:
-        if r[3] != last:
-            phases.append((r[0], r[3]))
-            last = r[3]
+        if (r[3], r[4]) != last:
+            phases.append((r[0], r[3] if not r[4] else f"{r[3]} {r[4] + 1}"))
+            last = (r[3], r[4])
     for x, name in phases[1:]:
         ax.axvline(x, color="0.7", lw=0.6)
-        ax.text(x, ax.get_ylim()[1], " " + name, rotation=90, va="top", fontsize=7, color="0.4")
+        ax.text(x, ax.get_ylim()[0], " " + name, rotation=90, va="bottom", fontsize=7, color="0.4")
     ax.legend(loc="upper left", fontsize=8)
     ax.set_title("gridsim-server RSS during the soak", fontsize=10)
     fig.tight_layout()
@@ -753,6 +762,8 @@ def print_report(s: dict, log=print) -> None:
     rp = s["reaper"]
     log(f"reaper: {rp['found_gone']} of {rp['left_without_close']} sessions left without CloseSession gone, {rp['server_sessions_after']} live after {rp['waited_s']} s")
     log(f"RSS: start {mib(r['start'])}, baseline after warm-up {mib(r['baseline_after_warmup'])}, peak {mib(r['peak'])} ({r['peak_phase']}, t={r['peak_at_s']} s), at load end {mib(r['at_load_end'])}, end {mib(r['end'])}")
+    if len(r["end_by_round"]) > 1:
+        log("RSS end after each round: " + ", ".join(mib(k) for k in r["end_by_round"]))
     log(f"RSS end / baseline = {r['end_over_baseline']:.3f} (goal <= {1 + r['tolerance']:.2f}): {'met' if r['goal_met'] else 'NOT MET'}")
     if s["unexpected_errors"]:
         log(f"{len(s['unexpected_errors'])} UNEXPECTED ERRORS:")
@@ -762,6 +773,8 @@ def print_report(s: dict, log=print) -> None:
             log(f"  ... and {len(s['unexpected_errors']) - 50} more (all in the JSON)")
     else:
         log("unexpected errors: none")
+    la0, la1 = s["load_average_at_start"], s["load_average_at_end"]
+    log(f"machine: {s['cores']} cores, load average (1 min) {la0[0]:.1f} at the start, {la1[0]:.1f} at the end")
     log(f"files: {', '.join(s['files'].values())}")
 
 
@@ -779,6 +792,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--idle-timeout", type=float, default=5.0, help="the server's --session-idle-timeout, s (default 5)")
     p.add_argument("--bad-rate", type=float, default=0.05, help="probability that a Step is replaced by a bad request (default 0.05)")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--rounds", type=int, default=1, help="load phases one after the other on the same server, each followed by the reaper wait and an end RSS (default 1)")
     p.add_argument("--rss-interval", type=float, default=0.25, help="RSS sampling period, s (default 0.25)")
     p.add_argument("--rss-tolerance", type=float, default=0.10, help="end RSS goal: at most (1 + this) x baseline (default 0.10)")
     p.add_argument("--settle", type=float, default=3.0, help="seconds of settling before the baseline and the end RSS (default 3)")
@@ -806,7 +820,7 @@ def main(argv: list[str] | None = None) -> int:
         big_case = big_dir.name
     cfg = SoakConfig(
         sessions=a.sessions, steps=a.steps, big_case=big_case, big_case_dir=big_dir if big_case else None, big_every=a.big_every, episode_steps=a.episode_steps,
-        idle_timeout=a.idle_timeout, bad_rate=a.bad_rate, seed=a.seed, rss_interval=a.rss_interval, rss_tolerance=a.rss_tolerance,
+        idle_timeout=a.idle_timeout, bad_rate=a.bad_rate, rounds=max(1, a.rounds), seed=a.seed, rss_interval=a.rss_interval, rss_tolerance=a.rss_tolerance,
         settle_s=a.settle, server_args=a.server_arg, out=a.out, plot=not a.no_plot,
     )
     profile = "release" if "release" in binary.parts else "debug" if "debug" in binary.parts else "unknown"
