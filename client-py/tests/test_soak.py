@@ -1,6 +1,7 @@
 """The short version of the soak (bench/soak.py, issue 17): concurrent 9-bus sessions with clients
 that disconnect mid-episode, bad requests mixed in and idle sessions left to the reaper, on a
-server of its own (a 1.5 s --session-idle-timeout, so the reaper acts within the test)."""
+server of its own (a 2.5 s --session-idle-timeout: the reaper acts within the test, and a busy
+machine does not make a working session look idle)."""
 
 from __future__ import annotations
 
@@ -29,7 +30,7 @@ def test_soak_short(server_bin, tmp_path, capsys):
     soak = _soak()
     # 8 sessions x 30 steps, episodes of 10 steps (so that Steps after an episode's end are
     # tried), 3 requests in 10 bad; the RSS goal is not what this short run checks (generous).
-    rc = soak.main(["--server", str(server_bin), "--no-2000", "--sessions", "8", "--steps", "30", "--episode-steps", "10", "--idle-timeout", "1.5", "--bad-rate", "0.3", "--settle", "1", "--rss-tolerance", "1.0", "--no-plot", "--out", str(tmp_path)])
+    rc = soak.main(["--server", str(server_bin), "--no-2000", "--sessions", "8", "--steps", "30", "--episode-steps", "10", "--idle-timeout", "2.5", "--bad-rate", "0.3", "--settle", "1", "--rss-tolerance", "1.0", "--no-plot", "--out", str(tmp_path)])
     out = capsys.readouterr().out
     s = json.loads((tmp_path / "soak.json").read_text())
     assert s["unexpected_errors"] == [], out
@@ -72,7 +73,7 @@ def test_soak_reports_a_wrong_code(server_bin, tmp_path):
     soak = _soak()
     expected = dict(soak.BAD_REQUESTS)
     expected["action_nan"] = (grpc.StatusCode.NOT_FOUND, "UNKNOWN_SESSION")
-    cfg = soak.SoakConfig(sessions=2, steps=15, big_case=None, idle_timeout=1.5, bad_rate=0.5, settle_s=0.5, out=tmp_path, plot=False, expected=expected)
+    cfg = soak.SoakConfig(sessions=2, steps=15, big_case=None, idle_timeout=2.5, bad_rate=0.5, settle_s=0.5, out=tmp_path, plot=False, expected=expected)
     s = soak.soak(server_bin, cfg, log=lambda *a: None)
     nan = s["bad_requests"]["action_nan"]
     assert nan["sent"] > 0 and nan["as_expected"] == 0
