@@ -12,6 +12,7 @@
 //! * [`dynamics`]: the time-domain simulation (network solution, devices, integration, events).
 //! * [`scenario`] and [`reward`]: the co-simulation episodes (scenario, disturbances, rewards).
 //! * [`heap`]: heap-size estimates (the server's snapshot memory accounting).
+//! * [`sync`]: poison-tolerant locking (the one helper every `Mutex` goes through).
 //! * [`rpc`]: the gRPC server (the only module that uses tokio/tonic).
 
 pub mod dynamics;
@@ -24,3 +25,4 @@ pub mod reward;
 pub mod rpc;
 pub mod scenario;
 pub mod solver;
+pub mod sync;

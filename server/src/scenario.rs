@@ -14,6 +14,7 @@
 //! `[presets.NAME]` that a Reset can select.
 
 use std::collections::{BTreeMap, VecDeque};
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -25,12 +26,24 @@ use crate::io::dyr::DyrData;
 use crate::network::Network;
 use crate::powerflow::PowerFlowSolution;
 use crate::reward::{self, RewardOverride, RewardParams, RewardTerms};
+use crate::sync::lock;
 
 /// Largest step limit and history a scenario may ask for (memory per session stays bounded).
 const MAX_STEPS_LIMIT: u32 = 1_000_000;
 const MAX_HISTORY_SAMPLES: usize = 10_000;
 /// Events within this of the simulation time are due.
 const EVENT_EPS_S: f64 = 1e-9;
+
+/// A stop flag that is never set (for [`Episode::new`] and [`Episode::step`]).
+static NEVER: AtomicBool = AtomicBool::new(false);
+
+/// Why a simulation loop stopped before its end time.
+enum RunStop {
+    /// The simulation diverged or failed (the episode terminates with this reason).
+    Diverged(String),
+    /// The caller's stop flag was set (checked between integration steps).
+    Interrupted,
+}
 
 /// A generator whose exciter Vref the agent sets.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -333,6 +346,11 @@ pub enum EpisodeError {
     Ended(String),
     #[error("cannot build the simulation: {0}")]
     Build(#[source] SimError),
+    /// The caller's stop flag was set: a Reset's warm-up or a Step stopped between two
+    /// integration steps. An interrupted Step leaves its episode terminated (the simulation is
+    /// in the middle of an agent step); an interrupted build leaves nothing behind.
+    #[error("{0}")]
+    Interrupted(String),
 }
 
 /// How the episode stands.
@@ -376,12 +394,12 @@ impl WarmupCache {
     const CAPACITY: usize = 8;
 
     fn get(&self, key: &str) -> Option<std::sync::Arc<WarmStart>> {
-        let entries = self.entries.lock().unwrap_or_else(|e| e.into_inner());
+        let entries = lock(&self.entries);
         entries.iter().find(|(k, _)| k == key).map(|(_, w)| w.clone())
     }
 
     fn put(&self, key: String, warm: WarmStart) {
-        let mut entries = self.entries.lock().unwrap_or_else(|e| e.into_inner());
+        let mut entries = lock(&self.entries);
         if entries.iter().any(|(k, _)| *k == key) {
             return;
         }
@@ -393,7 +411,7 @@ impl WarmupCache {
 
     /// Number of warmed-up scenarios held.
     pub fn len(&self) -> usize {
-        self.entries.lock().unwrap_or_else(|e| e.into_inner()).len()
+        lock(&self.entries).len()
     }
 
     pub fn is_empty(&self) -> bool {
@@ -436,6 +454,21 @@ impl Episode {
         params: ScenarioParams,
         seed: u64,
         cache: Option<&WarmupCache>,
+    ) -> Result<Self, EpisodeError> {
+        Self::new_interruptible(net, dyr, pf, params, seed, cache, &NEVER)
+    }
+
+    /// As [`Episode::new_cached`], stopping the warm-up between two integration steps once `stop`
+    /// is set ([`EpisodeError::Interrupted`]; nothing is added to the cache then). `stop` is read
+    /// once per integration step (a relaxed atomic load).
+    pub fn new_interruptible(
+        net: &Network,
+        dyr: &DyrData,
+        pf: &PowerFlowSolution,
+        params: ScenarioParams,
+        seed: u64,
+        cache: Option<&WarmupCache>,
+        stop: &AtomicBool,
     ) -> Result<Self, EpisodeError> {
         params.validate(net).map_err(EpisodeError::InvalidScenario)?;
         let opts = SimOptions {
@@ -503,17 +536,25 @@ impl Episode {
             if k == prefix && start == 0 {
                 if let (Some(cache), Some(key)) = (cache, key.clone()) {
                     if fork_at.is_finite() {
-                        if let Err(reason) = ep.advance_undisturbed(fork_at) {
-                            ep.status = EpisodeStatus::Terminated(reason);
-                            break;
+                        match ep.advance_undisturbed(fork_at, stop) {
+                            Ok(()) => {}
+                            Err(RunStop::Diverged(reason)) => {
+                                ep.status = EpisodeStatus::Terminated(reason);
+                                break;
+                            }
+                            Err(RunStop::Interrupted) => return Err(ep.interrupted_warmup()),
                         }
                         cache.put(key, WarmStart { sim: ep.sim.clone(), history: ep.history.clone() });
                     }
                 }
             }
-            if let Err(reason) = ep.run_to(t.max(0.0)) {
-                ep.status = EpisodeStatus::Terminated(reason);
-                break;
+            match ep.run_to(t.max(0.0), stop) {
+                Ok(()) => {}
+                Err(RunStop::Diverged(reason)) => {
+                    ep.status = EpisodeStatus::Terminated(reason);
+                    break;
+                }
+                Err(RunStop::Interrupted) => return Err(ep.interrupted_warmup()),
             }
             ep.record_sample();
         }
@@ -528,21 +569,33 @@ impl Episode {
         Ok(ep)
     }
 
+    fn interrupted_warmup(&self) -> EpisodeError {
+        EpisodeError::Interrupted(format!("the warm-up was stopped at t = {:.4} s of {} s", self.sim.time(), self.params.warmup_s))
+    }
+
+    /// One integration step, unless `stop` is set.
+    fn integrate(&mut self, stop: &AtomicBool) -> Result<(), RunStop> {
+        if stop.load(Ordering::Relaxed) {
+            return Err(RunStop::Interrupted);
+        }
+        match self.sim.step() {
+            Ok(()) => Ok(()),
+            Err(SimError::Diverged { reason, time }) => Err(RunStop::Diverged(format!("simulation diverged at t = {time:.4} s: {reason}"))),
+            Err(e) => Err(RunStop::Diverged(format!("simulation failed at t = {:.4} s: {e}", self.sim.time()))),
+        }
+    }
+
     /// Simulates to `t_end` without applying any load change (the warm-up's fork point).
-    fn advance_undisturbed(&mut self, t_end: f64) -> Result<(), String> {
+    fn advance_undisturbed(&mut self, t_end: f64, stop: &AtomicBool) -> Result<(), RunStop> {
         let dt = self.params.integration_step_s;
         while self.sim.time() < t_end - 0.5 * dt {
-            match self.sim.step() {
-                Ok(()) => {}
-                Err(SimError::Diverged { reason, time }) => return Err(format!("simulation diverged at t = {time:.4} s: {reason}")),
-                Err(e) => return Err(format!("simulation failed at t = {:.4} s: {e}", self.sim.time())),
-            }
+            self.integrate(stop)?;
         }
         Ok(())
     }
 
-    /// Simulates to `t_end`, applying the load changes that fall due; Err(reason) on divergence.
-    fn run_to(&mut self, t_end: f64) -> Result<(), String> {
+    /// Simulates to `t_end`, applying the load changes that fall due.
+    fn run_to(&mut self, t_end: f64, stop: &AtomicBool) -> Result<(), RunStop> {
         let dt = self.params.integration_step_s;
         loop {
             while let Some(d) = self.disturbances.get(self.next_disturbance) {
@@ -551,16 +604,14 @@ impl Episode {
                 }
                 let kind = EventKind::ChangeLoad { bus: d.bus, id: None, delta_p_mw: d.delta_p_mw, delta_q_mvar: d.delta_q_mvar };
                 self.next_disturbance += 1;
-                self.sim.apply(&kind).map_err(|e| format!("simulation diverged at t = {:.4} s applying the load change at bus {}: {e}", self.sim.time(), d.bus))?;
+                self.sim
+                    .apply(&kind)
+                    .map_err(|e| RunStop::Diverged(format!("simulation diverged at t = {:.4} s applying the load change at bus {}: {e}", self.sim.time(), d.bus)))?;
             }
             if self.sim.time() >= t_end - 0.5 * dt {
                 return Ok(());
             }
-            match self.sim.step() {
-                Ok(()) => {}
-                Err(SimError::Diverged { reason, time }) => return Err(format!("simulation diverged at t = {time:.4} s: {reason}")),
-                Err(e) => return Err(format!("simulation failed at t = {:.4} s: {e}", self.sim.time())),
-            }
+            self.integrate(stop)?;
         }
     }
 
@@ -597,6 +648,15 @@ impl Episode {
     /// Applies an action (absolute Vref per controlled generator, clipped) and simulates one
     /// agent step.
     pub fn step(&mut self, action: &[f64]) -> Result<StepOutcome, EpisodeError> {
+        self.step_interruptible(action, &NEVER)
+    }
+
+    /// As [`Episode::step`], stopping between two integration steps once `stop` is set (read
+    /// once per integration step, a relaxed atomic load). A step stopped that way returns
+    /// [`EpisodeError::Interrupted`] and ends the episode: its simulation is in the middle of an
+    /// agent step, so it cannot go on as if the step had been made or not made. A flag set before
+    /// the call leaves the episode untouched (the same error, nothing simulated).
+    pub fn step_interruptible(&mut self, action: &[f64], stop: &AtomicBool) -> Result<StepOutcome, EpisodeError> {
         match &self.status {
             EpisodeStatus::Running => {}
             EpisodeStatus::Terminated(reason) => return Err(EpisodeError::Ended(format!("terminated: {reason}"))),
@@ -608,6 +668,9 @@ impl Episode {
         }
         if let Some(k) = action.iter().position(|a| !a.is_finite()) {
             return Err(EpisodeError::InvalidAction(format!("action[{k}] = {} is not finite", action[k])));
+        }
+        if stop.load(Ordering::Relaxed) {
+            return Err(EpisodeError::Interrupted(format!("step {} was not started (the episode is unchanged)", self.step + 1)));
         }
         let mut applied = Vec::with_capacity(n);
         let mut clipped = false;
@@ -624,7 +687,15 @@ impl Episode {
         let t_end = self.sim.time() + self.params.agent_step_s;
         let result = match failure {
             Some(f) => Err(f),
-            None => self.run_to(t_end),
+            None => match self.run_to(t_end, stop) {
+                Ok(()) => Ok(()),
+                Err(RunStop::Diverged(reason)) => Err(reason),
+                Err(RunStop::Interrupted) => {
+                    let msg = format!("step {} was stopped at t = {:.4} s, before its end at t = {t_end:.4} s: the episode is over", self.step + 1, self.sim.time());
+                    self.status = EpisodeStatus::Terminated(msg.clone());
+                    return Err(EpisodeError::Interrupted(msg));
+                }
+            },
         };
         let after = self.sim.counters();
         self.step += 1;

@@ -62,6 +62,46 @@ struct Args {
     /// the memory of a session (see ListCases' snapshot_memory_bytes).
     #[arg(long, value_name = "N", default_value_t = 64)]
     max_snapshots: usize,
+    /// Most memory all snapshots together may hold, MiB (their memory_bytes estimates);
+    /// Snapshot beyond it is RESOURCE_EXHAUSTED.
+    #[arg(long, value_name = "MIB", default_value_t = 4096)]
+    max_snapshot_memory_mb: u64,
+    /// Longest warm-up a Reset may ask for (scenario warmup_s), simulated seconds; beyond it the
+    /// Reset is INVALID_ARGUMENT (reason LIMIT_EXCEEDED), as for every --max-* limit below.
+    #[arg(long, value_name = "S", default_value_t = 600.0)]
+    max_warmup_s: f64,
+    /// Most integration steps of one request: of a Reset's warm-up (warmup_s /
+    /// integration_step_s), or of one agent step (agent_step_s / integration_step_s).
+    #[arg(long, value_name = "N", default_value_t = 100_000)]
+    max_integration_steps: u64,
+    /// Largest step limit of an episode (scenario max_steps).
+    #[arg(long, value_name = "N", default_value_t = 100_000)]
+    max_episode_steps: u32,
+    /// Longest history window, agent steps: of the observation (observation_history_s) and of
+    /// the reward (window_s), each divided by agent_step_s.
+    #[arg(long, value_name = "N", default_value_t = 1_000)]
+    max_history_steps: usize,
+    /// Most monitored buses of a scenario.
+    #[arg(long, value_name = "N", default_value_t = 4_096)]
+    max_monitored_buses: usize,
+    /// Most values of one observation (monitored buses x history samples).
+    #[arg(long, value_name = "N", default_value_t = 100_000)]
+    max_observation_size: usize,
+    /// Most items of a scenario's disturbance (scheduled load changes, or random_load_step buses).
+    #[arg(long, value_name = "N", default_value_t = 1_000)]
+    max_disturbance_changes: usize,
+    /// Most items of one StepBatch (also at most --max-sessions).
+    #[arg(long, value_name = "N", default_value_t = 256)]
+    max_batch_size: usize,
+    /// Largest request message, bytes; a larger one is RESOURCE_EXHAUSTED (reason
+    /// MESSAGE_TOO_LARGE).
+    #[arg(long, value_name = "BYTES", default_value_t = 4 << 20)]
+    max_message_bytes: usize,
+    /// Longest wall time of one call, seconds: the deadline of a call that sets none (and the
+    /// cap of a longer grpc-timeout). A Reset, Step or StepBatch past its deadline stops between
+    /// two integration steps with DEADLINE_EXCEEDED.
+    #[arg(long, value_name = "S", default_value_t = 300.0)]
+    request_timeout: f64,
 }
 
 /// More simulation threads than this is a typo, not a machine.
@@ -107,11 +147,33 @@ fn main() -> std::process::ExitCode {
         eprintln!("gridsim-server: --shutdown-grace must be a number of seconds >= 0");
         return std::process::ExitCode::from(2);
     }
+    if !(args.request_timeout.is_finite() && args.request_timeout > 0.0 && args.request_timeout <= 1e9) {
+        eprintln!("gridsim-server: --request-timeout must be a positive number of seconds");
+        return std::process::ExitCode::from(2);
+    }
     if args.threads == 0 || args.threads > MAX_THREADS {
         eprintln!("gridsim-server: --threads must be in 1..={MAX_THREADS} (got {})", args.threads);
         return std::process::ExitCode::from(2);
     }
+    let limits = gridsim::rpc::limits::Limits {
+        max_warmup_s: args.max_warmup_s,
+        max_integration_steps: args.max_integration_steps,
+        max_episode_steps: args.max_episode_steps,
+        max_history_steps: args.max_history_steps,
+        max_monitored_buses: args.max_monitored_buses,
+        max_observation_size: args.max_observation_size,
+        max_disturbance_changes: args.max_disturbance_changes,
+        max_batch_size: args.max_batch_size,
+        max_snapshot_memory_bytes: args.max_snapshot_memory_mb.saturating_mul(1 << 20),
+        max_message_bytes: args.max_message_bytes,
+        request_timeout: Duration::from_secs_f64(args.request_timeout),
+    };
+    if let Err(e) = limits.validate() {
+        eprintln!("gridsim-server: {e}");
+        return std::process::ExitCode::from(2);
+    }
     let config = ServerConfig {
+        limits,
         threads: args.threads,
         max_snapshots: args.max_snapshots,
         shutdown_grace: Duration::from_secs_f64(args.shutdown_grace),

@@ -320,6 +320,20 @@ impl Record {
         }
     }
 
+    /// A non-negative integer field that takes `default` when absent or empty (area, zone and
+    /// owner numbers): a negative or too large value is an error naming the field, never a
+    /// wrapped number.
+    fn u32_or(&self, idx: usize, field: &'static str, default: u32) -> Result<u32, RawError> {
+        let v = self.int_or(idx, field, i64::from(default))?;
+        u32::try_from(v).map_err(|_| self.bad(field, &v.to_string(), "non-negative integer (0..4294967295)"))
+    }
+
+    /// As [`Record::u32_or`] for a field that must be present.
+    fn u32_req(&self, idx: usize, field: &'static str) -> Result<u32, RawError> {
+        let v = self.int_req(idx, field)?;
+        u32::try_from(v).map_err(|_| self.bad(field, &v.to_string(), "non-negative integer (0..4294967295)"))
+    }
+
     fn string_or(&self, idx: usize, default: &str) -> String {
         self.fields.get(idx).and_then(|f| f.text.clone()).unwrap_or_else(|| default.to_string())
     }
@@ -396,9 +410,9 @@ fn read_buses(reader: &mut RecordReader, net: &mut Network) -> Result<(), RawErr
             name: r.string_or(1, "").trim().to_string(),
             base_kv: r.f64_or(2, "BASKV", 0.0)?,
             kind,
-            area: r.int_or(4, "AREA", 1)? as u32,
-            zone: r.int_or(5, "ZONE", 1)? as u32,
-            owner: r.int_or(6, "OWNER", 1)? as u32,
+            area: r.u32_or(4, "AREA", 1)?,
+            zone: r.u32_or(5, "ZONE", 1)?,
+            owner: r.u32_or(6, "OWNER", 1)?,
             vm,
             va_deg: r.f64_or(8, "VA", 0.0)?,
             is_star_point: false,
@@ -415,8 +429,8 @@ fn read_loads(reader: &mut RecordReader, net: &mut Network) -> Result<(), RawErr
             bus,
             id: normalize_id(&r.string_or(1, "1")),
             in_service: r.status(2, "STATUS", 1)?,
-            area: r.int_or(3, "AREA", 1)? as u32,
-            zone: r.int_or(4, "ZONE", 1)? as u32,
+            area: r.u32_or(3, "AREA", 1)?,
+            zone: r.u32_or(4, "ZONE", 1)?,
             pl_mw: r.f64_or(5, "PL", 0.0)?,
             ql_mvar: r.f64_or(6, "QL", 0.0)?,
             ip_mw: r.f64_or(7, "IP", 0.0)?,
@@ -425,7 +439,7 @@ fn read_loads(reader: &mut RecordReader, net: &mut Network) -> Result<(), RawErr
             // PSS/E: "YQ is a negative quantity for an inductive load and positive for a capacitive
             // load"; `Load::yq_mvar` is positive for a load that draws Mvar, hence the sign change.
             yq_mvar: -r.f64_or(10, "YQ", 0.0)?,
-            owner: r.int_or(11, "OWNER", 1)? as u32,
+            owner: r.u32_or(11, "OWNER", 1)?,
             scale: r.status(12, "SCALE", 1)?,
         });
     }
@@ -738,8 +752,8 @@ fn check_table(rec: &Record, table: i64, in_service: bool) -> Result<(), RawErro
 fn read_areas(reader: &mut RecordReader, net: &mut Network) -> Result<(), RawError> {
     while let Some(r) = reader.next_record("area")? {
         net.areas.push(Area {
-            number: r.int_req(0, "I")? as u32,
-            swing_bus: r.int_or(1, "ISW", 0)? as u32,
+            number: r.u32_req(0, "I")?,
+            swing_bus: r.u32_or(1, "ISW", 0)?,
             p_desired_mw: r.f64_or(2, "PDES", 0.0)?,
             p_tolerance_mw: r.f64_or(3, "PTOL", 10.0)?,
             name: r.string_or(4, "").trim().to_string(),
@@ -750,8 +764,8 @@ fn read_areas(reader: &mut RecordReader, net: &mut Network) -> Result<(), RawErr
 
 fn read_named_list(reader: &mut RecordReader, section: &'static str, _field: &'static str, out: &mut Vec<(u32, String)>) -> Result<(), RawError> {
     while let Some(r) = reader.next_record(section)? {
-        let number = r.int_req(0, "I")?;
-        out.push((number as u32, r.string_or(1, "").trim().to_string()));
+        let number = r.u32_req(0, "I")?;
+        out.push((number, r.string_or(1, "").trim().to_string()));
     }
     Ok(())
 }
@@ -938,6 +952,28 @@ Q
         assert!(e.contains("no swing bus"), "{e}");
         let e = err(&SMALL.replace(" 33, 0", " 31, 0"));
         assert!(e.contains("revision 31"), "{e}");
+    }
+
+    /// AREA, ZONE and OWNER are unsigned: a negative value is an error at its file, line and
+    /// field (it used to wrap to 4294967295).
+    #[test]
+    fn negative_area_zone_owner_are_errors_not_wrapped_numbers() {
+        let bus2 = "   2,'TWO', 138.0,1,1,1,1,";
+        for (line, from, to, field) in [
+            (5, bus2, "   2,'TWO', 138.0,1,-1,1,1,", "field AREA"),
+            (5, bus2, "   2,'TWO', 138.0,1,1,-3,1,", "field ZONE"),
+            (5, bus2, "   2,'TWO', 138.0,1,1,1,-2,", "field OWNER"),
+            (5, bus2, "   2,'TWO', 138.0,1,4294967296,1,1,", "field AREA"),
+            (7, "   2,'1 ',1,1,1,", "   2,'1 ',1,-1,1,", "field AREA"),
+            (7, "   2,'1 ',1,1,1,", "   2,'1 ',1,1,-1,", "field ZONE"),
+            (7, "50.0,10.0,0,0,0,0,1,1,0", "50.0,10.0,0,0,0,0,-1,1,0", "field OWNER"),
+        ] {
+            assert!(SMALL.contains(from), "{from}");
+            let e = err(&SMALL.replacen(from, to, 1));
+            assert!(e.contains(&format!("bad.raw:{line}")) && e.contains(field) && e.contains("non-negative integer"), "{to}: {e}");
+        }
+        let ok = parse_raw(&SMALL.replacen(bus2, "   2,'TWO', 138.0,1,4294967295,0,7,", 1), "ok.raw").unwrap();
+        assert_eq!((ok.buses[1].area, ok.buses[1].zone, ok.buses[1].owner), (u32::MAX, 0, 7));
     }
 
     #[test]

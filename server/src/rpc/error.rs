@@ -14,12 +14,30 @@ pub enum SessionError {
     CaseNotFound { name: String, known: String },
     #[error("unknown session '{0}' (closed, reaped after being idle, or never created)")]
     SessionNotFound(String),
+    /// A session the server closed recently, with why (its step panicked or was interrupted,
+    /// CloseSession, the reaper).
+    #[error("session '{id}' was closed: {why}")]
+    SessionClosed { id: String, why: String },
     #[error("the server holds its maximum of {0} sessions: close one or try later")]
     TooManySessions(usize),
     #[error("unknown snapshot '{0}' (deleted, or never created)")]
     SnapshotNotFound(String),
     #[error("the server holds its maximum of {0} snapshots (gridsim-server --max-snapshots): delete one with DeleteSnapshot")]
     TooManySnapshots(usize),
+    #[error(
+        "a snapshot of {need} bytes would take the snapshots' memory to {total} bytes, beyond the server's limit of {limit} bytes (gridsim-server --max-snapshot-memory-mb): delete one with DeleteSnapshot"
+    )]
+    SnapshotMemoryFull { need: u64, total: u64, limit: u64 },
+    /// A request field beyond one of the server's limits (`rpc::limits`); the message names the
+    /// limit and its flag.
+    #[error("{0}")]
+    LimitExceeded(String),
+    #[error("the request is larger than the server's limit of {0} bytes per message (gridsim-server --max-message-bytes)")]
+    MessageTooLarge(usize),
+    /// The call's deadline passed or its client went away while it waited or simulated; the
+    /// message says what became of the session.
+    #[error("{message}")]
+    Stopped { why: StopReason, message: String },
     /// The engine cannot simulate the case (an unsupported model, …).
     #[error("case '{name}' cannot be simulated: {reason}")]
     CaseUnsupported { name: String, reason: String },
@@ -35,6 +53,31 @@ pub enum SessionError {
     Internal(String),
 }
 
+/// Why a call's work was stopped (`rpc::pool::StopSignal`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StopReason {
+    /// Its deadline passed (the client's grpc-timeout or `--request-timeout`): DEADLINE_EXCEEDED.
+    Deadline,
+    /// Its client cancelled the call or went away: CANCELLED.
+    Cancelled,
+}
+
+/// The longest status message sent, bytes: a message echoes request fields (a case name, a
+/// session id), and a status travels in an HTTP/2 header, which clients cap (8 to 16 KiB).
+pub const MAX_STATUS_MESSAGE: usize = 2048;
+
+/// `text` cut to at most `max` bytes at a character boundary, marked when cut.
+pub fn clip(text: &str, max: usize) -> std::borrow::Cow<'_, str> {
+    if text.len() <= max {
+        return text.into();
+    }
+    let mut end = max.saturating_sub(3);
+    while !text.is_char_boundary(end) {
+        end -= 1;
+    }
+    format!("{}...", &text[..end]).into()
+}
+
 /// The metadata key of an error status's reason (see [`SessionError::reason`]).
 pub const REASON_KEY: &str = "gridsim-error-reason";
 
@@ -43,8 +86,11 @@ impl SessionError {
     /// client can read it as "no server".
     pub fn code(&self) -> Code {
         match self {
-            SessionError::CaseNotFound { .. } | SessionError::SessionNotFound(_) | SessionError::SnapshotNotFound(_) => Code::NotFound,
-            SessionError::TooManySessions(_) | SessionError::TooManySnapshots(_) => Code::ResourceExhausted,
+            SessionError::CaseNotFound { .. } | SessionError::SessionNotFound(_) | SessionError::SessionClosed { .. } | SessionError::SnapshotNotFound(_) => Code::NotFound,
+            SessionError::TooManySessions(_) | SessionError::TooManySnapshots(_) | SessionError::SnapshotMemoryFull { .. } | SessionError::MessageTooLarge(_) => Code::ResourceExhausted,
+            SessionError::LimitExceeded(_) => Code::InvalidArgument,
+            SessionError::Stopped { why: StopReason::Deadline, .. } => Code::DeadlineExceeded,
+            SessionError::Stopped { why: StopReason::Cancelled, .. } | SessionError::Episode(EpisodeError::Interrupted(_)) => Code::Cancelled,
             SessionError::CaseUnsupported { .. } | SessionError::CaseLoadFailed { .. } => Code::FailedPrecondition,
             SessionError::InvalidArgument(_) => Code::InvalidArgument,
             SessionError::Episode(EpisodeError::InvalidScenario(_) | EpisodeError::InvalidAction(_)) => Code::InvalidArgument,
@@ -59,7 +105,12 @@ impl SessionError {
     pub fn reason(&self) -> &'static str {
         match self {
             SessionError::CaseNotFound { .. } => "UNKNOWN_CASE",
-            SessionError::SessionNotFound(_) => "UNKNOWN_SESSION",
+            SessionError::SessionNotFound(_) | SessionError::SessionClosed { .. } => "UNKNOWN_SESSION",
+            SessionError::SnapshotMemoryFull { .. } => "SNAPSHOT_MEMORY_FULL",
+            SessionError::LimitExceeded(_) => "LIMIT_EXCEEDED",
+            SessionError::MessageTooLarge(_) => "MESSAGE_TOO_LARGE",
+            SessionError::Stopped { why: StopReason::Deadline, .. } => "DEADLINE_EXCEEDED",
+            SessionError::Stopped { why: StopReason::Cancelled, .. } | SessionError::Episode(EpisodeError::Interrupted(_)) => "CANCELLED",
             SessionError::TooManySessions(_) => "TOO_MANY_SESSIONS",
             SessionError::SnapshotNotFound(_) => "UNKNOWN_SNAPSHOT",
             SessionError::TooManySnapshots(_) => "TOO_MANY_SNAPSHOTS",
@@ -77,7 +128,7 @@ impl SessionError {
 
 impl From<SessionError> for Status {
     fn from(e: SessionError) -> Self {
-        let mut status = Status::new(e.code(), e.to_string());
+        let mut status = Status::new(e.code(), clip(&e.to_string(), MAX_STATUS_MESSAGE).into_owned());
         status.metadata_mut().insert(REASON_KEY, MetadataValue::from_static(e.reason()));
         status
     }
@@ -105,5 +156,12 @@ mod tests {
         let s: Status = SessionError::CaseLoadFailed { name: "x".into(), reason: "x.dyr:10: unknown dynamic model".into() }.into();
         assert_eq!(s.code(), Code::FailedPrecondition);
         assert!(s.message().contains("x.dyr:10"));
+        // Messages that echo a huge request field are cut to fit a header.
+        let s: Status = SessionError::SessionNotFound("é".repeat(5000)).into();
+        assert!(s.message().len() <= MAX_STATUS_MESSAGE && s.message().ends_with("..."), "{}", s.message().len());
+        let s: Status = SessionError::Stopped { why: StopReason::Deadline, message: "late".into() }.into();
+        assert_eq!((s.code(), s.metadata().get(REASON_KEY).unwrap().to_str().unwrap()), (Code::DeadlineExceeded, "DEADLINE_EXCEEDED"));
+        let s: Status = SessionError::LimitExceeded("warmup_s (gridsim-server --max-warmup-s)".into()).into();
+        assert_eq!((s.code(), s.metadata().get(REASON_KEY).unwrap().to_str().unwrap()), (Code::InvalidArgument, "LIMIT_EXCEEDED"));
     }
 }

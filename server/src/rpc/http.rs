@@ -28,6 +28,7 @@ use serde::{Deserialize, Serialize};
 use super::live::{EpisodeView, Point};
 use super::metrics::Metrics;
 use super::session::SessionSet;
+use crate::sync::lock;
 
 /// The band the dashboard draws around the voltages, pu.
 pub const VOLTAGE_BAND_PU: [f64; 2] = [0.98, 1.02];
@@ -117,7 +118,7 @@ struct SessionList {
 
 async fn list_sessions(State(state): State<HttpState>) -> Json<SessionList> {
     let mut sessions: Vec<SessionSummary> =
-        state.sessions.list().iter().map(|s| SessionSummary { id: s.id.clone(), case: s.case.lock().unwrap().name.clone(), episode: s.live.view() }).collect();
+        state.sessions.list().iter().map(|s| SessionSummary { id: s.id.clone(), case: lock(&s.case).name.clone(), episode: s.live.view() }).collect();
     sessions.sort_by(|a, b| (&a.case, &a.id).cmp(&(&b.case, &b.id)));
     Json(SessionList { sessions, max_sessions: state.sessions.max_sessions() })
 }
@@ -144,6 +145,6 @@ async fn session_detail(State(state): State<HttpState>, Path(id): Path<String>, 
         return (StatusCode::NOT_FOUND, format!("session {id:?} not found (closed, reaped or never created)\n")).into_response();
     };
     let (episode, points) = s.live.points_after(q.after);
-    let case = s.case.lock().unwrap().name.clone();
+    let case = lock(&s.case).name.clone();
     Json(SessionDetail { id: s.id.clone(), case, episode, voltage_band_pu: VOLTAGE_BAND_PU, points }).into_response()
 }

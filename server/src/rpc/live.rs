@@ -12,6 +12,7 @@ use serde::Serialize;
 use super::pb;
 use crate::reward::RewardTerms;
 use crate::scenario::{Episode, EpisodeStatus};
+use crate::sync::lock;
 
 /// Steps kept per session for the live chart (a 9-bus episode has 50; older points are dropped).
 pub const RING_CAPACITY: usize = 600;
@@ -67,7 +68,7 @@ impl LiveStats {
     pub fn reset(&self, ep: &Episode) -> bool {
         let p = ep.params();
         let n_monitored = p.monitored_buses.len();
-        let mut g = self.inner.lock().unwrap();
+        let mut g = lock(&self.inner);
         let first = g.view.episode == 0;
         g.view = EpisodeView {
             episode: g.view.episode + 1,
@@ -91,7 +92,7 @@ impl LiveStats {
 
     /// One step was made (as Step answered it). Returns the simulated time it advanced, s.
     pub fn step(&self, r: &pb::StepResponse) -> f64 {
-        let mut g = self.inner.lock().unwrap();
+        let mut g = lock(&self.inner);
         let n_monitored = g.view.voltage_labels.len();
         let info = r.info.clone().unwrap_or_default();
         let c = info.reward_components.unwrap_or_default();
@@ -111,12 +112,12 @@ impl LiveStats {
     }
 
     pub fn view(&self) -> EpisodeView {
-        self.inner.lock().unwrap().view.clone()
+        lock(&self.inner).view.clone()
     }
 
     /// The episode and its kept points with `step > after` (all of them when `after` is None).
     pub fn points_after(&self, after: Option<u32>) -> (EpisodeView, Vec<Point>) {
-        let g = self.inner.lock().unwrap();
+        let g = lock(&self.inner);
         let points = g.points.iter().filter(|p| after.is_none_or(|a| p.step > a)).cloned().collect();
         (g.view.clone(), points)
     }

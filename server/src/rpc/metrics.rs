@@ -16,6 +16,7 @@ use prometheus::{HistogramOpts, HistogramVec, IntCounter, IntCounterVec, IntGaug
 use super::pb;
 use super::session::{Session, SessionSet};
 use crate::scenario::Episode;
+use crate::sync::lock;
 
 /// The GridSim methods, as the `method` label spells them. A fixed list keeps the label's values
 /// bounded whatever paths clients send.
@@ -88,7 +89,7 @@ impl Metrics {
     /// A Reset succeeded on this session (a new one when it is the session's first).
     pub fn reset_done(&self, session: &Session, ep: &Episode, wall: Duration) {
         // `wall` is ResetResponse.wall_ms.
-        let case = session.case.lock().unwrap().name.clone();
+        let case = lock(&session.case).name.clone();
         if session.live.reset(ep) {
             self.sessions_created.inc();
         }
@@ -99,7 +100,7 @@ impl Metrics {
 
     /// A step succeeded on this session (by Step or as an item of StepBatch): `r` is its answer.
     pub fn step_done(&self, session: &Session, r: &pb::StepResponse) {
-        let case = session.case.lock().unwrap().name.clone();
+        let case = lock(&session.case).name.clone();
         let advanced_s = session.live.step(r);
         let wall_s = r.info.as_ref().map_or(0.0, |i| i.wall_ms / 1e3);
         self.steps.with_label_values(&[case.as_str()]).inc();

@@ -7,7 +7,10 @@
 //! * [`cases`]: the cases, loaded once on first use and shared by their sessions.
 //! * [`session`]: the sessions, each with its own lock; idle ones are reaped.
 //! * [`snapshot`]: saved episode states that Reset continues from (`--max-snapshots`).
-//! * [`pool`]: the simulation threads (`--threads`); every piece of simulation work runs there.
+//! * [`pool`]: the simulation threads (`--threads`); every piece of simulation work runs there,
+//!   stopped between integration steps at its call's deadline or when its client goes away.
+//! * [`limits`]: the bounds on every request (the `--max-*` flags, `--request-timeout`).
+//! * `fault`: a test-only fault hook (debug builds only).
 //! * [`service`]: the service.
 //! * [`serve`]: the server with health, reflection, optional TLS and bearer token, and graceful
 //!   shutdown.
@@ -17,7 +20,9 @@
 pub mod cases;
 mod convert;
 pub mod error;
+mod fault;
 pub mod http;
+pub mod limits;
 pub mod live;
 pub mod metrics;
 pub mod pool;
@@ -60,6 +65,8 @@ pub struct ServerConfig {
     pub threads: usize,
     /// Most snapshots held at once; Snapshot beyond it is RESOURCE_EXHAUSTED.
     pub max_snapshots: usize,
+    /// The bounds on every request (`--max-*`, `--request-timeout`).
+    pub limits: limits::Limits,
 }
 
 /// The default of `--threads`: the number of cores this process may use.
@@ -81,6 +88,7 @@ impl Default for ServerConfig {
             http_listen: None,
             threads: default_threads(),
             max_snapshots: 64,
+            limits: limits::Limits::default(),
         }
     }
 }
@@ -109,9 +117,16 @@ fn token_header(token: &Option<String>) -> Option<String> {
     token.clone().filter(|t| !t.is_empty()).map(|t| format!("Bearer {t}"))
 }
 
-/// Compares without leaking where the first difference is.
+/// Compares in constant time: the work depends on the expected token's length only, never on
+/// where the first difference is or on whether the lengths differ (the presented value is read
+/// as if padded with zeros to that length).
 fn token_matches(expected: &[u8], got: &[u8]) -> bool {
-    expected.len() == got.len() && expected.iter().zip(got).fold(0u8, |acc, (a, b)| acc | (a ^ b)) == 0
+    let mut acc = 0u8;
+    for (k, &e) in expected.iter().enumerate() {
+        acc |= e ^ got.get(k).copied().unwrap_or(0);
+    }
+    let same_len = std::hint::black_box(expected.len() == got.len());
+    std::hint::black_box(acc) == 0 && same_len
 }
 
 /// Serves until `shutdown` completes: then health goes NOT_SERVING, new connections are refused
@@ -129,13 +144,19 @@ pub async fn serve(config: ServerConfig, on_bound: impl FnOnce(BoundAddrs), shut
     if config.session_idle_timeout.is_zero() {
         return Err(ServeError::Config("--session-idle-timeout must be positive".into()));
     }
+    config.limits.validate().map_err(ServeError::Config)?;
+    let limits = Arc::new(config.limits.clone());
     let pool = Arc::new(pool::SimPool::new(config.threads).map_err(ServeError::Config)?);
     let cases = Arc::new(CaseSetHandle::discover(&config.case_dirs).map_err(ServeError::Config)?);
     let sessions = Arc::new(session::SessionSet::new(config.max_sessions, config.session_idle_timeout));
     let metrics = Arc::new(metrics::Metrics::new());
-    let snapshots = Arc::new(snapshot::SnapshotStore::new(config.max_snapshots));
+    let snapshots = Arc::new(snapshot::SnapshotStore::with_memory_limit(config.max_snapshots, limits.max_snapshot_memory_bytes));
 
-    let mut builder = Server::builder().tcp_nodelay(true).trace_fn(|req| tracing::info_span!("grpc", path = %req.uri().path())).layer(metrics::RpcMetricsLayer(metrics.clone()));
+    let mut builder = Server::builder()
+        .tcp_nodelay(true)
+        .trace_fn(|req| tracing::info_span!("grpc", path = %req.uri().path()))
+        .layer(metrics::RpcMetricsLayer(metrics.clone()))
+        .layer(limits::RequestLimitsLayer { max_message_bytes: limits.max_message_bytes, request_timeout: limits.request_timeout });
     match (&config.tls_cert, &config.tls_key) {
         (Some(cert), Some(key)) => {
             let read = |p: &PathBuf| std::fs::read(p).map_err(|e| ServeError::Config(format!("{}: {e}", p.display())));
@@ -147,6 +168,9 @@ pub async fn serve(config: ServerConfig, on_bound: impl FnOnce(BoundAddrs), shut
     }
     if !config.listen.ip().is_loopback() && config.tls_cert.is_none() {
         tracing::warn!(listen = %config.listen, "listening beyond loopback without TLS: use --tls-cert/--tls-key (and --auth-token) on untrusted networks");
+    }
+    if !config.listen.ip().is_loopback() && config.auth_token.is_none() {
+        tracing::warn!(listen = %config.listen, "listening beyond loopback without --auth-token: anyone who can reach the port can open sessions (see docs/security.md)");
     }
 
     let (health, health_service) = tonic_health::server::health_reporter();
@@ -171,8 +195,11 @@ pub async fn serve(config: ServerConfig, on_bound: impl FnOnce(BoundAddrs), shut
             None => Err(tonic::Status::unauthenticated("this server requires 'authorization: Bearer <token>'")),
         }
     };
-    let service = service::GridSimService { cases: cases.clone(), sessions: sessions.clone(), metrics: metrics.clone(), snapshots: snapshots.clone(), pool };
-    let grid = pb::grid_sim_server::GridSimServer::with_interceptor(service, check);
+    let service = service::GridSimService { cases: cases.clone(), sessions: sessions.clone(), metrics: metrics.clone(), snapshots: snapshots.clone(), pool, limits: limits.clone() };
+    let grid = tonic::service::interceptor::InterceptedService::new(
+        pb::grid_sim_server::GridSimServer::new(service).max_decoding_message_size(limits.max_message_bytes),
+        check,
+    );
 
     let listener = tokio::net::TcpListener::bind(config.listen).await.map_err(|source| ServeError::Bind { addr: config.listen, source })?;
     let addr = listener.local_addr().map_err(|source| ServeError::Bind { addr: config.listen, source })?;
@@ -266,5 +293,8 @@ mod tests {
         assert!(token_matches(b"Bearer x", b"Bearer x"));
         assert!(!token_matches(b"Bearer x", b"Bearer y"));
         assert!(!token_matches(b"Bearer x", b"Bearer xx"));
+        assert!(!token_matches(b"Bearer x", b"Bearer "));
+        assert!(!token_matches(b"Bearer x", b""));
+        assert!(!token_matches(b"Bearer x\0", b"Bearer x"));
     }
 }

@@ -13,10 +13,106 @@
 //!
 //! A panic inside a job is caught ([`catch_panic`]) and becomes [`SessionError::Internal`] for
 //! that job (or that batch item) only.
+//!
+//! Deadlines and cancellation ([`SimPool::run_until`]): a call's job gets a [`StopSignal`] whose
+//! flag the engine reads between integration steps. The flag is set when the call's deadline is
+//! about to pass (then the call answers DEADLINE_EXCEEDED) and when the call's future is dropped
+//! (its client cancelled or disconnected, or the transport gave up on it): a job whose caller is
+//! gone stops at its next integration step instead of simulating for nobody.
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::sync::atomic::{AtomicBool, AtomicU8, Ordering};
+use std::sync::Arc;
+use std::time::Duration;
 
-use super::error::SessionError;
+use super::error::{SessionError, StopReason};
+use super::limits::Deadline;
+use crate::scenario::EpisodeError;
+
+/// Asks a call's simulation job to stop (shared by the call and its job).
+#[derive(Default)]
+pub struct StopSignal {
+    flag: AtomicBool,
+    /// 0: not asked; else [`StopReason`] as 1 + its index.
+    why: AtomicU8,
+}
+
+impl StopSignal {
+    pub fn new() -> Arc<Self> {
+        Arc::new(Self::default())
+    }
+
+    /// Asks the job to stop; the first reason given is kept.
+    pub fn stop(&self, why: StopReason) {
+        let code = match why {
+            StopReason::Deadline => 1,
+            StopReason::Cancelled => 2,
+        };
+        let _ = self.why.compare_exchange(0, code, Ordering::AcqRel, Ordering::Acquire);
+        self.flag.store(true, Ordering::Release);
+    }
+
+    /// The flag the engine reads between integration steps.
+    pub fn flag(&self) -> &AtomicBool {
+        &self.flag
+    }
+
+    pub fn is_set(&self) -> bool {
+        self.flag.load(Ordering::Acquire)
+    }
+
+    pub fn reason(&self) -> Option<StopReason> {
+        match self.why.load(Ordering::Acquire) {
+            1 => Some(StopReason::Deadline),
+            2 => Some(StopReason::Cancelled),
+            _ => None,
+        }
+    }
+
+    /// A guard that stops the job as cancelled when dropped before [`CancelOnDrop::disarm`]:
+    /// held by the call's future, it fires when tonic drops that future (client gone).
+    pub fn cancel_on_drop(self: &Arc<Self>) -> CancelOnDrop {
+        CancelOnDrop(Some(self.clone()))
+    }
+
+    /// Maps what the engine says when it stopped into the call's status: DEADLINE_EXCEEDED or
+    /// CANCELLED with the engine's message and `what_became` of the session.
+    pub fn stopped(&self, message: &str, deadline: Option<&Deadline>) -> SessionError {
+        let why = self.reason().unwrap_or(StopReason::Cancelled);
+        let message = match (why, deadline) {
+            (StopReason::Deadline, Some(d)) => format!("stopped at {}: {message}", d.describe()),
+            (StopReason::Deadline, None) => format!("stopped at its deadline: {message}"),
+            (StopReason::Cancelled, _) => format!("cancelled: {message}"),
+        };
+        SessionError::Stopped { why, message }
+    }
+}
+
+/// See [`StopSignal::cancel_on_drop`].
+pub struct CancelOnDrop(Option<Arc<StopSignal>>);
+
+impl CancelOnDrop {
+    /// The call is answered: dropping the guard no longer stops anything.
+    pub fn disarm(mut self) {
+        self.0 = None;
+    }
+}
+
+impl Drop for CancelOnDrop {
+    fn drop(&mut self) {
+        if let Some(s) = self.0.take() {
+            s.stop(StopReason::Cancelled);
+        }
+    }
+}
+
+/// How long before a deadline the job is asked to stop, so that the answer (DEADLINE_EXCEEDED
+/// with what became of the session) is sent before the transport's own timer gives up on the
+/// call: a tenth of the allowed time, between 2 and 25 ms. A job stops within one integration
+/// step of being asked (well under a millisecond on the 2000-bus case).
+fn stop_margin(d: &Deadline) -> Duration {
+    ((d.at - d.start) / 10).clamp(Duration::from_millis(2), Duration::from_millis(25))
+}
 
 /// N simulation threads.
 pub struct SimPool {
@@ -52,6 +148,45 @@ impl SimPool {
         rx.await.map_err(|_| SessionError::Internal("the simulation job was dropped".into()))?
     }
 
+    /// Runs `f` on a pool thread until `deadline`: shortly before it, `stop` is set and the job's
+    /// own answer (it stops at its next integration step) is awaited until the deadline. A job
+    /// still queued then is answered DEADLINE_EXCEEDED here; it does nothing when it starts, as it
+    /// finds `stop` set. A job's [`EpisodeError::Interrupted`] becomes DEADLINE_EXCEEDED or
+    /// CANCELLED ([`StopSignal::stopped`]).
+    pub async fn run_until<T: Send + 'static>(
+        &self,
+        stop: &Arc<StopSignal>,
+        deadline: Option<&Deadline>,
+        f: impl FnOnce() -> Result<T, SessionError> + Send + 'static,
+    ) -> Result<T, SessionError> {
+        let (tx, rx) = tokio::sync::oneshot::channel();
+        self.pool.spawn(move || {
+            let _ = tx.send(catch_panic(f));
+        });
+        let mut rx = std::pin::pin!(rx);
+        let dropped = || SessionError::Internal("the simulation job was dropped".into());
+        let answer = match deadline {
+            None => (&mut rx).await.map_err(|_| dropped())?,
+            Some(d) => {
+                let soft = d.at.checked_sub(stop_margin(d)).unwrap_or(d.start).max(d.start);
+                match tokio::time::timeout_at(soft, &mut rx).await {
+                    Ok(r) => r.map_err(|_| dropped())?,
+                    Err(_) => {
+                        stop.stop(StopReason::Deadline);
+                        match tokio::time::timeout_at(d.at.checked_sub(Duration::from_millis(1)).unwrap_or(d.at).max(soft), &mut rx).await {
+                            Ok(r) => r.map_err(|_| dropped())?,
+                            Err(_) => return Err(stop.stopped("the simulation was still queued or running; it stops at its next integration step (Observe shows the session's state)", Some(d))),
+                        }
+                    }
+                }
+            }
+        };
+        match answer {
+            Err(SessionError::Episode(EpisodeError::Interrupted(m))) => Err(stop.stopped(&m, deadline)),
+            other => other,
+        }
+    }
+
     /// Applies `f` to every item in parallel on the pool; the results come back in item order, a
     /// panicking item gives `Internal` for that item alone.
     pub async fn map<I, T, F>(&self, items: Vec<I>, f: F) -> Vec<Result<T, SessionError>>
@@ -65,6 +200,41 @@ impl SimPool {
         match self.run(move || Ok(items.into_par_iter().map(|item| catch_panic(|| f(item))).collect::<Vec<_>>())).await {
             Ok(v) => v,
             Err(e) => (0..n).map(|_| Err(SessionError::Internal(e.to_string()))).collect(),
+        }
+    }
+}
+
+/// [`SimPool::map`] under a deadline and a stop signal ([`SimPool::run_until`]): items stopped
+/// by it give DEADLINE_EXCEEDED or CANCELLED; so do all items when the batch is still running at
+/// the deadline.
+impl SimPool {
+    pub async fn map_until<I, T, F>(&self, items: Vec<I>, stop: &Arc<StopSignal>, deadline: Option<&Deadline>, f: F) -> Vec<Result<T, SessionError>>
+    where
+        I: Send + 'static,
+        T: Send + 'static,
+        F: Fn(I) -> Result<T, SessionError> + Send + Sync + 'static,
+    {
+        use rayon::prelude::*;
+        let n = items.len();
+        let out = self.run_until(stop, deadline, move || Ok(items.into_par_iter().map(|item| catch_panic(|| f(item))).collect::<Vec<_>>())).await;
+        match out {
+            Ok(v) => v
+                .into_iter()
+                .map(|r| match r {
+                    Err(SessionError::Episode(EpisodeError::Interrupted(m))) => Err(stop.stopped(&m, deadline)),
+                    other => other,
+                })
+                .collect(),
+            Err(e) => {
+                let status = tonic::Status::from(e);
+                let why = stop.reason();
+                (0..n)
+                    .map(|_| match why {
+                        Some(why) => Err(SessionError::Stopped { why, message: status.message().to_string() }),
+                        None => Err(SessionError::Internal(status.message().to_string())),
+                    })
+                    .collect()
+            }
         }
     }
 }

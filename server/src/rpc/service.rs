@@ -1,5 +1,19 @@
 //! The `gridsim.v1.GridSim` service. Simulation work runs on the server's thread pool
 //! ([`SimPool`], `--threads`); the async side only takes the session locks and waits.
+//!
+//! Every call is bounded: its request by the server's [`Limits`] (checked before any work), its
+//! wall time by its deadline (the client's grpc-timeout, capped by `--request-timeout`). Reset,
+//! Step and StepBatch stop between two integration steps when the deadline passes
+//! (DEADLINE_EXCEEDED) or the client goes away (CANCELLED), and leave each session either as it
+//! was after its last completed agent step or closed:
+//!
+//! * Reset builds the new episode aside: stopped, it creates no session, and a session it was
+//!   restarting keeps its previous episode unchanged.
+//! * A Step (or StepBatch item) stopped before it started changes nothing; one stopped in the
+//!   middle of its agent step closes its session (the simulation is between two agent steps'
+//!   states); later calls on it are NOT_FOUND saying so.
+//! * A panic inside a step is INTERNAL for that call (or item) and closes its session; other
+//!   sessions and the server go on.
 
 use std::collections::HashMap;
 use std::sync::Arc;
@@ -11,11 +25,13 @@ use tracing::{field, instrument, Span};
 use super::cases::{CaseSet, LoadedCase};
 use super::convert;
 use super::error::SessionError;
+use super::limits::{Deadline, Limits};
 use super::pb;
-use super::pool::{catch_panic, SimPool};
+use super::pool::{catch_panic, SimPool, StopSignal};
 use super::session::SessionSet;
 use super::snapshot::SnapshotStore;
-use crate::scenario::{Episode, EpisodeStatus};
+use crate::scenario::{Episode, EpisodeError, EpisodeStatus};
+use crate::sync::lock;
 
 /// The service: the cases, the live sessions, the snapshots and the simulation threads.
 pub struct GridSimService {
@@ -24,6 +40,19 @@ pub struct GridSimService {
     pub metrics: Arc<super::metrics::Metrics>,
     pub snapshots: Arc<SnapshotStore>,
     pub pool: Arc<SimPool>,
+    pub limits: Arc<Limits>,
+}
+
+/// Waits for a session's episode lock until the call's deadline.
+async fn lock_episode(session: &super::session::Session, deadline: Option<&Deadline>) -> Result<tokio::sync::OwnedMutexGuard<Episode>, SessionError> {
+    let locking = session.episode.clone().lock_owned();
+    match deadline {
+        None => Ok(locking.await),
+        Some(d) => tokio::time::timeout_at(d.at, locking).await.map_err(|_| SessionError::Stopped {
+            why: super::error::StopReason::Deadline,
+            message: format!("stopped at {}: session '{}' was busy with another call all along (the session is unchanged)", d.describe(), session.id),
+        }),
+    }
 }
 
 /// The fields a Reset from a snapshot must leave unset (the snapshot fixes them), by name.
@@ -44,17 +73,35 @@ fn fields_set_beside_snapshot(req: &pb::ResetRequest) -> Vec<&'static str> {
     set
 }
 
-/// One agent step of an episode, as Step answers it. A panic inside the engine is caught here:
-/// the episode's state is then unknown, so it is ended (later steps are FAILED_PRECONDITION until
-/// a Reset) and this step is INTERNAL; other sessions are not touched.
-fn step_episode(session_id: &str, ep: &mut Episode, action: &[f64]) -> Result<pb::StepResponse, SessionError> {
+/// One agent step of an episode, as Step answers it, on a pool thread; `stop` is read between
+/// integration steps. A panic inside the engine is caught here: the episode's state is then
+/// unknown, so it is ended and its session closed, and this step is INTERNAL. A step stopped in
+/// its middle closes its session too (see the module's documentation). Other sessions are not
+/// touched.
+fn step_episode(sessions: &SessionSet, session_id: &str, ep: &mut Episode, action: &[f64], stop: &StopSignal) -> Result<pb::StepResponse, SessionError> {
     let t0 = Instant::now();
-    let o = match catch_panic(|| Ok(ep.step(action)?)) {
+    let o = match catch_panic(|| {
+        super::fault::before_step(action);
+        Ok(ep.step_interruptible(action, stop.flag())?)
+    }) {
         Ok(o) => o,
         Err(SessionError::Internal(msg)) => {
-            tracing::error!(session = %session_id, error = %msg, "step failed inside the server: episode ended");
+            tracing::error!(session = %session_id, error = %msg, "step failed inside the server: session closed");
             ep.abandon(format!("internal error in an earlier step: {msg}"));
-            return Err(SessionError::Internal(format!("{msg}; the episode was ended, call Reset")));
+            sessions.close(session_id, format!("its step {} failed inside the server ({msg})", ep.steps() + 1));
+            return Err(SessionError::Internal(format!("{msg}; the session was closed, call Reset without session_id for a new one")));
+        }
+        Err(SessionError::Episode(EpisodeError::Interrupted(msg))) => {
+            // Stopped in the middle of the agent step: the episode was ended by the engine.
+            let started = !matches!(ep.status(), EpisodeStatus::Running);
+            let msg = if started {
+                sessions.close(session_id, format!("its step was stopped in the middle ({msg})"));
+                tracing::info!(session = %session_id, reason = %msg, "step stopped in the middle: session closed");
+                format!("{msg}; the session was closed")
+            } else {
+                msg
+            };
+            return Err(SessionError::Episode(EpisodeError::Interrupted(msg)));
         }
         Err(e) => {
             tracing::debug!(session = %session_id, error = %e, "step refused");
@@ -102,6 +149,14 @@ fn observation(ep: &Episode) -> pb::Observation {
     pb::Observation { values: ep.observation().to_vec(), time_s: ep.time(), step: ep.steps() }
 }
 
+/// Adds what became of the session to the message of a stopped Reset.
+fn keep_note(e: SessionError, note: &str) -> SessionError {
+    match e {
+        SessionError::Stopped { why, message } => SessionError::Stopped { why, message: format!("{message}; {note}") },
+        other => other,
+    }
+}
+
 fn ms_since(t: Instant) -> f64 {
     t.elapsed().as_secs_f64() * 1e3
 }
@@ -131,19 +186,22 @@ impl GridSimService {
         self.pool.run(move || cases.find(&name)?.load()).await
     }
 
-    async fn reset_inner(&self, req: pb::ResetRequest) -> Result<pb::ResetResponse, SessionError> {
+    async fn reset_inner(&self, req: pb::ResetRequest, deadline: Option<Deadline>, stop: &Arc<StopSignal>) -> Result<pb::ResetResponse, SessionError> {
         let t0 = Instant::now();
+        let deadline = deadline.as_ref();
         let existing = if req.session_id.trim().is_empty() { None } else { Some(self.sessions.get(&req.session_id)?) };
         let (case, build): (Arc<LoadedCase>, Box<dyn FnOnce() -> Result<Episode, SessionError> + Send>) = if req.snapshot_id.trim().is_empty() {
             let case = match (&existing, req.case.trim()) {
-                (Some(s), "") => s.case.lock().unwrap().clone(),
+                (Some(s), "") => lock(&s.case).clone(),
                 (None, "") => return Err(SessionError::InvalidArgument(format!("case is empty (cases: {})", self.cases.names()))),
                 (_, name) => self.load_case(name).await?,
             };
             let params = convert::scenario_for_reset(&case, &req)?;
+            self.limits.check_scenario(&case, &params)?;
             let seed = req.seed;
             let c = case.clone();
-            (case, Box::new(move || Episode::new_cached(&c.net, &c.dyr, &c.pf, params, seed, Some(&c.warmup_cache)).map_err(SessionError::from)))
+            let stop = stop.clone();
+            (case, Box::new(move || Episode::new_interruptible(&c.net, &c.dyr, &c.pf, params, seed, Some(&c.warmup_cache), stop.flag()).map_err(SessionError::from)))
         } else {
             let set = fields_set_beside_snapshot(&req);
             if !set.is_empty() {
@@ -159,15 +217,16 @@ impl GridSimService {
         Span::current().record("case", case.name.as_str());
         let (session, guard) = match existing {
             Some(s) => {
-                let mut guard = s.episode.clone().lock_owned().await;
-                *guard = self.pool.run(build).await?;
-                *s.case.lock().unwrap() = case.clone();
+                let mut guard = lock_episode(&s, deadline).await?;
+                // Built aside: a stopped or failed build leaves the session's episode as it was.
+                *guard = self.pool.run_until(stop, deadline, build).await.map_err(|e| keep_note(e, "the session keeps its previous episode"))?;
+                *lock(&s.case) = case.clone();
                 self.sessions.touch(&s);
                 (s, guard)
             }
             None => {
                 self.sessions.check_capacity()?;
-                let ep = self.pool.run(build).await?;
+                let ep = self.pool.run_until(stop, deadline, build).await.map_err(|e| keep_note(e, "no session was created"))?;
                 let s = self.sessions.insert(case.clone(), ep)?;
                 let guard = s.episode.clone().lock_owned().await;
                 (s, guard)
@@ -230,7 +289,12 @@ impl pb::grid_sim_server::GridSim for GridSimService {
 
     #[instrument(name = "Reset", skip_all, fields(case = field::Empty, session = field::Empty))]
     async fn reset(&self, request: Request<pb::ResetRequest>) -> Result<Response<pb::ResetResponse>, Status> {
-        match self.reset_inner(request.into_inner()).await {
+        let deadline = Deadline::of(&request);
+        let stop = StopSignal::new();
+        let on_drop = stop.cancel_on_drop();
+        let out = self.reset_inner(request.into_inner(), deadline, &stop).await;
+        on_drop.disarm();
+        match out {
             Ok(r) => Ok(Response::new(r)),
             Err(e) => {
                 tracing::info!(error = %e, "reset refused");
@@ -241,11 +305,16 @@ impl pb::grid_sim_server::GridSim for GridSimService {
 
     #[instrument(name = "Step", skip_all, fields(session = %request.get_ref().session_id))]
     async fn step(&self, request: Request<pb::StepRequest>) -> Result<Response<pb::StepResponse>, Status> {
+        let deadline = Deadline::of(&request);
         let req = request.into_inner();
         let session = self.sessions.get(&req.session_id)?;
-        let mut guard = session.episode.clone().lock_owned().await;
+        let stop = StopSignal::new();
+        let on_drop = stop.cancel_on_drop();
+        let mut guard = lock_episode(&session, deadline.as_ref()).await?;
         let id = session.id.clone();
-        let out = self.pool.run(move || step_episode(&id, &mut guard, &req.action)).await;
+        let (sessions, job_stop) = (self.sessions.clone(), stop.clone());
+        let out = self.pool.run_until(&stop, deadline.as_ref(), move || step_episode(&sessions, &id, &mut guard, &req.action, &job_stop)).await;
+        on_drop.disarm();
         self.sessions.touch(&session);
         let response = out?;
         self.metrics.step_done(&session, &response);
@@ -255,8 +324,8 @@ impl pb::grid_sim_server::GridSim for GridSimService {
     #[instrument(name = "Observe", skip_all, fields(session = %request.get_ref().session_id))]
     async fn observe(&self, request: Request<pb::ObserveRequest>) -> Result<Response<pb::ObserveResponse>, Status> {
         let session = self.sessions.get(&request.get_ref().session_id)?;
-        let case_name = session.case.lock().unwrap().name.clone();
-        let ep = session.episode.lock().await;
+        let case_name = lock(&session.case).name.clone();
+        let ep = lock_episode(&session, Deadline::of(&request).as_ref()).await?;
         let sim = ep.simulation();
         let net = sim.network();
         let v = sim.bus_voltages();
@@ -308,12 +377,16 @@ impl pb::grid_sim_server::GridSim for GridSimService {
 
     #[instrument(name = "StepBatch", skip_all, fields(items = request.get_ref().steps.len()))]
     async fn step_batch(&self, request: Request<pb::StepBatchRequest>) -> Result<Response<pb::StepBatchResponse>, Status> {
+        let deadline = Deadline::of(&request);
         let mut steps = request.into_inner().steps;
+        self.limits.check_batch(steps.len())?;
         // A batch names each session at most once, so more items than sessions can never succeed.
         let limit = self.sessions.max_sessions();
         if steps.len() > limit {
             return Err(SessionError::InvalidArgument(format!("steps has {} items, more than the server's --max-sessions {limit}", steps.len())).into());
         }
+        let stop = StopSignal::new();
+        let on_drop = stop.cancel_on_drop();
         let mut results: Vec<Option<Result<pb::StepResponse, SessionError>>> = (0..steps.len()).map(|_| None).collect();
         // Resolve the sessions; unknown ones and repeats fail their item.
         let mut first_index: HashMap<&str, usize> = HashMap::with_capacity(steps.len());
@@ -337,12 +410,14 @@ impl pb::grid_sim_server::GridSim for GridSimService {
         let mut jobs = Vec::with_capacity(found.len());
         let mut touched = Vec::with_capacity(found.len());
         for (k, session) in found {
-            let guard = session.episode.clone().lock_owned().await;
+            let guard = lock_episode(&session, deadline.as_ref()).await?;
             jobs.push((k, session.id.clone(), guard, std::mem::take(&mut steps[k].action)));
             touched.push(session);
         }
         let indices: Vec<usize> = jobs.iter().map(|j| j.0).collect();
-        let stepped = self.pool.map(jobs, |(_, id, mut guard, action)| step_episode(&id, &mut guard, &action)).await;
+        let (sessions, job_stop) = (self.sessions.clone(), stop.clone());
+        let stepped = self.pool.map_until(jobs, &stop, deadline.as_ref(), move |(_, id, mut guard, action)| step_episode(&sessions, &id, &mut guard, &action, &job_stop)).await;
+        on_drop.disarm();
         // `touched` is in the same order as `indices` and `stepped`.
         for ((k, r), s) in indices.into_iter().zip(stepped).zip(&touched) {
             self.sessions.touch(s);
@@ -352,18 +427,21 @@ impl pb::grid_sim_server::GridSim for GridSimService {
             }
             results[k] = Some(r);
         }
-        let results: Vec<pb::StepBatchResult> = results.into_iter().map(|r| batch_result(r.expect("every item has a result"))).collect();
+        let results: Vec<pb::StepBatchResult> =
+            results.into_iter().map(|r| batch_result(r.unwrap_or_else(|| Err(SessionError::Internal("a batch item got no result".into()))))).collect();
         tracing::debug!(failed = results.iter().filter(|r| r.code != 0).count(), "step batch");
         Ok(Response::new(pb::StepBatchResponse { results }))
     }
 
     #[instrument(name = "Snapshot", skip_all, fields(session = %request.get_ref().session_id))]
     async fn snapshot(&self, request: Request<pb::SnapshotRequest>) -> Result<Response<pb::SnapshotResponse>, Status> {
+        let deadline = Deadline::of(&request);
         let session = self.sessions.get(&request.get_ref().session_id)?;
         self.snapshots.check_capacity()?;
-        let guard = session.episode.clone().lock_owned().await;
+        let guard = lock_episode(&session, deadline.as_ref()).await?;
+        self.snapshots.check_memory(guard.memory_bytes() as u64)?;
         // Read under the episode lock: a Reset swaps the case and the episode together.
-        let case = session.case.lock().unwrap().clone();
+        let case = lock(&session.case).clone();
         let copy = self.pool.run(move || Ok(Episode::clone(&guard))).await?;
         let (time_s, step) = (copy.time(), copy.steps());
         let snap = self.snapshots.insert(case, copy)?;

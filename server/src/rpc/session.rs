@@ -1,7 +1,7 @@
 //! The session set: one episode per session, each behind its own lock, so sessions step in
 //! parallel and one that diverges or errors never touches another. Idle sessions are reaped.
 
-use std::collections::HashMap;
+use std::collections::{HashMap, VecDeque};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -11,6 +11,7 @@ use tokio::sync::Mutex as AsyncMutex;
 use super::cases::LoadedCase;
 use super::error::SessionError;
 use crate::scenario::Episode;
+use crate::sync::lock;
 
 /// One session.
 pub struct Session {
@@ -25,9 +26,14 @@ pub struct Session {
     pub live: super::live::LiveStats,
 }
 
+/// How many closed sessions are remembered with why they were closed (for the NOT_FOUND message).
+const CLOSED_REMEMBERED: usize = 1024;
+
 /// Every live session.
 pub struct SessionSet {
     sessions: Mutex<HashMap<String, Arc<Session>>>,
+    /// The last sessions closed and why, oldest first (bounded).
+    closed: Mutex<VecDeque<(String, String)>>,
     max_sessions: usize,
     idle_timeout: Duration,
     epoch: Instant,
@@ -35,7 +41,7 @@ pub struct SessionSet {
 
 impl SessionSet {
     pub fn new(max_sessions: usize, idle_timeout: Duration) -> Self {
-        Self { sessions: Mutex::new(HashMap::new()), max_sessions, idle_timeout, epoch: Instant::now() }
+        Self { sessions: Mutex::new(HashMap::new()), closed: Mutex::new(VecDeque::new()), max_sessions, idle_timeout, epoch: Instant::now() }
     }
 
     fn now_ms(&self) -> u64 {
@@ -43,7 +49,7 @@ impl SessionSet {
     }
 
     pub fn len(&self) -> usize {
-        self.sessions.lock().unwrap().len()
+        lock(&self.sessions).len()
     }
 
     pub fn max_sessions(&self) -> usize {
@@ -64,7 +70,7 @@ impl SessionSet {
 
     /// Adds a session for a new episode.
     pub fn insert(&self, case: Arc<LoadedCase>, episode: Episode) -> Result<Arc<Session>, SessionError> {
-        let mut map = self.sessions.lock().unwrap();
+        let mut map = lock(&self.sessions);
         if map.len() >= self.max_sessions {
             return Err(SessionError::TooManySessions(self.max_sessions));
         }
@@ -87,29 +93,64 @@ impl SessionSet {
 
     /// The session with this id (and marks it used).
     pub fn get(&self, id: &str) -> Result<Arc<Session>, SessionError> {
-        let s = self.sessions.lock().unwrap().get(id.trim()).cloned().ok_or_else(|| SessionError::SessionNotFound(id.to_string()))?;
+        let s = lock(&self.sessions).get(id.trim()).cloned().ok_or_else(|| self.not_found(id))?;
         self.touch(&s);
         Ok(s)
     }
 
+    /// NOT_FOUND for `id`, with why it was closed when it is one of the last sessions closed.
+    fn not_found(&self, id: &str) -> SessionError {
+        let key = id.trim();
+        match lock(&self.closed).iter().rev().find(|(k, _)| k == key) {
+            Some((_, why)) => SessionError::SessionClosed { id: key.to_string(), why: why.clone() },
+            None => SessionError::SessionNotFound(id.to_string()),
+        }
+    }
+
+    fn remember_closed(&self, id: &str, why: String) {
+        let mut closed = lock(&self.closed);
+        if closed.len() == CLOSED_REMEMBERED {
+            closed.pop_front();
+        }
+        closed.push_back((id.to_string(), why));
+    }
+
+    /// Closes a session because its episode cannot go on (its step panicked or was stopped in
+    /// the middle); later calls on it are NOT_FOUND with `why`. Whether it was still there.
+    pub fn close(&self, id: &str, why: String) -> bool {
+        let removed = lock(&self.sessions).remove(id).is_some();
+        if removed {
+            self.remember_closed(id, why);
+        }
+        removed
+    }
+
     /// Every session, without marking any used (for the dashboard).
     pub fn list(&self) -> Vec<Arc<Session>> {
-        self.sessions.lock().unwrap().values().cloned().collect()
+        lock(&self.sessions).values().cloned().collect()
     }
 
     pub fn touch(&self, s: &Session) {
         s.last_used_ms.store(self.now_ms(), Ordering::Relaxed);
     }
 
+    /// CloseSession.
     pub fn remove(&self, id: &str) -> Result<Arc<Session>, SessionError> {
-        self.sessions.lock().unwrap().remove(id.trim()).ok_or_else(|| SessionError::SessionNotFound(id.to_string()))
+        let removed = lock(&self.sessions).remove(id.trim());
+        match removed {
+            Some(s) => {
+                self.remember_closed(&s.id, "by CloseSession".into());
+                Ok(s)
+            }
+            None => Err(self.not_found(id)),
+        }
     }
 
     /// Removes the sessions idle for longer than the timeout (not those inside a request).
     pub fn reap_idle(&self) -> Vec<String> {
         let now = self.now_ms();
         let limit = self.idle_timeout.as_millis() as u64;
-        let mut map = self.sessions.lock().unwrap();
+        let mut map = lock(&self.sessions);
         let idle: Vec<String> = map
             .values()
             .filter(|s| now.saturating_sub(s.last_used_ms.load(Ordering::Relaxed)) > limit && s.episode.try_lock().is_ok())
@@ -117,6 +158,10 @@ impl SessionSet {
             .collect();
         for id in &idle {
             map.remove(id);
+        }
+        drop(map);
+        for id in &idle {
+            self.remember_closed(id, format!("reaped after more than {} s without a request (gridsim-server --session-idle-timeout)", self.idle_timeout.as_secs_f64()));
         }
         idle
     }

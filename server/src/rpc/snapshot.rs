@@ -10,6 +10,7 @@ use std::sync::{Arc, Mutex};
 use super::cases::LoadedCase;
 use super::error::SessionError;
 use crate::scenario::Episode;
+use crate::sync::lock;
 
 /// One saved state.
 pub struct Snapshot {
@@ -25,11 +26,21 @@ pub struct Snapshot {
 pub struct SnapshotStore {
     snapshots: Mutex<HashMap<String, Arc<Snapshot>>>,
     max_snapshots: usize,
+    /// Most memory of all snapshots together, bytes (`--max-snapshot-memory-mb`).
+    max_memory_bytes: u64,
 }
 
 impl SnapshotStore {
     pub fn new(max_snapshots: usize) -> Self {
-        Self { snapshots: Mutex::new(HashMap::new()), max_snapshots }
+        Self::with_memory_limit(max_snapshots, u64::MAX)
+    }
+
+    pub fn with_memory_limit(max_snapshots: usize, max_memory_bytes: u64) -> Self {
+        Self { snapshots: Mutex::new(HashMap::new()), max_snapshots, max_memory_bytes }
+    }
+
+    pub fn max_memory_bytes(&self) -> u64 {
+        self.max_memory_bytes
     }
 
     pub fn max_snapshots(&self) -> usize {
@@ -37,7 +48,7 @@ impl SnapshotStore {
     }
 
     pub fn len(&self) -> usize {
-        self.snapshots.lock().unwrap().len()
+        lock(&self.snapshots).len()
     }
 
     pub fn is_empty(&self) -> bool {
@@ -46,7 +57,7 @@ impl SnapshotStore {
 
     /// Memory of all snapshots, bytes (estimate).
     pub fn memory_bytes(&self) -> u64 {
-        self.snapshots.lock().unwrap().values().map(|s| s.memory_bytes).sum()
+        lock(&self.snapshots).values().map(|s| s.memory_bytes).sum()
     }
 
     /// Fails fast when the store is full (checked again at insertion), before a copy is made.
@@ -57,13 +68,27 @@ impl SnapshotStore {
         Ok(())
     }
 
+    /// Fails when a copy of `need` bytes would take the store beyond its memory limit.
+    pub fn check_memory(&self, need: u64) -> Result<(), SessionError> {
+        Self::fits(self.memory_bytes(), need, self.max_memory_bytes)
+    }
+
+    fn fits(held: u64, need: u64, limit: u64) -> Result<(), SessionError> {
+        let total = held.saturating_add(need);
+        if total > limit {
+            return Err(SessionError::SnapshotMemoryFull { need, total, limit });
+        }
+        Ok(())
+    }
+
     /// Keeps a copy of an episode under a new id.
     pub fn insert(&self, case: Arc<LoadedCase>, episode: Episode) -> Result<Arc<Snapshot>, SessionError> {
         let memory_bytes = episode.memory_bytes() as u64;
-        let mut map = self.snapshots.lock().unwrap();
+        let mut map = lock(&self.snapshots);
         if map.len() >= self.max_snapshots {
             return Err(SessionError::TooManySnapshots(self.max_snapshots));
         }
+        Self::fits(map.values().map(|s| s.memory_bytes).sum(), memory_bytes, self.max_memory_bytes)?;
         let id = loop {
             let id = format!("snap-{:032x}", rand::random::<u128>());
             if !map.contains_key(&id) {
@@ -76,10 +101,10 @@ impl SnapshotStore {
     }
 
     pub fn get(&self, id: &str) -> Result<Arc<Snapshot>, SessionError> {
-        self.snapshots.lock().unwrap().get(id.trim()).cloned().ok_or_else(|| SessionError::SnapshotNotFound(id.to_string()))
+        lock(&self.snapshots).get(id.trim()).cloned().ok_or_else(|| SessionError::SnapshotNotFound(id.to_string()))
     }
 
     pub fn remove(&self, id: &str) -> Result<Arc<Snapshot>, SessionError> {
-        self.snapshots.lock().unwrap().remove(id.trim()).ok_or_else(|| SessionError::SnapshotNotFound(id.to_string()))
+        lock(&self.snapshots).remove(id.trim()).ok_or_else(|| SessionError::SnapshotNotFound(id.to_string()))
     }
 }
