@@ -912,6 +912,46 @@ mod tests {
         assert!(matches!(Episode::new(&net, &dyr, &pf, bad, 1), Err(EpisodeError::InvalidScenario(m)) if m.contains("99")));
     }
 
+    /// The stop flag: set before, nothing is simulated and the episode is unchanged; set during a
+    /// long agent step (from another thread), the step stops between integration steps and the
+    /// episode is over; an interrupted warm-up builds nothing and caches nothing.
+    #[test]
+    fn a_stop_flag_stops_warm_ups_and_steps_between_integration_steps() {
+        let (net, dyr, pf) = ieee9();
+        let p = ScenarioFile::parse(IEEE9_SCENARIO, "s").unwrap().scenario();
+        let set = AtomicBool::new(true);
+        let cache = WarmupCache::default();
+        let r = Episode::new_interruptible(&net, &dyr, &pf, p.clone(), 1, Some(&cache), &set);
+        assert!(matches!(&r, Err(EpisodeError::Interrupted(m)) if m.contains("warm-up")), "{:?}", r.err());
+        assert!(cache.is_empty());
+        let mut ep = Episode::new(&net, &dyr, &pf, p.clone(), 1).unwrap();
+        let a = ep.aref().to_vec();
+        let (before, t_before) = (ep.observation().to_vec(), ep.time());
+        let r = ep.step_interruptible(&a, &set);
+        assert!(matches!(&r, Err(EpisodeError::Interrupted(m)) if m.contains("not started")), "{:?}", r.err());
+        assert_eq!((ep.steps(), ep.observation(), ep.time()), (0, &before[..], t_before));
+        assert_eq!(*ep.status(), EpisodeStatus::Running);
+        ep.step(&a).unwrap();
+
+        let mut long = p.clone();
+        long.agent_step_s = 5000.0;
+        long.disturbance = Disturbance::None;
+        let mut ep = Episode::new(&net, &dyr, &pf, long, 1).unwrap();
+        let flag = AtomicBool::new(false);
+        std::thread::scope(|scope| {
+            scope.spawn(|| {
+                std::thread::sleep(std::time::Duration::from_millis(30));
+                flag.store(true, Ordering::Relaxed);
+            });
+            let r = ep.step_interruptible(&a, &flag);
+            assert!(matches!(&r, Err(EpisodeError::Interrupted(m)) if m.contains("was stopped at")), "{:?}", r.err());
+        });
+        assert!(ep.time() > 5.0 && ep.time() < 5005.0, "{}", ep.time());
+        assert_eq!(ep.steps(), 0);
+        assert!(matches!(ep.status(), EpisodeStatus::Terminated(m) if m.contains("stopped")));
+        assert!(matches!(ep.step(&a), Err(EpisodeError::Ended(_))));
+    }
+
     #[test]
     fn divergence_terminates_with_the_penalty() {
         let (net, dyr, pf) = ieee9();

@@ -336,7 +336,7 @@ mod tests {
             }
         };
         assert!(with(&|s| s.warmup_s = 601.0).contains("--max-warmup-s"));
-        assert!(with(&|s| s.integration_step_s = 1e-4).contains("--max-integration-steps"));
+        assert!(with(&|s| s.integration_step_s = 1e-5).contains("--max-integration-steps"));
         assert!(with(&|s| s.max_steps = 100_001).contains("--max-episode-steps"));
         assert!(with(&|s| s.observation_history_s = 1001.0).contains("--max-history-steps"));
         assert!(with(&|s| s.reward.window_s = 2000.0).contains("--max-history-steps"));

@@ -289,6 +289,74 @@ mod tests {
         assert!(matches!(pool.run(|| -> Result<(), SessionError> { panic!("job") }).await, Err(SessionError::Internal(m)) if m.contains("job")));
     }
 
+    fn deadline_in(ms: u64) -> Deadline {
+        let start = tokio::time::Instant::now();
+        Deadline { start, at: start + Duration::from_millis(ms), from_client: true }
+    }
+
+    /// A job that runs until its flag is set, as the engine's step loop does.
+    fn spin(stop: Arc<StopSignal>) -> impl FnOnce() -> Result<u32, SessionError> + Send + 'static {
+        move || {
+            while !stop.is_set() {
+                std::hint::spin_loop();
+            }
+            Err(SessionError::Episode(EpisodeError::Interrupted("spun".into())))
+        }
+    }
+
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn run_until_stops_the_job_before_its_deadline() {
+        let pool = SimPool::new(1).unwrap();
+        let stop = StopSignal::new();
+        let t = std::time::Instant::now();
+        let d = deadline_in(200);
+        let r = pool.run_until(&stop, Some(&d), spin(stop.clone())).await;
+        let took = t.elapsed();
+        assert!(matches!(&r, Err(SessionError::Stopped { why: StopReason::Deadline, message }) if message.contains("spun") && message.contains("0.200 s")), "{r:?}");
+        // Asked to stop at 180 ms (a tenth of the time before the deadline); a loaded machine may be late.
+        assert!(took >= Duration::from_millis(150) && took < Duration::from_secs(1), "{took:?}");
+        // A job that finishes in time is answered as usual; a dropped call cancels its job.
+        let stop = StopSignal::new();
+        assert_eq!(pool.run_until(&stop, Some(&deadline_in(1000)), || Ok(7)).await.unwrap(), 7);
+        let stop = StopSignal::new();
+        let guard = stop.cancel_on_drop();
+        drop(guard);
+        assert_eq!(stop.reason(), Some(StopReason::Cancelled));
+        let stop2 = StopSignal::new();
+        stop2.cancel_on_drop().disarm();
+        assert!(!stop2.is_set());
+    }
+
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn a_job_still_queued_at_the_deadline_is_answered_and_then_does_nothing() {
+        let pool = Arc::new(SimPool::new(1).unwrap());
+        // Occupy the only thread for a while.
+        let busy = StopSignal::new();
+        let p2 = pool.clone();
+        let b2 = busy.clone();
+        let blocker = tokio::spawn(async move { p2.run_until(&b2, None, spin(b2.clone())).await });
+        tokio::time::sleep(Duration::from_millis(20)).await;
+        let stop = StopSignal::new();
+        let ran = Arc::new(AtomicBool::new(false));
+        let r2 = ran.clone();
+        let s2 = stop.clone();
+        let r = pool
+            .run_until(&stop, Some(&deadline_in(100)), move || {
+                if s2.is_set() {
+                    return Err(SessionError::Episode(EpisodeError::Interrupted("not started".into())));
+                }
+                r2.store(true, Ordering::SeqCst);
+                Ok(())
+            })
+            .await;
+        assert!(matches!(&r, Err(SessionError::Stopped { why: StopReason::Deadline, message }) if message.contains("queued")), "{r:?}");
+        busy.stop(StopReason::Cancelled);
+        assert!(blocker.await.unwrap().is_err());
+        // The queued job ran after the blocker and found its flag set.
+        assert_eq!(pool.run(|| Ok(1)).await.unwrap(), 1);
+        assert!(!ran.load(Ordering::SeqCst));
+    }
+
     #[tokio::test]
     async fn the_pool_has_exactly_the_threads_asked_for() {
         assert!(matches!(SimPool::new(0), Err(e) if e.contains("--threads")));
