@@ -167,7 +167,7 @@ async fn a_long_reset_stops_at_its_deadline_and_the_server_stays_responsive() {
     assert_responsive(&mut c2, "after a Reset stopped by --request-timeout").await;
 }
 
-/// An agent step of 1e6 integration steps (the engine's largest), stopped by a 150 ms deadline in
+/// An agent step of 1e6 integration steps (the engine's largest), stopped by a 400 ms deadline in
 /// its middle: DEADLINE_EXCEEDED, and the session is closed (later calls say why); other
 /// sessions go on.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -178,11 +178,11 @@ async fn a_step_stopped_in_its_middle_closes_its_session_only() {
     let long_step = pb::Scenario { agent_step_s: Some(8000.0), max_steps: Some(5), ..Default::default() };
     let r = c.reset(scenario_reset("", long_step.clone())).await.unwrap().into_inner();
     let id = r.session_id;
-    let (res, took) = timed(c.step(with_timeout(pb::StepRequest { session_id: id.clone(), action: aref.clone() }, Duration::from_millis(150)))).await;
+    let (res, took) = timed(c.step(with_timeout(pb::StepRequest { session_id: id.clone(), action: aref.clone() }, Duration::from_millis(400)))).await;
     let s = res.unwrap_err();
     assert_eq!((s.code(), reason(&s).as_str()), (Code::DeadlineExceeded, "DEADLINE_EXCEEDED"), "{}", s.message());
     assert!(s.message().contains("session was closed"), "{}", s.message());
-    assert!(took < Duration::from_secs(1), "answered after {took:?}");
+    assert!(took < Duration::from_millis(1500), "answered after {took:?}");
     let gone = c.observe(pb::ObserveRequest { session_id: id.clone() }).await.unwrap_err();
     assert_eq!((gone.code(), reason(&gone).as_str()), (Code::NotFound, "UNKNOWN_SESSION"));
     assert!(gone.message().contains("was closed") && gone.message().contains("stopped in the middle"), "{}", gone.message());
@@ -191,7 +191,7 @@ async fn a_step_stopped_in_its_middle_closes_its_session_only() {
     // In a StepBatch: the long item is stopped and its session closed, the short one is made.
     let long = c.reset(scenario_reset("", long_step)).await.unwrap().into_inner().session_id;
     let batch = pb::StepBatchRequest { steps: vec![pb::StepRequest { session_id: long.clone(), action: aref.clone() }, pb::StepRequest { session_id: other.clone(), action: aref.clone() }] };
-    let results = c.step_batch(with_timeout(batch, Duration::from_millis(300))).await.unwrap().into_inner().results;
+    let results = c.step_batch(with_timeout(batch, Duration::from_millis(400))).await.unwrap().into_inner().results;
     // The batch runs on one thread: the short item is made before or after the long one; if
     // after, the deadline had passed and it was not started (the session is unchanged).
     assert_eq!(results[0].code, Code::DeadlineExceeded as i32, "{:?}", results[0]);

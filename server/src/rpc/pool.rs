@@ -108,10 +108,11 @@ impl Drop for CancelOnDrop {
 
 /// How long before a deadline the job is asked to stop, so that the answer (DEADLINE_EXCEEDED
 /// with what became of the session) is sent before the transport's own timer gives up on the
-/// call: a tenth of the allowed time, between 2 and 25 ms. A job stops within one integration
-/// step of being asked (well under a millisecond on the 2000-bus case).
+/// call: a fifth of the allowed time, between 2 and 50 ms. A job stops within one integration
+/// step of being asked (well under a millisecond on the 2000-bus case); the rest of the margin
+/// is for a loaded machine, where the server's threads may wait tens of milliseconds for a core.
 fn stop_margin(d: &Deadline) -> Duration {
-    ((d.at - d.start) / 10).clamp(Duration::from_millis(2), Duration::from_millis(25))
+    ((d.at - d.start) / 5).clamp(Duration::from_millis(2), Duration::from_millis(50))
 }
 
 /// N simulation threads.
@@ -313,8 +314,8 @@ mod tests {
         let r = pool.run_until(&stop, Some(&d), spin(stop.clone())).await;
         let took = t.elapsed();
         assert!(matches!(&r, Err(SessionError::Stopped { why: StopReason::Deadline, message }) if message.contains("spun") && message.contains("0.200 s")), "{r:?}");
-        // Asked to stop at 180 ms (a tenth of the time before the deadline); a loaded machine may be late.
-        assert!(took >= Duration::from_millis(150) && took < Duration::from_secs(1), "{took:?}");
+        // Asked to stop at 160 ms (a fifth of the time before the deadline); a loaded machine may be late.
+        assert!(took >= Duration::from_millis(130) && took < Duration::from_secs(1), "{took:?}");
         // A job that finishes in time is answered as usual; a dropped call cancels its job.
         let stop = StopSignal::new();
         assert_eq!(pool.run_until(&stop, Some(&deadline_in(1000)), || Ok(7)).await.unwrap(), 7);
