@@ -123,6 +123,7 @@ async fn timed<T>(f: impl std::future::Future<Output = T>) -> (T, Duration) {
 /// The server answers a normal Reset and Step promptly: its only simulation thread is free.
 async fn assert_responsive(c: &mut Client, what: &str) {
     let ((id, aref), took) = timed(reset_ieee9(c, 3)).await;
+    println!("{what}: a normal Reset took {:.0} ms", took.as_secs_f64() * 1e3);
     c.step(pb::StepRequest { session_id: id.clone(), action: aref }).await.unwrap();
     c.close_session(pb::CloseSessionRequest { session_id: id }).await.unwrap();
     assert!(took < Duration::from_secs(3), "{what}: a normal Reset took {took:?}: the stopped work still holds the simulation thread");
@@ -138,6 +139,7 @@ async fn a_long_reset_stops_at_its_deadline_and_the_server_stays_responsive() {
     assert_eq!((s.code(), reason(&s).as_str()), (Code::DeadlineExceeded, "DEADLINE_EXCEEDED"), "{}", s.message());
     assert!(s.message().contains("no session was created") && s.message().contains("grpc-timeout"), "{}", s.message());
     assert!(took < Duration::from_millis(1500), "answered after {took:?}");
+    println!("Reset with a 300 ms deadline answered DEADLINE_EXCEEDED after {:.0} ms", took.as_secs_f64() * 1e3);
     assert_eq!(c.list_cases(pb::ListCasesRequest {}).await.unwrap().into_inner().sessions, 0);
     assert_responsive(&mut c, "after a stopped new-session Reset").await;
 
@@ -183,6 +185,7 @@ async fn a_step_stopped_in_its_middle_closes_its_session_only() {
     assert_eq!((s.code(), reason(&s).as_str()), (Code::DeadlineExceeded, "DEADLINE_EXCEEDED"), "{}", s.message());
     assert!(s.message().contains("session was closed"), "{}", s.message());
     assert!(took < Duration::from_millis(1500), "answered after {took:?}");
+    println!("Step with a 400 ms deadline answered DEADLINE_EXCEEDED after {:.0} ms", took.as_secs_f64() * 1e3);
     let gone = c.observe(pb::ObserveRequest { session_id: id.clone() }).await.unwrap_err();
     assert_eq!((gone.code(), reason(&gone).as_str()), (Code::NotFound, "UNKNOWN_SESSION"));
     assert!(gone.message().contains("was closed") && gone.message().contains("stopped in the middle"), "{}", gone.message());
@@ -291,5 +294,6 @@ async fn activsg2000_long_reset_stops_at_its_deadline() {
     let s = r.unwrap_err();
     assert_eq!(s.code(), Code::DeadlineExceeded, "{}", s.message());
     assert!(took < Duration::from_secs(2), "answered after {took:?}");
+    println!("ACTIVSg2000 Reset with a 500 ms deadline answered DEADLINE_EXCEEDED after {:.0} ms: {}", took.as_secs_f64() * 1e3, s.message());
     assert_responsive(&mut c, "after a stopped ACTIVSg2000 Reset").await;
 }
