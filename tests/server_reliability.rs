@@ -213,7 +213,8 @@ async fn a_step_stopped_in_its_middle_closes_its_session_only() {
 }
 
 /// A client that goes away in the middle of a long Reset: the server stops the warm-up (its only
-/// simulation thread is free again at once) and creates no session.
+/// simulation thread is free again at once) and creates no session; in the middle of a long
+/// Step: the step stops and its session is closed.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_client_that_goes_away_stops_its_work() {
     let server = long_server();
@@ -227,6 +228,28 @@ async fn a_client_that_goes_away_stops_its_work() {
     tokio::time::sleep(Duration::from_millis(100)).await;
     assert_responsive(&mut c, "after a cancelled Reset").await;
     assert_eq!(c.list_cases(pb::ListCasesRequest {}).await.unwrap().into_inner().sessions, 0);
+
+    // A long Step (1e6 integration steps, seconds of work): a call that waits for its session
+    // meanwhile ends at its own deadline; then the stepping client goes away, its step stops in
+    // the middle and the session is closed.
+    let r = c.reset(scenario_reset("", pb::Scenario { agent_step_s: Some(8000.0), ..Default::default() })).await.unwrap().into_inner();
+    let (id, aref): (String, Vec<f64>) = (r.session_id, r.action_bounds.iter().map(|b| b.initial_vref).collect());
+    let mut stepper = server.client().await;
+    let req = pb::StepRequest { session_id: id.clone(), action: aref };
+    let call = tokio::spawn(async move { stepper.step(req).await });
+    tokio::time::sleep(Duration::from_millis(200)).await;
+    let (r, took) = timed(c.observe(with_timeout(pb::ObserveRequest { session_id: id.clone() }, Duration::from_millis(300)))).await;
+    let s = r.unwrap_err();
+    assert_eq!(s.code(), Code::DeadlineExceeded, "{}", s.message());
+    assert!(s.message().contains("busy with another call"), "{}", s.message());
+    assert!(took < Duration::from_millis(1500), "answered after {took:?}");
+    call.abort();
+    let _ = call.await;
+    tokio::time::sleep(Duration::from_millis(100)).await;
+    let gone = c.observe(pb::ObserveRequest { session_id: id }).await.unwrap_err();
+    assert_eq!(gone.code(), Code::NotFound, "{}", gone.message());
+    assert!(gone.message().contains("stopped in the middle") && gone.message().contains("cancel"), "{}", gone.message());
+    assert_responsive(&mut c, "after a cancelled Step").await;
 }
 
 /// The panic fault hook (debug builds): a step whose first action value is 1.2345 panics inside

@@ -198,6 +198,17 @@ impl Deadline {
         req.extensions().get::<Deadline>().copied()
     }
 
+    /// When the server starts answering DEADLINE_EXCEEDED: shortly before the deadline, so that
+    /// the answer (with what became of the session) is sent before the transport's own timer
+    /// gives up on the call. The margin is a fifth of the allowed time, between 2 and 50 ms: a
+    /// stopped job ends within one integration step (well under a millisecond on the 2000-bus
+    /// case); the rest is for a loaded machine, where the server's threads may wait tens of
+    /// milliseconds for a core.
+    pub fn answer_by(&self) -> Instant {
+        let margin = ((self.at - self.start) / 5).clamp(Duration::from_millis(2), Duration::from_millis(50));
+        self.at.checked_sub(margin).unwrap_or(self.start).max(self.start)
+    }
+
     /// The allowed time, as the message of a DEADLINE_EXCEEDED says it.
     pub fn describe(&self) -> String {
         let s = (self.at - self.start).as_secs_f64();

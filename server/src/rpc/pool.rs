@@ -106,14 +106,6 @@ impl Drop for CancelOnDrop {
     }
 }
 
-/// How long before a deadline the job is asked to stop, so that the answer (DEADLINE_EXCEEDED
-/// with what became of the session) is sent before the transport's own timer gives up on the
-/// call: a fifth of the allowed time, between 2 and 50 ms. A job stops within one integration
-/// step of being asked (well under a millisecond on the 2000-bus case); the rest of the margin
-/// is for a loaded machine, where the server's threads may wait tens of milliseconds for a core.
-fn stop_margin(d: &Deadline) -> Duration {
-    ((d.at - d.start) / 5).clamp(Duration::from_millis(2), Duration::from_millis(50))
-}
 
 /// N simulation threads.
 pub struct SimPool {
@@ -169,7 +161,7 @@ impl SimPool {
         let answer = match deadline {
             None => (&mut rx).await.map_err(|_| dropped())?,
             Some(d) => {
-                let soft = d.at.checked_sub(stop_margin(d)).unwrap_or(d.start).max(d.start);
+                let soft = d.answer_by();
                 match tokio::time::timeout_at(soft, &mut rx).await {
                     Ok(r) => r.map_err(|_| dropped())?,
                     Err(_) => {

@@ -48,7 +48,7 @@ async fn lock_episode(session: &super::session::Session, deadline: Option<&Deadl
     let locking = session.episode.clone().lock_owned();
     match deadline {
         None => Ok(locking.await),
-        Some(d) => tokio::time::timeout_at(d.at, locking).await.map_err(|_| SessionError::Stopped {
+        Some(d) => tokio::time::timeout_at(d.answer_by(), locking).await.map_err(|_| SessionError::Stopped {
             why: super::error::StopReason::Deadline,
             message: format!("stopped at {}: session '{}' was busy with another call all along (the session is unchanged)", d.describe(), session.id),
         }),
@@ -95,7 +95,12 @@ fn step_episode(sessions: &SessionSet, session_id: &str, ep: &mut Episode, actio
             // Stopped in the middle of the agent step: the episode was ended by the engine.
             let started = !matches!(ep.status(), EpisodeStatus::Running);
             let msg = if started {
-                sessions.close(session_id, format!("its step was stopped in the middle ({msg})"));
+                let why = match stop.reason() {
+                    Some(super::error::StopReason::Deadline) => "at the call's deadline",
+                    Some(super::error::StopReason::Cancelled) => "because its call was cancelled (the client went away)",
+                    None => "",
+                };
+                sessions.close(session_id, format!("its step was stopped in the middle {why} ({msg})"));
                 tracing::info!(session = %session_id, reason = %msg, "step stopped in the middle: session closed");
                 format!("{msg}; the session was closed")
             } else {
