@@ -84,8 +84,9 @@ struct Args {
     /// Most monitored buses of a scenario.
     #[arg(long, value_name = "N", default_value_t = 4_096)]
     max_monitored_buses: usize,
-    /// Most values of one observation (monitored buses x history samples).
-    #[arg(long, value_name = "N", default_value_t = 100_000)]
+    /// Most values of one observation (monitored buses x history samples). A StepBatch answer
+    /// holds up to --max-batch-size observations.
+    #[arg(long, value_name = "N", default_value_t = 20_000)]
     max_observation_size: usize,
     /// Most items of a scenario's disturbance (scheduled load changes, or random_load_step buses).
     #[arg(long, value_name = "N", default_value_t = 1_000)]

@@ -8,6 +8,7 @@
 //! `VALUE` panics.
 
 /// The variable that arms the hook.
+#[cfg_attr(not(debug_assertions), allow(dead_code))]
 pub const ENV: &str = "GRIDSIM_TEST_PANIC_ON_ACTION";
 
 /// Panics when the hook is armed for this action (debug builds only).

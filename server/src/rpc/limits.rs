@@ -62,7 +62,7 @@ impl Default for Limits {
             max_episode_steps: 100_000,
             max_history_steps: 1_000,
             max_monitored_buses: 4_096,
-            max_observation_size: 100_000,
+            max_observation_size: 20_000,
             max_disturbance_changes: 1_000,
             max_batch_size: 256,
             max_snapshot_memory_bytes: 4096 << 20,
