@@ -320,3 +320,22 @@ async fn activsg2000_long_reset_stops_at_its_deadline() {
     println!("ACTIVSg2000 Reset with a 500 ms deadline answered DEADLINE_EXCEEDED after {:.0} ms: {}", took.as_secs_f64() * 1e3, s.message());
     assert_responsive(&mut c, "after a stopped ACTIVSg2000 Reset").await;
 }
+
+/// SIGTERM while a long Reset runs: the server stops accepting, gives the call --shutdown-grace
+/// to finish, then drops it (its warm-up stops at the next integration step) and exits 0 well
+/// within 10 s; the client is told the call failed.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn sigterm_during_a_long_reset_exits_within_the_grace_period() {
+    let mut server = TestServer::start(&["--threads", "1", "--max-warmup-s", "100000", "--max-integration-steps", "100000000", "--shutdown-grace", "1"]);
+    let mut c = server.client().await;
+    let call = tokio::spawn(async move { c.reset(scenario_reset("", long_warmup())).await });
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    let t = Instant::now();
+    let status = tokio::task::spawn_blocking(move || server.terminate()).await.unwrap();
+    let took = t.elapsed();
+    println!("SIGTERM during a long Reset: exited {status:?} after {:.0} ms", took.as_secs_f64() * 1e3);
+    assert!(status.success(), "{status:?}");
+    assert!(took < Duration::from_secs(5), "exited after {took:?}");
+    let r = call.await.unwrap();
+    assert!(r.is_err(), "the long Reset cannot have finished");
+}
