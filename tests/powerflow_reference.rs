@@ -104,8 +104,10 @@ fn activsg2000_warm_start_needs_few_iterations() {
 /// Each must still be outside the tolerance (the test fails when one comes within it).
 const KNOWN_DEVIATIONS: &[(&str, &str)] = &[(
     "RENA/ThreeBusRenewable.raw",
-    "voltages within 3e-7 pu but angles off by up to 0.81 deg at bus 101 (the case with the renewable \
-     plant, added with the REGCA1 traces; not yet studied - issues 15/16)",
+    "voltages within 3e-7 pu but angles off by up to 0.81 deg at bus 101: the RAW's stored angles are \
+     not a solution of its own data (at them bus 103 injects 27.9 MW instead of its PG of 40 MW and bus \
+     101 draws 41.9 MW instead of 30); gridsim's solution meets the data, and the PSS/E trace starts \
+     from it (Q of gen 103 0.0995231 pu in the trace, 0.0995226 solved; REGCA1 traces, issue 15)",
 )];
 
 #[test]

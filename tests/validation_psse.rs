@@ -175,14 +175,8 @@ fn cases() -> Vec<Case> {
             )
         },
         // Renewables (WECC second generation) and DER_A.
-        Case {
-            missing: &["REGCA1", "REECB1", "REPCA1"],
-            ..case("RENA_DEFAULT_FLAGS", "RENA/ThreeBusRenewable.raw", "RENA/ThreeBus_REN_A_DEFAULT_FLAG.dyr", "RENA/TEST_RENA_DEFAULT_FLAGS.csv", trip(101, 103, "1"), rena_columns())
-        },
-        Case {
-            missing: &["REGCA1", "REECB1", "REPCA1"],
-            ..case("RENA_FREQ_FLAG", "RENA/ThreeBusRenewable.raw", "RENA/ThreeBus_REN_A_FREQ_FLAG.dyr", "RENA/TEST_RENA_FREQ_FLAG.csv", trip(101, 103, "1"), rena_columns())
-        },
+        case("RENA_DEFAULT_FLAGS", "RENA/ThreeBusRenewable.raw", "RENA/ThreeBus_REN_A_DEFAULT_FLAG.dyr", "RENA/TEST_RENA_DEFAULT_FLAGS.csv", trip(101, 103, "1"), rena_columns()),
+        case("RENA_FREQ_FLAG", "RENA/ThreeBusRenewable.raw", "RENA/ThreeBus_REN_A_FREQ_FLAG.dyr", "RENA/TEST_RENA_FREQ_FLAG.csv", trip(101, 103, "1"), rena_columns()),
         Case {
             missing: &["DERA1"],
             ..case(
@@ -196,29 +190,26 @@ fn cases() -> Vec<Case> {
         },
         // No PSID bound: the manifest borrows the gen-trip test's (1e-3 pu on the bus voltages,
         // 0.1 pu on the synchronous machines' speed deviations).
-        Case {
-            missing: &["REGCA1", "REECB1", "REPCA1"],
-            ..case(
-                "MULTIGEN_LINE_TRIP",
-                "MultiGen/FourBusMulti.raw",
-                "MultiGen/FourBus_multigen.dyr",
-                "MultiGen/line_trip_results.csv",
-                trip(101, 103, "1"),
-                vec![
-                    col(5, "speed:101:1", 0.1),
-                    col(10, "speed:102:EG", 0.1),
-                    col(15, "speed:102:ND", 0.1),
-                    col(20, "speed:102:RG", 0.1),
-                    col(30, "speed:102:SG", 0.1),
-                    col(35, "speed:102:SH", 0.1),
-                    col(45, "speed:102:WG", 0.1),
-                    col(47, "vm:101", 1e-3),
-                    col(49, "vm:102", 1e-3),
-                    col(51, "vm:103", 1e-3),
-                    col(53, "vm:104", 1e-3),
-                ],
-            )
-        },
+        case(
+            "MULTIGEN_LINE_TRIP",
+            "MultiGen/FourBusMulti.raw",
+            "MultiGen/FourBus_multigen.dyr",
+            "MultiGen/line_trip_results.csv",
+            trip(101, 103, "1"),
+            vec![
+                col(5, "speed:101:1", 0.1),
+                col(10, "speed:102:EG", 0.1),
+                col(15, "speed:102:ND", 0.1),
+                col(20, "speed:102:RG", 0.1),
+                col(30, "speed:102:SG", 0.1),
+                col(35, "speed:102:SH", 0.1),
+                col(45, "speed:102:WG", 0.1),
+                col(47, "vm:101", 1e-3),
+                col(49, "vm:102", 1e-3),
+                col(51, "vm:103", 1e-3),
+                col(53, "vm:104", 1e-3),
+            ],
+        ),
     ]
 }
 
@@ -356,4 +347,34 @@ fn psse_traces_are_reproduced_within_psid_tolerance() {
         println!("{m}");
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// The RENA plant (REGCA1 + REECB1 + REPCA1 as a current source at bus 103) starts in
+/// equilibrium: every state derivative is zero at t = 0, its P and Q are the power flow's, and a
+/// second without a disturbance leaves the voltages where they were.
+#[test]
+fn renewable_plant_starts_in_equilibrium() {
+    let Some(dir) = common::require_data(&common::shared_dir().join("validation/psse"), "PSS/E validation traces") else { return };
+    for dyr in ["RENA/ThreeBus_REN_A_DEFAULT_FLAG.dyr", "RENA/ThreeBus_REN_A_FREQ_FLAG.dyr", "MultiGen/FourBus_multigen.dyr"] {
+        let raw = if dyr.starts_with("RENA") { "RENA/ThreeBusRenewable.raw" } else { "MultiGen/FourBusMulti.raw" };
+        let net = read_raw(&dir.join(raw)).unwrap();
+        let data = read_dyr(&dir.join(dyr), &DyrOptions::default()).unwrap();
+        let opts = SimOptions { load_model: LoadModel { p: LoadComponent::Impedance, q: LoadComponent::Impedance }, ..Default::default() };
+        let mut sim = build(&net, &data, opts).unwrap();
+        assert!(sim.init_report.network_mismatch_pu < 1e-6, "{dyr}: {}", sim.init_report.network_mismatch_pu);
+        let renewable_violations: Vec<_> = sim.init_report.limit_violations.iter().filter(|(_, _, model, _)| model.starts_with("RE")).collect();
+        assert!(renewable_violations.is_empty(), "{dyr}: {renewable_violations:?}");
+        let worst = sim.state_derivatives().unwrap().into_iter().filter(|d| d.model.starts_with("RE")).map(|d| d.dxdt.abs()).fold(0.0, f64::max);
+        // (The t = 0 network solution differs from the power flow by its tolerance, a few 1e-9
+        // pu, which the 20 ms voltage filters turn into derivatives of 1e-7.)
+        assert!(worst < 1e-6, "{dyr}: largest renewable state derivative {worst:e}");
+        if dyr.starts_with("RENA") {
+            let s = sim.unit_signals(103, "1").unwrap();
+            assert!((s.p_mw - 40.0).abs() < 1e-6 && (s.q_mvar - 9.952).abs() < 1e-2, "{} {}", s.p_mw, s.q_mvar);
+        }
+        let v0 = sim.bus_voltages().to_vec();
+        sim.run_until(1.0, |_| {}).unwrap();
+        let drift = sim.bus_voltages().iter().zip(&v0).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max);
+        assert!(drift < 1e-8, "{dyr}: voltages drift by {drift:e} in 1 s without a disturbance");
+    }
 }

@@ -329,7 +329,7 @@ fn run_info(raw: &std::path::Path, dyr: Option<&std::path::Path>, skip_unknown: 
         let with_machine: std::collections::HashSet<(u32, String)> = data
             .records
             .iter()
-            .filter(|r| matches!(r.model, gridsim::models::ModelParams::Machine(_)))
+            .filter(|r| matches!(r.model.family(), gridsim::models::ModelFamily::Machine | gridsim::models::ModelFamily::Converter))
             .map(|r| (r.bus, r.machine_id.clone()))
             .collect();
         let without: Vec<_> = net.generators.iter().filter(|g| g.in_service && !with_machine.contains(&(g.bus, g.id.clone()))).collect();

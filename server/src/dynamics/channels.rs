@@ -7,7 +7,7 @@
 //! | `angle:BUS:ID` | rotor angle, deg |
 //! | `speed:BUS:ID` | speed deviation, pu |
 //! | `omega:BUS:ID` | rotor speed, pu of synchronous speed (1 + speed deviation) |
-//! | `pelec:BUS:ID`, `qelec:BUS:ID`, `pmech:BUS:ID` | MW, Mvar, MW |
+//! | `pelec:BUS:ID`, `qelec:BUS:ID`, `pmech:BUS:ID` | MW, Mvar, MW (a converter unit, REGCA1: its terminal P and Q; PMECH 0) |
 //! | `efd:BUS:ID` | field voltage, pu |
 //! | `flow_p:FROM:TO:CKT`, `flow_q:FROM:TO:CKT` | MW / Mvar entering the branch at FROM |
 

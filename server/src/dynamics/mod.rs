@@ -23,8 +23,8 @@ pub mod substep;
 use faer::c64;
 
 use crate::io::dyr::DyrData;
-use crate::models::interface::{ExciterInputs, GovernorInputs, LimitViolation, MachineOutputs, NortonSource, StabilizerInputs};
-use crate::models::{ExciterParams, GovernorParams, MachineParams, ModelParams, StabilizerParams};
+use crate::models::interface::{CurrentCommands, ElectricalControlInputs, ExciterInputs, GovernorInputs, LimitViolation, MachineOutputs, NortonSource, PlantControlInputs, PlantReferences, StabilizerInputs};
+use crate::models::{ExciterParams, GovernorParams, MachineParams, ModelFamily, ModelParams, RenewableParams, StabilizerParams};
 use crate::models::governor::GovernorConsts;
 use crate::models::machine::MachineConsts;
 use crate::models::stabilizer::StabilizerConsts;
@@ -203,6 +203,86 @@ struct Unit {
     efd: f64,
     pmech: f64,
     vothsg: f64,
+    /// A converter-interfaced unit's models (REGCA1 and its controllers), in place of a machine.
+    renewable: Option<Box<RenewableUnit>>,
+}
+
+/// The models of a converter-interfaced unit ([`crate::models::renewable`]) and their state
+/// offsets. In the network the unit is a current source: no source admittance, and the
+/// converter's current, which depends on the terminal voltage, is re-evaluated with the network
+/// solution until the two agree (as for CSVGN1, [`Simulation::solve_network_at`]).
+#[derive(Debug, Clone)]
+struct RenewableUnit {
+    converter: RenewableParams,
+    electrical: Option<RenewableParams>,
+    plant: Option<RenewableParams>,
+    at_converter: usize,
+    n_converter: usize,
+    at_electrical: usize,
+    n_electrical: usize,
+    at_plant: usize,
+    n_plant: usize,
+    /// Index of the bus the plant controller regulates (REPCA1 IREG; the terminal when 0).
+    vreg_bus: usize,
+    /// The commands and references of initialisation: what the converter and the electrical
+    /// controller receive when the unit has no electrical or no plant controller.
+    cmd0: CurrentCommands,
+    refs0: PlantReferences,
+}
+
+impl RenewableUnit {
+    fn converter_states(&self) -> std::ops::Range<usize> {
+        self.at_converter..self.at_converter + self.n_converter
+    }
+    fn electrical_states(&self) -> std::ops::Range<usize> {
+        self.at_electrical..self.at_electrical + self.n_electrical
+    }
+    fn plant_states(&self) -> std::ops::Range<usize> {
+        self.at_plant..self.at_plant + self.n_plant
+    }
+
+    /// The converter's injected current at state `x` and terminal voltage `v`, pu on MBASE.
+    fn current(&self, x: &[f64], v: c64) -> c64 {
+        self.converter.converter().expect("checked at build").current(&x[self.converter_states()], v)
+    }
+
+    /// Terminal quantities at voltage `v`, then plant control → electrical control → converter
+    /// derivatives into `dx`.
+    fn evaluate(&self, x: &[f64], v: c64, vreg: c64, dx: &mut [f64]) -> MachineOutputs {
+        let i = self.current(x, v);
+        let s = v * i.conj();
+        let out = MachineOutputs { v, eterm: v.norm(), i, pelec: s.re, qelec: s.im, angle: v.arg(), ..Default::default() };
+        let refs = match &self.plant {
+            Some(p) => {
+                let r = self.plant_states();
+                // Bus frequency is not estimated: the plant sees nominal frequency (Δf = 0).
+                let inputs = PlantControlInputs { vreg, i, p: s.re, q: s.im, freq_dev: 0.0 };
+                p.plant_control().expect("checked at build").references_and_derivatives(&x[r.clone()], &inputs, &mut dx[r])
+            }
+            None => self.refs0,
+        };
+        let cmd = match &self.electrical {
+            Some(e) => {
+                let r = self.electrical_states();
+                let inputs = ElectricalControlInputs { vt: out.eterm, pelec: s.re, qelec: s.im, pref: refs.pref, qext: refs.qext };
+                e.electrical_control().expect("checked at build").commands_and_derivatives(&x[r.clone()], &inputs, &mut dx[r])
+            }
+            None => self.cmd0,
+        };
+        let r = self.converter_states();
+        self.converter.converter().expect("checked at build").derivatives(&x[r.clone()], v, &cmd, &mut dx[r]);
+        out
+    }
+
+    fn enforce_limits(&self, x: &mut [f64]) {
+        self.converter.enforce_limits(&mut x[self.converter_states()]);
+        if let Some(e) = &self.electrical {
+            e.enforce_limits(&mut x[self.electrical_states()]);
+        }
+        if let Some(p) = &self.plant {
+            p.enforce_limits(&mut x[self.plant_states()]);
+        }
+    }
 }
 
 /// What debug builds put in the derivative vector before a device pass, to catch a model that
@@ -215,6 +295,11 @@ impl Unit {
     fn zero_derivatives(&self, dx: &mut [f64]) {
         for r in [self.machine_states(), self.exciter_states(), self.governor_states(), self.stabilizer_states()] {
             dx[r].iter_mut().for_each(|d| *d = 0.0);
+        }
+        if let Some(r) = &self.renewable {
+            for range in [r.converter_states(), r.electrical_states(), r.plant_states()] {
+                dx[range].iter_mut().for_each(|d| *d = 0.0);
+            }
         }
     }
 
@@ -338,15 +423,31 @@ impl Simulation {
             }
             let records = by_machine.remove(&unit_key(g.bus, &g.id)).unwrap_or_default();
             let (mut machine, mut exciter, mut governor, mut stabilizer) = (None, None, None, None);
+            let (mut converter, mut electrical, mut plant) = (None, None, None);
             for r in &records {
                 match &r.model {
                     ModelParams::Machine(m) => machine = Some(m.clone()),
                     ModelParams::Exciter(m) => exciter = Some((m.clone(), r.line)),
                     ModelParams::Governor(m) => governor = Some((m.clone(), r.line)),
                     ModelParams::Stabilizer(m) => stabilizer = Some((m.clone(), r.line)),
+                    ModelParams::Renewable(m) => match m.family() {
+                        ModelFamily::Converter => converter = Some((m.clone(), r.line)),
+                        ModelFamily::ElectricalControl => electrical = Some((m.clone(), r.line)),
+                        _ => plant = Some((m.clone(), r.line)),
+                    },
                 }
             }
-            if machine.is_none() {
+            // A converter takes the machine's place; machine controls cannot act on it, and
+            // renewable controls need a converter.
+            let misplaced = if converter.is_some() {
+                records.iter().find(|r| !matches!(r.model, ModelParams::Renewable(_)))
+            } else {
+                records.iter().find(|r| matches!(r.model, ModelParams::Renewable(_)))
+            };
+            if let Some(r) = misplaced {
+                return Err(SimError::ControllerWithoutMachine { dyr: dyr.source.clone(), line: r.line, model: r.model.model_name(), bus: g.bus, id: g.id.clone() });
+            }
+            if machine.is_none() && converter.is_none() {
                 let controller = records.first();
                 if let Some(r) = controller {
                     return Err(SimError::ControllerWithoutMachine {
@@ -402,7 +503,43 @@ impl Simulation {
                 efd: 0.0,
                 pmech: 0.0,
                 vothsg: 0.0,
+                renewable: None,
             };
+            if let Some((c, c_line)) = converter {
+                let n_of = |p: &Option<(RenewableParams, usize)>| p.as_ref().map_or(0, |(m, _)| m.state_names().len());
+                let (n_c, n_e, n_p) = (c.state_names().len(), n_of(&electrical), n_of(&plant));
+                let bad = |model: &str, line: usize, what: &str| SimError::InvalidArgument(format!("{}:{line}: {model} at bus {} id {}: {what}", dyr.source, g.bus, g.id));
+                for (m, line) in [Some(&(c.clone(), c_line)), electrical.as_ref(), plant.as_ref()].into_iter().flatten() {
+                    if let Some(why) = m.unsupported() {
+                        return Err(bad(m.model_name(), *line, why));
+                    }
+                }
+                let mut vreg_bus = bus;
+                if let Some((RenewableParams::Repca1(p), line)) = &plant {
+                    if p.ireg != 0 {
+                        vreg_bus = u32::try_from(p.ireg).ok().and_then(|b| net.bus_index(b)).ok_or_else(|| bad("REPCA1", *line, &format!("regulated bus {} is not in the case", p.ireg)))?;
+                    }
+                }
+                unit.renewable = Some(Box::new(RenewableUnit {
+                    converter: c,
+                    electrical: electrical.map(|(m, _)| m),
+                    plant: plant.map(|(m, _)| m),
+                    at_converter: n_states,
+                    n_converter: n_c,
+                    at_electrical: n_states + n_c,
+                    n_electrical: n_e,
+                    at_plant: n_states + n_c + n_e,
+                    n_plant: n_p,
+                    vreg_bus,
+                    cmd0: CurrentCommands::default(),
+                    refs0: PlantReferences::default(),
+                }));
+                n_states += n_c + n_e + n_p;
+                // A current source: nothing in the network matrix.
+                unit.y_source = zero;
+                units.push(unit);
+                continue;
+            }
             if let Some(m) = machine {
                 let model = m.model();
                 unit.z_source = model.source_impedance(zsorce);
@@ -488,7 +625,7 @@ impl Simulation {
             voltage_dependent_sources: false,
             v_iterate: vec![zero; n],
         };
-        sim.voltage_dependent_sources = sim.units.iter().any(|u| u.machine.as_ref().is_some_and(|m| m.model().source_depends_on_voltage()));
+        sim.voltage_dependent_sources = sim.units.iter().any(|u| u.renewable.is_some() || u.machine.as_ref().is_some_and(|m| m.model().source_depends_on_voltage()));
         sim.initialise(pf, &v0)?;
         Ok(sim)
     }
@@ -499,6 +636,41 @@ impl Simulation {
             let v = v0[u.bus];
             let s = c64::new(pf.gen_p_mw[u.gen], pf.gen_q_mvar[u.gen]) / u.mbase;
             let i = (s / v).conj();
+            if let Some(r) = u.renewable.as_deref_mut() {
+                let policy = self.opts.initial_limits;
+                let report = &mut self.init_report;
+                report.initial_limit_policy = Some(policy);
+                let mut record = |name: &'static str, violations: Vec<LimitViolation>| {
+                    if !violations.is_empty() {
+                        // Renewable limits are not widened: they stay as the data give them.
+                        if policy == InitialLimitPolicy::Widen {
+                            report.unresolved_violations.push((u.bus_number, u.id.clone(), name, violations.clone()));
+                        }
+                        report.limit_violations.push((u.bus_number, u.id.clone(), name, violations));
+                    }
+                };
+                let mut violations = Vec::new();
+                let conv = r.converter.converter().expect("checked at build");
+                r.cmd0 = conv.init(v, s, &mut self.x[r.converter_states()], &mut violations);
+                record(r.converter.model_name(), std::mem::take(&mut violations));
+                let vm = v.norm();
+                r.refs0 = match &r.electrical {
+                    Some(e) => {
+                        let inputs = ElectricalControlInputs { vt: vm, pelec: s.re, qelec: s.im, pref: 0.0, qext: 0.0 };
+                        let refs = e.electrical_control().expect("checked at build").init(&inputs, &r.cmd0, &mut self.x[r.electrical_states()], &mut violations);
+                        record(e.model_name(), std::mem::take(&mut violations));
+                        refs
+                    }
+                    None => PlantReferences { pref: r.cmd0.ipcmd * vm, qext: r.cmd0.iqcmd * vm },
+                };
+                if let Some(p) = &r.plant {
+                    let inputs = PlantControlInputs { vreg: v0[r.vreg_bus], i, p: s.re, q: s.im, freq_dev: 0.0 };
+                    p.plant_control().expect("checked at build").init(&inputs, &r.refs0, &mut self.x[r.plant_states()], &mut violations);
+                    record(p.model_name(), violations);
+                }
+                u.out = MachineOutputs { v, eterm: vm, i, pelec: s.re, qelec: s.im, angle: v.arg(), ..Default::default() };
+                continue;
+            }
             let Some(machine) = &u.machine else {
                 u.frozen_voltage = v + u.zsorce * i;
                 continue;
@@ -605,6 +777,11 @@ impl Simulation {
         let zero = c64::new(0.0, 0.0);
         self.norton.iter_mut().for_each(|i| *i = zero);
         for u in self.units.iter_mut().filter(|u| u.in_service) {
+            if let Some(r) = &u.renewable {
+                // A current source (REGCA1), at the latest voltage estimate.
+                self.norton[u.bus] += r.current(x, self.v[u.bus]) * u.scale;
+                continue;
+            }
             let e = match &u.machine {
                 Some(m) => {
                     u.source = m.norton_source_with(&u.machine_consts, u.zsorce, &x[u.machine_states()], self.v[u.bus]);
@@ -672,6 +849,14 @@ impl Simulation {
         dx.fill(UNWRITTEN_DERIVATIVE);
         // The family enums' methods dispatch statically (the models were checked at build).
         for u in self.units.iter_mut() {
+            if let Some(r) = &u.renewable {
+                if u.in_service {
+                    u.out = r.evaluate(x, self.v[u.bus], self.v[r.vreg_bus], dx);
+                } else {
+                    u.zero_derivatives(dx);
+                }
+                continue;
+            }
             let Some(machine) = &u.machine else {
                 u.zero_derivatives(dx);
                 continue;
@@ -718,6 +903,9 @@ impl Simulation {
 
     fn enforce_limits(units: &[Unit], x: &mut [f64]) {
         for u in units.iter().filter(|u| u.in_service) {
+            if let Some(r) = &u.renewable {
+                r.enforce_limits(x);
+            }
             if let Some(m) = &u.machine {
                 m.enforce_limits(&mut x[u.machine_states()]);
             }
@@ -1116,6 +1304,14 @@ impl Simulation {
             if let Some(m) = &u.machine {
                 let model = m.model();
                 push(u.at_machine, model.model_name(), model.state_names());
+            }
+            if let Some(r) = &u.renewable {
+                push(r.at_converter, r.converter.model_name(), r.converter.state_names());
+                for (m, at) in [(&r.electrical, r.at_electrical), (&r.plant, r.at_plant)] {
+                    if let Some(m) = m {
+                        push(at, m.model_name(), m.state_names());
+                    }
+                }
             }
             if let Some(e) = &u.exciter {
                 let model = e.model().expect("checked at build");

@@ -671,7 +671,7 @@ mod tests {
         assert!(files.len() >= 12, "found only {files:?}");
         // Models of validation cases that gridsim does not build yet (tests/validation_psse.rs
         // lists the same cases as missing, and fails if one of them starts to run).
-        const NOT_YET_BUILT: &[&str] = &["DEGOV", "STAB1", "REGCA1", "REECB1", "REECA1", "REPCA1", "DERA1"];
+        const NOT_YET_BUILT: &[&str] = &["DEGOV", "STAB1", "DERA1"];
         for f in &files {
             let data = match read_dyr(f, &DyrOptions::default()) {
                 Ok(data) => data,
@@ -679,11 +679,11 @@ mod tests {
                 Err(e) => panic!("{e}"),
             };
             assert!(!data.records.is_empty(), "{}", f.display());
-            // Every case has exactly one machine model per machine.
+            // Every case has exactly one machine model (or renewable converter) per machine.
             let machines = data
                 .records
                 .iter()
-                .filter(|r| r.model.family() == ModelFamily::Machine)
+                .filter(|r| matches!(r.model.family(), ModelFamily::Machine | ModelFamily::Converter))
                 .count();
             let distinct: std::collections::HashSet<_> = data
                 .records

@@ -62,6 +62,30 @@ pub fn integrator_nonwindup(x: f64, u: f64, k: f64, lo: f64, hi: f64) -> BlockOu
     BlockOut { y: x.clamp(lo.min(hi), hi.max(lo)), dx }
 }
 
+/// Non-windup PI `y = Kp·u + Ki/s u` with limits [lo, hi] (psse-models-2.md §0.4): the output
+/// is clamped, and the integrator is held inside the limits and frozen while pushed outward.
+/// With Ki = 0 the state stays where it was set (a constant offset).
+pub fn pi_nonwindup(x: f64, u: f64, kp: f64, ki: f64, lo: f64, hi: f64) -> BlockOut {
+    let (lo, hi) = (lo.min(hi), hi.max(lo));
+    let mut dx = ki * u;
+    if (x >= hi && dx > 0.0) || (x <= lo && dx < 0.0) {
+        dx = 0.0;
+    }
+    BlockOut { y: (kp * u + x.clamp(lo, hi)).clamp(lo, hi), dx }
+}
+
+/// Deadband without a jump at its edges (psse-models-2.md §0.4; d1 ≤ 0 ≤ d2): `x − d2` above
+/// d2, `x − d1` below d1, 0 in between.
+pub fn deadband(x: f64, d1: f64, d2: f64) -> f64 {
+    if x > d2 {
+        x - d2
+    } else if x < d1 {
+        x - d1
+    } else {
+        0.0
+    }
+}
+
 /// `y = (1 + sT1) / (1 + sT2) u`. T2 = 0 bypasses the block (y = u). The state is the lag part;
 /// at steady state x = u = y.
 pub fn lead_lag(x: f64, u: f64, t1: f64, t2: f64) -> BlockOut {
@@ -319,6 +343,18 @@ mod tests {
             let back = ve * fex(rectifier_load(kc, ifd, ve));
             assert!((back - efd).abs() < 2e-3, "efd {efd} kc {kc} ifd {ifd}: {back}");
         }
+    }
+
+    #[test]
+    fn pi_and_deadband() {
+        // Inside its limits the PI is Kp·u + x and integrates Ki·u.
+        assert_eq!(pi_nonwindup(0.5, 0.1, 2.0, 3.0, -1.0, 1.0), BlockOut { y: 0.7, dx: 0.30000000000000004 });
+        // At a limit, pushed outward: output clamped, integrator frozen; pulled back: it moves.
+        assert_eq!(pi_nonwindup(1.0, 0.1, 2.0, 3.0, -1.0, 1.0), BlockOut { y: 1.0, dx: 0.0 });
+        assert!(pi_nonwindup(1.0, -0.1, 2.0, 3.0, -1.0, 1.0).dx < 0.0);
+        assert_eq!(deadband(0.005, -0.01, 0.01), 0.0);
+        assert!((deadband(0.03, -0.01, 0.01) - 0.02).abs() < 1e-15);
+        assert!((deadband(-0.03, -0.01, 0.02) + 0.02).abs() < 1e-15);
     }
 
     #[test]

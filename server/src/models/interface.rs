@@ -283,3 +283,81 @@ pub trait StabilizerModel: DynamicModel {
         self.output(x, inputs)
     }
 }
+
+/// The current commands an electrical controller (REECA1, REECB1) hands the converter model
+/// (REGCA1), pu on MBASE, in the terminal-voltage frame of psse-models-2.md §0.3: Ip in phase
+/// with V, Iq injection-positive (the unit delivers vars when Iq > 0).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct CurrentCommands {
+    pub ipcmd: f64,
+    pub iqcmd: f64,
+}
+
+/// Converter-interfaced source models (REGCA1): in the network a **current source**, with no
+/// internal voltage and no source admittance. The engine injects [`ConverterModel::current`]
+/// (re-evaluated with the network solution until voltage and current agree, as for
+/// [`MachineModel::source_depends_on_voltage`]).
+pub trait ConverterModel: DynamicModel {
+    /// Sets the states at equilibrium for terminal voltage `v` (network frame) and complex power
+    /// `s` (pu on MBASE, generator convention) and returns the current commands that hold it.
+    /// Initial limit violations are appended to `violations`.
+    fn init(&self, v: c64, s: c64, x: &mut [f64], violations: &mut Vec<LimitViolation>) -> CurrentCommands;
+    /// The current the unit injects at state `x` and terminal voltage `v`, network frame, pu on
+    /// MBASE (generator convention).
+    fn current(&self, x: &[f64], v: c64) -> c64;
+    /// State derivatives at terminal voltage `v` with the commands `cmd`.
+    fn derivatives(&self, x: &[f64], v: c64, cmd: &CurrentCommands, dx: &mut [f64]);
+}
+
+/// Signals a renewable electrical controller reads.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct ElectricalControlInputs {
+    /// Terminal (or regulated-bus) voltage magnitude, pu.
+    pub vt: f64,
+    /// The unit's electrical power, pu on MBASE.
+    pub pelec: f64,
+    pub qelec: f64,
+    /// Active-power reference (REPCA1's Pref, or the constant from initialisation), pu on MBASE.
+    pub pref: f64,
+    /// Reactive-power reference (REPCA1's Qext, or the constant from initialisation), pu on
+    /// MBASE; a voltage, pu, with QFLAG = 1 and VFLAG = 0.
+    pub qext: f64,
+}
+
+/// What an electrical controller needs from the plant controller at equilibrium.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct PlantReferences {
+    pub pref: f64,
+    pub qext: f64,
+}
+
+/// Renewable electrical controllers (REECA1, REECB1): Pref/Qext in, current commands out.
+pub trait ElectricalControlModel: DynamicModel {
+    /// Sets the states at equilibrium for the converter's initial commands `cmd0` and returns
+    /// the references that hold them. `inputs.pref` and `inputs.qext` are ignored.
+    fn init(&self, inputs: &ElectricalControlInputs, cmd0: &CurrentCommands, x: &mut [f64], violations: &mut Vec<LimitViolation>) -> PlantReferences;
+    /// The current commands and the derivatives in one evaluation.
+    fn commands_and_derivatives(&self, x: &[f64], inputs: &ElectricalControlInputs, dx: &mut [f64]) -> CurrentCommands;
+}
+
+/// Signals a renewable plant controller reads (the unit's own output: branch measurement is not
+/// supported).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct PlantControlInputs {
+    /// Regulated-bus voltage phasor, network frame, pu.
+    pub vreg: c64,
+    /// Measured current (network frame, pu on MBASE) and power (pu on MBASE).
+    pub i: c64,
+    pub p: f64,
+    pub q: f64,
+    /// Frequency deviation at the regulated bus, pu.
+    pub freq_dev: f64,
+}
+
+/// Renewable plant controllers (REPCA1).
+pub trait PlantControlModel: DynamicModel {
+    /// Sets the states at equilibrium for the references `refs0` the electrical controller needs.
+    fn init(&self, inputs: &PlantControlInputs, refs0: &PlantReferences, x: &mut [f64], violations: &mut Vec<LimitViolation>);
+    /// Pref and Qext for the electrical controller, and the derivatives, in one evaluation.
+    fn references_and_derivatives(&self, x: &[f64], inputs: &PlantControlInputs, dx: &mut [f64]) -> PlantReferences;
+}

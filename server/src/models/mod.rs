@@ -6,6 +6,8 @@
 //!   EXST1.
 //! * [`governor`] - TGOV1, IEEEG1, IEESGO, HYGOV, GGOV1, GAST.
 //! * [`stabilizer`] - IEEEST, PSS2A.
+//! * [`renewable`] - REGCA1 (converter), REECA1, REECB1 (electrical control), REPCA1 (plant control):
+//!   three families, one per role in a converter-interfaced unit.
 //!
 //! Each model file declares its DYR parameters with `params::dyr_params!`. [`REGISTRY`] is the
 //! one list of supported DYR model names; the DYR reader ([`crate::io::dyr`]) looks names up there.
@@ -19,17 +21,20 @@ pub mod governor;
 pub mod interface;
 pub mod machine;
 pub mod params;
+pub mod renewable;
 pub mod stabilizer;
 
 pub use exciter::ExciterParams;
 pub use governor::GovernorParams;
 pub use machine::MachineParams;
 pub use params::{DyrParams, ParamError};
+pub use renewable::RenewableParams;
 pub use stabilizer::StabilizerParams;
 
 use exciter::*;
 use governor::*;
 use machine::*;
+use renewable::*;
 use stabilizer::*;
 
 /// The component of a generator a model belongs to. A machine has at most one model per family.
@@ -39,6 +44,12 @@ pub enum ModelFamily {
     Exciter,
     Governor,
     Stabilizer,
+    /// Renewable converter (REGCA1): takes the machine's place in a converter-interfaced unit.
+    Converter,
+    /// Renewable electrical control (REECB1).
+    ElectricalControl,
+    /// Renewable plant control (REPCA1).
+    PlantControl,
 }
 
 impl ModelFamily {
@@ -49,6 +60,9 @@ impl ModelFamily {
             Self::Exciter => "exciter",
             Self::Governor => "governor",
             Self::Stabilizer => "stabilizer",
+            Self::Converter => "converter",
+            Self::ElectricalControl => "electrical control",
+            Self::PlantControl => "plant control",
         }
     }
 }
@@ -66,6 +80,7 @@ pub enum ModelParams {
     Exciter(ExciterParams),
     Governor(GovernorParams),
     Stabilizer(StabilizerParams),
+    Renewable(RenewableParams),
 }
 
 impl ModelParams {
@@ -76,6 +91,7 @@ impl ModelParams {
             Self::Exciter(m) => m.model_name(),
             Self::Governor(m) => m.model_name(),
             Self::Stabilizer(m) => m.model_name(),
+            Self::Renewable(m) => m.model_name(),
         }
     }
 
@@ -106,6 +122,7 @@ impl ModelParams {
             Self::Exciter(_) => ModelFamily::Exciter,
             Self::Governor(_) => ModelFamily::Governor,
             Self::Stabilizer(_) => ModelFamily::Stabilizer,
+            Self::Renewable(m) => m.family(),
         }
     }
 
@@ -116,6 +133,7 @@ impl ModelParams {
             Self::Exciter(m) => m.to_values(),
             Self::Governor(m) => m.to_values(),
             Self::Stabilizer(m) => m.to_values(),
+            Self::Renewable(m) => m.to_values(),
         }
     }
 }
@@ -221,6 +239,10 @@ pub static REGISTRY: &[ModelEntry] = &[
     entry!("GAST", Governor, 0, 9, GastParams),
     entry!("IEEEST", Stabilizer, 2, 17, IeeestParams),
     entry!("PSS2A", Stabilizer, 6, 17, Pss2aParams),
+    entry!("REGCA1", Converter, 1, 14, Regca1Params),
+    entry!("REECA1", ElectricalControl, 6, 45, Reeca1Params),
+    entry!("REECB1", ElectricalControl, 5, 25, Reecb1Params),
+    entry!("REPCA1", PlantControl, 7, 27, Repca1Params),
 ];
 
 /// The registry entry for a DYR model name or alias (case-insensitive, surrounding blanks ignored).
@@ -295,7 +317,7 @@ mod tests {
                 assert!(seen.insert(n.to_ascii_uppercase()), "{n} listed twice");
             }
         }
-        assert_eq!(REGISTRY.len(), 26);
+        assert_eq!(REGISTRY.len(), 30);
     }
 
     #[test]

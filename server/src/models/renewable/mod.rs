@@ -1,0 +1,116 @@
+//! Renewable (converter-interfaced) models, WECC second generation (psse-models-2.md §10-13).
+//!
+//! A renewable unit sits on a RAW generator record without a machine model. Its models play
+//! three roles, each a family of its own ([`crate::models::ModelFamily`]):
+//!
+//! * **converter** ([`ConverterModel`]): REGCA1, the current source the network sees;
+//! * **electrical control** ([`ElectricalControlModel`]): REECA1, REECB1, Pref/Qext to current
+//!   commands (their shared equations in [`common`]);
+//! * **plant control** ([`PlantControlModel`]): REPCA1, the plant's voltage/reactive-power and
+//!   active-power/frequency loops.
+//!
+//! Evaluation order in one step: network solution (the converter's current) → plant control →
+//! electrical control → converter derivatives. A unit needs a converter; without an electrical
+//! controller its current commands stay at their initial values, without a plant controller
+//! Pref and Qext do.
+//!
+//! One file per PSS/E model; the family enum below has one variant per model.
+
+pub mod common;
+pub mod reeca1;
+pub mod reecb1;
+pub mod regca1;
+pub mod repca1;
+
+pub use reeca1::Reeca1Params;
+pub use reecb1::Reecb1Params;
+pub use regca1::Regca1Params;
+pub use repca1::Repca1Params;
+
+use crate::models::interface::{ConverterModel, ElectricalControlModel, PlantControlModel};
+use crate::models::params::family_enum;
+use crate::models::ModelFamily;
+
+family_enum! {
+    /// Parameters of one renewable model, one variant per PSS/E model.
+    pub enum RenewableParams => Renewable {
+        /// REGCA1: renewable generator/converter (current source).
+        Regca1(Regca1Params),
+        /// REECA1: renewable electrical control, type A.
+        Reeca1(Reeca1Params),
+        /// REECB1: renewable electrical control, type B.
+        Reecb1(Reecb1Params),
+        /// REPCA1: renewable plant controller, type A.
+        Repca1(Repca1Params),
+    }
+}
+
+impl RenewableParams {
+    /// The role the model plays in its unit.
+    pub fn family(&self) -> ModelFamily {
+        match self {
+            Self::Regca1(_) => ModelFamily::Converter,
+            Self::Reeca1(_) | Self::Reecb1(_) => ModelFamily::ElectricalControl,
+            Self::Repca1(_) => ModelFamily::PlantControl,
+        }
+    }
+
+    /// The converter model, if this is one.
+    pub fn converter(&self) -> Option<&dyn ConverterModel> {
+        match self {
+            Self::Regca1(p) => Some(p),
+            _ => None,
+        }
+    }
+
+    /// The electrical-control model, if this is one.
+    pub fn electrical_control(&self) -> Option<&dyn ElectricalControlModel> {
+        match self {
+            Self::Reeca1(p) => Some(p),
+            Self::Reecb1(p) => Some(p),
+            _ => None,
+        }
+    }
+
+    /// The plant-control model, if this is one.
+    pub fn plant_control(&self) -> Option<&dyn PlantControlModel> {
+        match self {
+            Self::Repca1(p) => Some(p),
+            _ => None,
+        }
+    }
+
+    /// Why the engine cannot run this record yet (data the model does not implement), if it
+    /// cannot.
+    pub fn unsupported(&self) -> Option<&'static str> {
+        const REMOTE_IREG: &str = "a remote IREG is not supported yet; set it to 0";
+        match self {
+            Self::Reeca1(p) if p.ireg != 0 => Some(REMOTE_IREG),
+            Self::Reeca1(p) => p.unsupported(),
+            Self::Reecb1(p) if p.ireg != 0 => Some(REMOTE_IREG),
+            Self::Repca1(p) if p.brch_from != 0 || p.brch_to != 0 => Some("branch measurement (FROMBUS/TOBUS) is not supported yet; set them to 0"),
+            _ => None,
+        }
+    }
+
+    /// State names of the model inside.
+    pub fn state_names(&self) -> &'static [&'static str] {
+        use crate::models::interface::DynamicModel;
+        match self {
+            Self::Regca1(p) => p.state_names(),
+            Self::Reeca1(p) => p.state_names(),
+            Self::Reecb1(p) => p.state_names(),
+            Self::Repca1(p) => p.state_names(),
+        }
+    }
+
+    pub fn enforce_limits(&self, x: &mut [f64]) {
+        use crate::models::interface::DynamicModel;
+        match self {
+            Self::Regca1(p) => p.enforce_limits(x),
+            Self::Reeca1(p) => p.enforce_limits(x),
+            Self::Reecb1(p) => p.enforce_limits(x),
+            Self::Repca1(p) => p.enforce_limits(x),
+        }
+    }
+}
