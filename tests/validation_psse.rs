@@ -208,6 +208,12 @@ fn cases() -> Vec<Case> {
                 col(49, "vm:102", 1e-3),
                 col(51, "vm:103", 1e-3),
                 col(53, "vm:104", 1e-3),
+                // The two renewable plants' active power (pu on 100 MVA), against the same bar as
+                // the voltages. (Their reactive power is not compared: the power flow shares bus
+                // 102's 282 Mvar equally among its eight units, by their equal RMPCT, while the
+                // RAW's QG, which PSS/E started from, are in proportion to PG.)
+                mw_as_pu(23, "pelec:102:S", 1e-3),
+                mw_as_pu(38, "pelec:102:SW", 1e-3),
             ],
         ),
     ]

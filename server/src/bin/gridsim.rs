@@ -82,7 +82,7 @@ enum Command {
         /// PSS/E RAW file (revision 32 or 33): the network and its power flow starting point.
         #[arg(long)]
         raw: PathBuf,
-        /// PSS/E DYR file: the dynamic models (machines, exciters, governors, stabilizers) of the
+        /// PSS/E DYR file: the dynamic models (machines, exciters, governors, stabilizers, renewable converters and their controls) of the
         /// RAW's generators; `gridsim info --raw R --dyr D` lists what it holds.
         #[arg(long)]
         dyr: PathBuf,
