@@ -248,15 +248,14 @@ impl RenewableUnit {
 
     /// Terminal quantities at voltage `v`, then plant control → electrical control → converter
     /// derivatives into `dx`.
-    fn evaluate(&self, x: &[f64], v: c64, vreg: c64, dx: &mut [f64]) -> MachineOutputs {
+    fn evaluate(&self, x: &[f64], v: c64, vreg: c64, omega0: f64, dx: &mut [f64]) -> MachineOutputs {
         let i = self.current(x, v);
         let s = v * i.conj();
         let out = MachineOutputs { v, eterm: v.norm(), i, pelec: s.re, qelec: s.im, angle: v.arg(), ..Default::default() };
         let refs = match &self.plant {
             Some(p) => {
                 let r = self.plant_states();
-                // Bus frequency is not estimated: the plant sees nominal frequency (Δf = 0).
-                let inputs = PlantControlInputs { vreg, i, p: s.re, q: s.im, freq_dev: 0.0 };
+                let inputs = PlantControlInputs { vreg, i, p: s.re, q: s.im, omega0 };
                 p.plant_control().expect("checked at build").references_and_derivatives(&x[r.clone()], &inputs, &mut dx[r])
             }
             None => self.refs0,
@@ -664,7 +663,7 @@ impl Simulation {
                     None => PlantReferences { pref: r.cmd0.ipcmd * vm, qext: r.cmd0.iqcmd * vm },
                 };
                 if let Some(p) = &r.plant {
-                    let inputs = PlantControlInputs { vreg: v0[r.vreg_bus], i, p: s.re, q: s.im, freq_dev: 0.0 };
+                    let inputs = PlantControlInputs { vreg: v0[r.vreg_bus], i, p: s.re, q: s.im, omega0: self.omega0 };
                     p.plant_control().expect("checked at build").init(&inputs, &r.refs0, &mut self.x[r.plant_states()], &mut violations);
                     record(p.model_name(), violations);
                 }
@@ -851,7 +850,7 @@ impl Simulation {
         for u in self.units.iter_mut() {
             if let Some(r) = &u.renewable {
                 if u.in_service {
-                    u.out = r.evaluate(x, self.v[u.bus], self.v[r.vreg_bus], dx);
+                    u.out = r.evaluate(x, self.v[u.bus], self.v[r.vreg_bus], self.omega0, dx);
                 } else {
                     u.zero_derivatives(dx);
                 }

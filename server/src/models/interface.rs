@@ -350,8 +350,9 @@ pub struct PlantControlInputs {
     pub i: c64,
     pub p: f64,
     pub q: f64,
-    /// Frequency deviation at the regulated bus, pu.
-    pub freq_dev: f64,
+    /// Synchronous speed, rad/s (the plant controller estimates the regulated bus's frequency
+    /// from the angle of `vreg`, which turns at ω0·Δf in the network frame).
+    pub omega0: f64,
 }
 
 /// Renewable plant controllers (REPCA1).

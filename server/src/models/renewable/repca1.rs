@@ -84,9 +84,10 @@ dyr_params! {
     }
 }
 
-/// State names. The last two hold the references initialisation sets (Vref or Qref, and the
-/// plant's active-power reference): constant, zero derivatives.
-pub const STATES: &[&str] = &["vq_meas", "vq_pi", "qext_lead_lag", "p_meas", "p_pi", "pref_lag", "vq_ref", "plant_pref"];
+/// State names. `vq_ref` and `plant_pref` hold the references initialisation sets (Vref or
+/// Qref, and the plant's active-power reference): constant, zero derivatives. `freq_angle` is
+/// the bus-frequency estimate's filtered voltage angle (rad).
+pub const STATES: &[&str] = &["vq_meas", "vq_pi", "qext_lead_lag", "p_meas", "p_pi", "pref_lag", "vq_ref", "plant_pref", "freq_angle"];
 const MEAS: usize = 0;
 const QPI: usize = 1;
 const LL: usize = 2;
@@ -95,7 +96,23 @@ const PPI: usize = 4;
 const PREF: usize = 5;
 const VQREF: usize = 6;
 const PLANT: usize = 7;
+const FANG: usize = 8;
 
+/// Time constant of the bus-frequency estimate, s: Δf = (θ − θf)/(T·ω0) with θf the lag of the
+/// regulated bus's voltage angle θ. (PSS/E computes the bus frequency in its network solution;
+/// this filter is gridsim's stand-in, not a PSS/E parameter.)
+pub const FREQ_FILTER_S: f64 = 0.02;
+
+/// An angle difference brought into (−π, π].
+fn wrap(d: f64) -> f64 {
+    use std::f64::consts::{PI, TAU};
+    let w = (d + PI).rem_euclid(TAU) - PI;
+    if w == -PI {
+        PI
+    } else {
+        w
+    }
+}
 impl Repca1Params {
     /// The quantity the V/Q channel regulates, before its filter: the compensated voltage
     /// (REFFLAG = 1) or the measured reactive power (REFFLAG = 0).
@@ -109,6 +126,12 @@ impl Repca1Params {
         } else {
             u.q
         }
+    }
+
+    /// The regulated bus's frequency deviation (pu) and the derivative of the angle filter.
+    fn frequency(x: &[f64], u: &PlantControlInputs) -> (f64, f64) {
+        let d = wrap(u.vreg.arg() - x[FANG]);
+        (d / (FREQ_FILTER_S * u.omega0), d / FREQ_FILTER_S)
     }
 
     fn lag(x: f64, u: f64, t: f64) -> (f64, f64) {
@@ -149,8 +172,9 @@ impl DynamicModel for Repca1Params {
 /// FFLAG 0: Pref = its initial value
 /// ```
 ///
-/// P, Q and I are the unit's own output (pu on MBASE); Δf is the frequency deviation the engine
-/// gives for the regulated bus. Initialisation from the electrical controller's references:
+/// P, Q and I are the unit's own output (pu on MBASE); Δf is the regulated bus's frequency
+/// deviation, estimated from its voltage angle θ: `Δf = (θ − θf)/(T·ω0)`, θf = 1/(1+sT) of θ,
+/// T = [`FREQ_FILTER_S`] (0 at initialisation). Initialisation from the electrical controller's references:
 /// the lead-lag and the V/Q integrator at Qext0 (so e0 = 0: Vref or Qref is the filtered
 /// measurement), the P filter and Plant_pref at P0, the P integrator and the Pref lag at Pref0.
 /// Violations reported: "QEXT" (outside [Qmin, Qmax]) and, with FFLAG 1, "PREF" (outside
@@ -167,6 +191,7 @@ impl PlantControlModel for Repca1Params {
         x[PLANT] = u.p;
         x[PPI] = refs0.pref;
         x[PREF] = refs0.pref;
+        x[FANG] = u.vreg.arg();
         if self.fflag == 1 {
             check_limit(violations, "PREF", refs0.pref, self.pmin, self.pmax);
         }
@@ -183,11 +208,13 @@ impl PlantControlModel for Repca1Params {
         dx[LL] = ll.dx;
         dx[VQREF] = 0.0;
         dx[PLANT] = 0.0;
+        let (freq_dev, dfang) = Self::frequency(x, u);
+        dx[FANG] = dfang;
         // Active power / frequency channel.
         let pref = if self.fflag == 1 {
             let (pm, dpm) = Self::lag(x[PMEAS], u.p, self.tp);
             dx[PMEAS] = dpm;
-            let ferr = deadband(-u.freq_dev, self.fdbd1, self.fdbd2);
+            let ferr = deadband(-freq_dev, self.fdbd1, self.fdbd2);
             let droop = self.ddn * ferr.min(0.0) + self.dup * ferr.max(0.0);
             let pe = (x[PLANT] + droop - pm).clamp(self.femin.min(self.femax), self.femax.max(self.femin));
             let ppi = pi_nonwindup(x[PPI], pe, self.kpg, self.kig, self.pmin, self.pmax);
@@ -221,10 +248,12 @@ mod tests {
         p
     }
 
+    const OMEGA0: f64 = 2.0 * std::f64::consts::PI * 60.0;
+
     fn inputs() -> PlantControlInputs {
         let vreg = c64::from_polar(1.015, 0.005);
         let s = c64::new(0.4, 0.0995231);
-        PlantControlInputs { vreg, i: (s / vreg).conj(), p: s.re, q: s.im, freq_dev: 0.0 }
+        PlantControlInputs { vreg, i: (s / vreg).conj(), p: s.re, q: s.im, omega0: OMEGA0 }
     }
 
     fn check_equilibrium(p: &Repca1Params) -> Vec<f64> {
@@ -289,16 +318,28 @@ mod tests {
     #[test]
     fn frequency_droop_acts_outside_the_deadband_with_the_right_sign() {
         let p = Repca1Params { ddn: 20.0, dup: 10.0, ..params() };
-        let x = check_equilibrium(&p);
+        let x0 = check_equilibrium(&p);
         let mut dx = vec![0.0; STATES.len()];
+        // The bus angle has run ahead of its filtered value as at a frequency deviation of Δf:
+        // θ − θf = Δf·T·ω0.
+        let at = |df: f64| {
+            let mut x = x0.clone();
+            x[FANG] = inputs().vreg.arg() - df * FREQ_FILTER_S * OMEGA0;
+            x
+        };
         // Under-frequency by 0.02 pu (0.01 beyond fdbd): Dup·0.01 more power.
-        let u = PlantControlInputs { freq_dev: -0.02, ..inputs() };
-        p.references_and_derivatives(&x, &u, &mut dx);
+        p.references_and_derivatives(&at(-0.02), &inputs(), &mut dx);
         assert!((dx[PPI] - 0.05 * 10.0 * 0.01).abs() < 1e-12, "{dx:?}");
+        assert!((dx[FANG] + 0.02 * OMEGA0).abs() < 1e-9, "the filter follows the angle");
         // Over-frequency: Ddn·0.01 less.
-        let u = PlantControlInputs { freq_dev: 0.02, ..inputs() };
-        p.references_and_derivatives(&x, &u, &mut dx);
+        p.references_and_derivatives(&at(0.02), &inputs(), &mut dx);
         assert!((dx[PPI] + 0.05 * 20.0 * 0.01).abs() < 1e-12, "{dx:?}");
+        // Across the ±π cut of the angle the estimate is the same.
+        let mut x = at(0.02);
+        x[FANG] += 2.0 * std::f64::consts::PI;
+        p.references_and_derivatives(&x, &inputs(), &mut dx);
+        assert!((dx[PPI] + 0.05 * 20.0 * 0.01).abs() < 1e-12, "{dx:?}");
+        let u = inputs();
         // FFLAG 0: Pref stays at its initial value whatever happens.
         let off = Repca1Params { fflag: 0, ..p };
         let x = check_equilibrium(&off);
