@@ -30,8 +30,12 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
+/// The counter is global: the tests run one at a time.
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 #[test]
 fn stepping_the_9_bus_case_does_not_allocate() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let root = common::repo_root();
     let net = read_raw(&root.join("cases/ieee9/ieee9.raw")).unwrap();
     let dyr = read_dyr(&root.join("cases/ieee9/ieee9.dyr"), &DyrOptions::default()).unwrap();
@@ -45,4 +49,24 @@ fn stepping_the_9_bus_case_does_not_allocate() {
     }
     let during = ALLOCATIONS.load(Ordering::Relaxed) - before;
     assert_eq!(during, 0, "{during} allocations in 1200 integration steps");
+}
+
+/// The same with converter-interfaced units (REGCA1/REECB1/REPCA1, current sources iterated with
+/// the network solution) beside synchronous machines: the MultiGen validation case, after its
+/// line trip.
+#[test]
+fn stepping_a_case_with_renewable_units_does_not_allocate() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let Some(dir) = common::require_data(&common::shared_dir().join("validation/psse/MultiGen"), "PSS/E validation traces") else { return };
+    let net = read_raw(&dir.join("FourBusMulti.raw")).unwrap();
+    let dyr = read_dyr(&dir.join("FourBus_multigen.dyr"), &DyrOptions::default()).unwrap();
+    let mut sim = build(&net, &dyr, SimOptions::default()).unwrap();
+    sim.schedule(&[Event { time: 0.5, kind: EventKind::TripBranch { from_bus: 101, to_bus: 103, circuit: "1".into() } }]);
+    sim.run_until(1.0, |_| {}).unwrap();
+    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    for _ in 0..600 {
+        sim.step().unwrap();
+    }
+    let during = ALLOCATIONS.load(Ordering::Relaxed) - before;
+    assert_eq!(during, 0, "{during} allocations in 600 integration steps");
 }
