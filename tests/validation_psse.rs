@@ -177,6 +177,9 @@ fn cases() -> Vec<Case> {
         // Renewables (WECC second generation) and DER_A.
         case("RENA_DEFAULT_FLAGS", "RENA/ThreeBusRenewable.raw", "RENA/ThreeBus_REN_A_DEFAULT_FLAG.dyr", "RENA/TEST_RENA_DEFAULT_FLAGS.csv", trip(101, 103, "1"), rena_columns()),
         case("RENA_FREQ_FLAG", "RENA/ThreeBusRenewable.raw", "RENA/ThreeBus_REN_A_FREQ_FLAG.dyr", "RENA/TEST_RENA_FREQ_FLAG.csv", trip(101, 103, "1"), rena_columns()),
+        // DERA1 is built, but this record sets VtripFlag = FtripFlag = 1, whose tripping logic
+        // (timers, partial reconnection) gridsim does not have yet (psse-models-2.md §14.2: no
+        // source implements it; PSID ignores the flags): building it fails naming DERA1.
         Case {
             missing: &["DERA1"],
             ..case(

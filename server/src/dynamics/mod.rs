@@ -131,8 +131,10 @@ impl Default for SimOptions {
 pub enum SimError {
     #[error("power flow did not converge: {0}")]
     PowerFlow(String),
-    #[error("{dyr}: {model} at bus {bus} id {id}: {model} cannot be simulated yet")]
-    UnsupportedModel { dyr: String, model: &'static str, bus: u32, id: String },
+    /// `reason`: empty when the model is not implemented at all, else ": " and the data it does
+    /// not support yet.
+    #[error("{dyr}: {model} at bus {bus} id {id}: {model} cannot be simulated yet{reason}")]
+    UnsupportedModel { dyr: String, model: &'static str, bus: u32, id: String, reason: String },
     #[error("{dyr}:{line}: {model} at bus {bus} id {id} has no machine model for it to act on")]
     ControllerWithoutMachine { dyr: String, line: usize, model: &'static str, bus: u32, id: String },
     #[error("generator at bus {bus} id {id}: a step-up transformer in the generator record (RT, XT, GTAP) is not supported yet")]
@@ -461,7 +463,7 @@ impl Simulation {
             if g.xt_pu != 0.0 || g.rt_pu != 0.0 || (g.gtap - 1.0).abs() > 1e-12 {
                 return Err(SimError::StepUpTransformer { bus: g.bus, id: g.id.clone() });
             }
-            let unsupported = |model: &'static str| SimError::UnsupportedModel { dyr: dyr.source.clone(), model, bus: g.bus, id: g.id.clone() };
+            let unsupported = |model: &'static str| SimError::UnsupportedModel { dyr: dyr.source.clone(), model, bus: g.bus, id: g.id.clone(), reason: String::new() };
             let zsorce = c64::new(g.zr_pu, g.zx_pu);
             let mut unit = Unit {
                 gen: k,
@@ -510,7 +512,14 @@ impl Simulation {
                 let bad = |model: &str, line: usize, what: &str| SimError::InvalidArgument(format!("{}:{line}: {model} at bus {} id {}: {what}", dyr.source, g.bus, g.id));
                 for (m, line) in [Some(&(c.clone(), c_line)), electrical.as_ref(), plant.as_ref()].into_iter().flatten() {
                     if let Some(why) = m.unsupported() {
-                        return Err(bad(m.model_name(), *line, why));
+                        let (dyr, model, bus, id) = (format!("{}:{line}", dyr.source), m.model_name(), g.bus, g.id.clone());
+                        return Err(SimError::UnsupportedModel { dyr, model, bus, id, reason: format!(": {why}") });
+                    }
+                }
+                // DERA1 is its own electrical control.
+                if matches!(c, RenewableParams::Dera1(_)) {
+                    if let Some((m, line)) = electrical.as_ref().or(plant.as_ref()) {
+                        return Err(bad(m.model_name(), *line, "DERA1 has its own controls: it takes no REEC or REPC model"));
                     }
                 }
                 let mut vreg_bus = bus;

@@ -671,7 +671,7 @@ mod tests {
         assert!(files.len() >= 12, "found only {files:?}");
         // Models of validation cases that gridsim does not build yet (tests/validation_psse.rs
         // lists the same cases as missing, and fails if one of them starts to run).
-        const NOT_YET_BUILT: &[&str] = &["DEGOV", "STAB1", "DERA1"];
+        const NOT_YET_BUILT: &[&str] = &["DEGOV", "STAB1"];
         for f in &files {
             let data = match read_dyr(f, &DyrOptions::default()) {
                 Ok(data) => data,

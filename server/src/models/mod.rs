@@ -6,7 +6,7 @@
 //!   EXST1.
 //! * [`governor`] - TGOV1, IEEEG1, IEESGO, HYGOV, GGOV1, GAST.
 //! * [`stabilizer`] - IEEEST, PSS2A.
-//! * [`renewable`] - REGCA1 (converter), REECA1, REECB1 (electrical control), REPCA1 (plant control):
+//! * [`renewable`] - REGCA1, DERA1 (converters), REECA1, REECB1 (electrical control), REPCA1 (plant control):
 //!   three families, one per role in a converter-interfaced unit.
 //!
 //! Each model file declares its DYR parameters with `params::dyr_params!`. [`REGISTRY`] is the
@@ -243,6 +243,7 @@ pub static REGISTRY: &[ModelEntry] = &[
     entry!("REECA1", ElectricalControl, 6, 45, Reeca1Params),
     entry!("REECB1", ElectricalControl, 5, 25, Reecb1Params),
     entry!("REPCA1", PlantControl, 7, 27, Repca1Params),
+    entry!("DERA1", Converter, 6, 41, Dera1Params),
 ];
 
 /// The registry entry for a DYR model name or alias (case-insensitive, surrounding blanks ignored).
@@ -317,7 +318,7 @@ mod tests {
                 assert!(seen.insert(n.to_ascii_uppercase()), "{n} listed twice");
             }
         }
-        assert_eq!(REGISTRY.len(), 30);
+        assert_eq!(REGISTRY.len(), 31);
     }
 
     #[test]

@@ -3,7 +3,8 @@
 //! A renewable unit sits on a RAW generator record without a machine model. Its models play
 //! three roles, each a family of its own ([`crate::models::ModelFamily`]):
 //!
-//! * **converter** ([`ConverterModel`]): REGCA1, the current source the network sees;
+//! * **converter** ([`ConverterModel`]): REGCA1, the current source the network sees; DERA1
+//!   (DER_A), a current source with its own controls, which takes no controllers;
 //! * **electrical control** ([`ElectricalControlModel`]): REECA1, REECB1, Pref/Qext to current
 //!   commands (their shared equations in [`common`]);
 //! * **plant control** ([`PlantControlModel`]): REPCA1, the plant's voltage/reactive-power and
@@ -17,11 +18,13 @@
 //! One file per PSS/E model; the family enum below has one variant per model.
 
 pub mod common;
+pub mod dera1;
 pub mod reeca1;
 pub mod reecb1;
 pub mod regca1;
 pub mod repca1;
 
+pub use dera1::Dera1Params;
 pub use reeca1::Reeca1Params;
 pub use reecb1::Reecb1Params;
 pub use regca1::Regca1Params;
@@ -36,6 +39,8 @@ family_enum! {
     pub enum RenewableParams => Renewable {
         /// REGCA1: renewable generator/converter (current source).
         Regca1(Regca1Params),
+        /// DERA1: aggregated distributed energy resources (current source, its own control).
+        Dera1(Dera1Params),
         /// REECA1: renewable electrical control, type A.
         Reeca1(Reeca1Params),
         /// REECB1: renewable electrical control, type B.
@@ -49,7 +54,7 @@ impl RenewableParams {
     /// The role the model plays in its unit.
     pub fn family(&self) -> ModelFamily {
         match self {
-            Self::Regca1(_) => ModelFamily::Converter,
+            Self::Regca1(_) | Self::Dera1(_) => ModelFamily::Converter,
             Self::Reeca1(_) | Self::Reecb1(_) => ModelFamily::ElectricalControl,
             Self::Repca1(_) => ModelFamily::PlantControl,
         }
@@ -59,6 +64,7 @@ impl RenewableParams {
     pub fn converter(&self) -> Option<&dyn ConverterModel> {
         match self {
             Self::Regca1(p) => Some(p),
+            Self::Dera1(p) => Some(p),
             _ => None,
         }
     }
@@ -87,6 +93,7 @@ impl RenewableParams {
         match self {
             Self::Reeca1(p) if p.ireg != 0 => Some(REMOTE_IREG),
             Self::Reeca1(p) => p.unsupported(),
+            Self::Dera1(p) => p.unsupported(),
             Self::Reecb1(p) if p.ireg != 0 => Some(REMOTE_IREG),
             Self::Repca1(p) if p.brch_from != 0 || p.brch_to != 0 => Some("branch measurement (FROMBUS/TOBUS) is not supported yet; set them to 0"),
             _ => None,
@@ -98,6 +105,7 @@ impl RenewableParams {
         use crate::models::interface::DynamicModel;
         match self {
             Self::Regca1(p) => p.state_names(),
+            Self::Dera1(p) => p.state_names(),
             Self::Reeca1(p) => p.state_names(),
             Self::Reecb1(p) => p.state_names(),
             Self::Repca1(p) => p.state_names(),
@@ -108,6 +116,7 @@ impl RenewableParams {
         use crate::models::interface::DynamicModel;
         match self {
             Self::Regca1(p) => p.enforce_limits(x),
+            Self::Dera1(p) => p.enforce_limits(x),
             Self::Reeca1(p) => p.enforce_limits(x),
             Self::Reecb1(p) => p.enforce_limits(x),
             Self::Repca1(p) => p.enforce_limits(x),
