@@ -387,3 +387,32 @@ fn renewable_plant_starts_in_equilibrium() {
         assert!(drift < 1e-8, "{dyr}: voltages drift by {drift:e} in 1 s without a disturbance");
     }
 }
+
+/// Models that do not belong together on one unit are refused with the line that is wrong, and a
+/// tripped converter unit injects nothing.
+#[test]
+fn renewable_units_are_checked_and_can_be_tripped() {
+    let Some(dir) = common::require_data(&common::shared_dir().join("validation/psse"), "PSS/E validation traces") else { return };
+    let net = read_raw(&dir.join("RENA/ThreeBusRenewable.raw")).unwrap();
+    let text = std::fs::read_to_string(dir.join("RENA/ThreeBus_REN_A_DEFAULT_FLAG.dyr")).unwrap();
+    let opts = || SimOptions { load_model: LoadModel { p: LoadComponent::Impedance, q: LoadComponent::Impedance }, ..Default::default() };
+    // An exciter on the converter unit.
+    let with_exciter = format!("{text}\n103 'SEXS' 1 0.1 10.0 100.0 0.1 -3.0 3.0 /\n");
+    let dyr = gridsim::io::dyr::parse_dyr(&with_exciter, "t.dyr", &DyrOptions::default()).unwrap();
+    let e = build(&net, &dyr, opts()).err().expect("an exciter on REGCA1 is refused").to_string();
+    assert!(e.contains("SEXS at bus 103") && e.contains("converter unit"), "{e}");
+    // Renewable controls without a converter (the REGCA1 record removed): no machine either.
+    let without_converter: String = text.split_inclusive('/').filter(|r| !r.contains("REGCA1")).collect();
+    let dyr = gridsim::io::dyr::parse_dyr(&without_converter, "t.dyr", &DyrOptions::default()).unwrap();
+    assert!(matches!(build(&net, &dyr, opts()), Err(SimError::ControllerWithoutMachine { .. })));
+    // The plant trips: its current goes, the bus voltage follows the rest of the network.
+    let dyr = gridsim::io::dyr::parse_dyr(&text, "t.dyr", &DyrOptions::default()).unwrap();
+    let mut sim = build(&net, &dyr, opts()).unwrap();
+    sim.schedule(&[Event { time: 0.1, kind: EventKind::TripGenerator { bus: 103, id: "1".into() } }]);
+    let v_before = sim.bus_voltages()[net.bus_index(103).unwrap()].norm();
+    sim.run_until(0.5, |_| {}).unwrap();
+    let s = sim.unit_signals(103, "1").unwrap();
+    assert_eq!((s.p_mw, s.q_mvar), (0.0, 0.0));
+    let v_after = sim.bus_voltages()[net.bus_index(103).unwrap()].norm();
+    assert!(v_after < v_before - 1e-3, "{v_before} -> {v_after}");
+}

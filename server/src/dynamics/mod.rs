@@ -4,10 +4,13 @@
 //!
 //! 1. **events** due at this time are applied (trips, faults, load changes, set points); an
 //!    admittance change refactorises the network matrix, nothing else does;
-//! 2. **network solution** against the factorised matrix, machines as Norton sources
-//!    ([`network`]), iterating only for voltage-dependent load currents;
+//! 2. **network solution** against the factorised matrix, machines as Norton sources and
+//!    converter-interfaced units (REGCA1, DERA1) as current sources ([`network`]), iterating for
+//!    voltage-dependent load currents, and repeated while sources that depend on their terminal
+//!    voltage (CSVGN1, the converters) move;
 //! 3. **device derivatives**: machine outputs, then stabilizer, exciter and governor outputs, then
-//!    every model's derivatives ([`crate::models::interface`]);
+//!    every model's derivatives ([`crate::models::interface`]); for a converter unit its terminal
+//!    P and Q, then plant control → electrical control → converter;
 //! 4. **integrate** with the explicit trapezoidal (Heun) predictor–corrector at a fixed step, as
 //!    PSS/E does (two network solutions per step), clamping non-windup states after each stage;
 //! 5. **measure**: divergence checks (non-finite values, |V| outside [0, 2] pu, rotor-angle
@@ -445,8 +448,13 @@ impl Simulation {
             } else {
                 records.iter().find(|r| matches!(r.model, ModelParams::Renewable(_)))
             };
-            if let Some(r) = misplaced {
-                return Err(SimError::ControllerWithoutMachine { dyr: dyr.source.clone(), line: r.line, model: r.model.model_name(), bus: g.bus, id: g.id.clone() });
+            if let (Some(r), true) = (misplaced, machine.is_some() || converter.is_some()) {
+                let what = if converter.is_some() {
+                    "a converter unit (REGCA1, DERA1) takes no machine, exciter, governor or stabilizer model"
+                } else {
+                    "renewable controls act on a converter model (REGCA1), not on a machine"
+                };
+                return Err(SimError::InvalidArgument(format!("{}:{}: {} at bus {} id {}: {what}", dyr.source, r.line, r.model.model_name(), g.bus, g.id)));
             }
             if machine.is_none() && converter.is_none() {
                 let controller = records.first();

@@ -15,7 +15,10 @@
 //! Evaluation order in one step (the engine in [`crate::dynamics`]):
 //! network solution → [`MachineModel::outputs`] → stabilizer output → exciter output (EFD) →
 //! governor output (PMECH) → every model's `derivatives` → integrate → every model's
-//! `enforce_limits` (non-windup limits clamp states after each stage).
+//! `enforce_limits` (non-windup limits clamp states after each stage). A converter-interfaced unit
+//! (renewable families, [`crate::models::renewable`]) has no machine: network solution (its
+//! [`ConverterModel::current`]) → plant control (Pref, Qext) → electrical control (Ipcmd, Iqcmd)
+//! → converter derivatives.
 //!
 //! Units: machine-side quantities are per unit on the machine base MBASE, speed is the deviation
 //! Δω from synchronous speed (pu), angles are radians, time constants seconds.
