@@ -30,12 +30,15 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
-/// The counter is global: the tests run one at a time.
-static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
-
+/// One test only: the counter is global, and the harness allocates on its own thread when a
+/// test ends (a second test would count those).
 #[test]
+fn stepping_does_not_allocate() {
+    stepping_the_9_bus_case_does_not_allocate();
+    stepping_a_case_with_renewable_units_does_not_allocate();
+}
+
 fn stepping_the_9_bus_case_does_not_allocate() {
-    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let root = common::repo_root();
     let net = read_raw(&root.join("cases/ieee9/ieee9.raw")).unwrap();
     let dyr = read_dyr(&root.join("cases/ieee9/ieee9.dyr"), &DyrOptions::default()).unwrap();
@@ -54,9 +57,7 @@ fn stepping_the_9_bus_case_does_not_allocate() {
 /// The same with converter-interfaced units (REGCA1/REECB1/REPCA1, current sources iterated with
 /// the network solution) beside synchronous machines: the MultiGen validation case, after its
 /// line trip.
-#[test]
 fn stepping_a_case_with_renewable_units_does_not_allocate() {
-    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let Some(dir) = common::require_data(&common::shared_dir().join("validation/psse/MultiGen"), "PSS/E validation traces") else { return };
     let net = read_raw(&dir.join("FourBusMulti.raw")).unwrap();
     let dyr = read_dyr(&dir.join("FourBus_multigen.dyr"), &DyrOptions::default()).unwrap();
