@@ -30,7 +30,14 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
+/// One test only: the counter is global, and the harness allocates on its own thread when a
+/// test ends (a second test would count those).
 #[test]
+fn stepping_does_not_allocate() {
+    stepping_the_9_bus_case_does_not_allocate();
+    stepping_a_case_with_renewable_units_does_not_allocate();
+}
+
 fn stepping_the_9_bus_case_does_not_allocate() {
     let root = common::repo_root();
     let net = read_raw(&root.join("cases/ieee9/ieee9.raw")).unwrap();
@@ -45,4 +52,22 @@ fn stepping_the_9_bus_case_does_not_allocate() {
     }
     let during = ALLOCATIONS.load(Ordering::Relaxed) - before;
     assert_eq!(during, 0, "{during} allocations in 1200 integration steps");
+}
+
+/// The same with converter-interfaced units (REGCA1/REECB1/REPCA1, current sources iterated with
+/// the network solution) beside synchronous machines: the MultiGen validation case, after its
+/// line trip.
+fn stepping_a_case_with_renewable_units_does_not_allocate() {
+    let Some(dir) = common::require_data(&common::shared_dir().join("validation/psse/MultiGen"), "PSS/E validation traces") else { return };
+    let net = read_raw(&dir.join("FourBusMulti.raw")).unwrap();
+    let dyr = read_dyr(&dir.join("FourBus_multigen.dyr"), &DyrOptions::default()).unwrap();
+    let mut sim = build(&net, &dyr, SimOptions::default()).unwrap();
+    sim.schedule(&[Event { time: 0.5, kind: EventKind::TripBranch { from_bus: 101, to_bus: 103, circuit: "1".into() } }]);
+    sim.run_until(1.0, |_| {}).unwrap();
+    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    for _ in 0..600 {
+        sim.step().unwrap();
+    }
+    let during = ALLOCATIONS.load(Ordering::Relaxed) - before;
+    assert_eq!(during, 0, "{during} allocations in 600 integration steps");
 }

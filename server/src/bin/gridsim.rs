@@ -82,7 +82,7 @@ enum Command {
         /// PSS/E RAW file (revision 32 or 33): the network and its power flow starting point.
         #[arg(long)]
         raw: PathBuf,
-        /// PSS/E DYR file: the dynamic models (machines, exciters, governors, stabilizers) of the
+        /// PSS/E DYR file: the dynamic models (machines, exciters, governors, stabilizers, renewable converters and their controls) of the
         /// RAW's generators; `gridsim info --raw R --dyr D` lists what it holds.
         #[arg(long)]
         dyr: PathBuf,
@@ -329,7 +329,7 @@ fn run_info(raw: &std::path::Path, dyr: Option<&std::path::Path>, skip_unknown: 
         let with_machine: std::collections::HashSet<(u32, String)> = data
             .records
             .iter()
-            .filter(|r| matches!(r.model, gridsim::models::ModelParams::Machine(_)))
+            .filter(|r| matches!(r.model.family(), gridsim::models::ModelFamily::Machine | gridsim::models::ModelFamily::Converter))
             .map(|r| (r.bus, r.machine_id.clone()))
             .collect();
         let without: Vec<_> = net.generators.iter().filter(|g| g.in_service && !with_machine.contains(&(g.bus, g.id.clone()))).collect();

@@ -6,6 +6,8 @@
 //!   EXST1.
 //! * [`governor`] - TGOV1, IEEEG1, IEESGO, HYGOV, GGOV1, GAST, DEGOV.
 //! * [`stabilizer`] - IEEEST, PSS2A, PSS2B, PSS2C, STAB1.
+//! * [`renewable`] - REGCA1, DERA1 (converters), REECA1, REECB1 (electrical control), REPCA1 (plant control):
+//!   three families, one per role in a converter-interfaced unit.
 //!
 //! Each model file declares its DYR parameters with `params::dyr_params!`. [`REGISTRY`] is the
 //! one list of supported DYR model names; the DYR reader ([`crate::io::dyr`]) looks names up there.
@@ -19,17 +21,20 @@ pub mod governor;
 pub mod interface;
 pub mod machine;
 pub mod params;
+pub mod renewable;
 pub mod stabilizer;
 
 pub use exciter::ExciterParams;
 pub use governor::GovernorParams;
 pub use machine::MachineParams;
 pub use params::{DyrParams, ParamError};
+pub use renewable::RenewableParams;
 pub use stabilizer::StabilizerParams;
 
 use exciter::*;
 use governor::*;
 use machine::*;
+use renewable::*;
 use stabilizer::*;
 
 /// The component of a generator a model belongs to. A machine has at most one model per family.
@@ -39,6 +44,12 @@ pub enum ModelFamily {
     Exciter,
     Governor,
     Stabilizer,
+    /// Renewable converter (REGCA1): takes the machine's place in a converter-interfaced unit.
+    Converter,
+    /// Renewable electrical control (REECB1).
+    ElectricalControl,
+    /// Renewable plant control (REPCA1).
+    PlantControl,
 }
 
 impl ModelFamily {
@@ -49,6 +60,9 @@ impl ModelFamily {
             Self::Exciter => "exciter",
             Self::Governor => "governor",
             Self::Stabilizer => "stabilizer",
+            Self::Converter => "converter",
+            Self::ElectricalControl => "electrical control",
+            Self::PlantControl => "plant control",
         }
     }
 }
@@ -66,6 +80,7 @@ pub enum ModelParams {
     Exciter(ExciterParams),
     Governor(GovernorParams),
     Stabilizer(StabilizerParams),
+    Renewable(RenewableParams),
 }
 
 impl ModelParams {
@@ -76,6 +91,7 @@ impl ModelParams {
             Self::Exciter(m) => m.model_name(),
             Self::Governor(m) => m.model_name(),
             Self::Stabilizer(m) => m.model_name(),
+            Self::Renewable(m) => m.model_name(),
         }
     }
 
@@ -106,6 +122,7 @@ impl ModelParams {
             Self::Exciter(_) => ModelFamily::Exciter,
             Self::Governor(_) => ModelFamily::Governor,
             Self::Stabilizer(_) => ModelFamily::Stabilizer,
+            Self::Renewable(m) => m.family(),
         }
     }
 
@@ -116,6 +133,7 @@ impl ModelParams {
             Self::Exciter(m) => m.to_values(),
             Self::Governor(m) => m.to_values(),
             Self::Stabilizer(m) => m.to_values(),
+            Self::Renewable(m) => m.to_values(),
         }
     }
 }
@@ -225,6 +243,11 @@ pub static REGISTRY: &[ModelEntry] = &[
     entry!("PSS2B", Stabilizer, 6, 23, Pss2bParams),
     entry!("PSS2C", Stabilizer, 6, 29, Pss2cParams),
     entry!("STAB1", Stabilizer, 0, 7, Stab1Params),
+    entry!("REGCA1", Converter, 1, 14, Regca1Params),
+    entry!("REECA1", ElectricalControl, 6, 45, Reeca1Params),
+    entry!("REECB1", ElectricalControl, 5, 25, Reecb1Params),
+    entry!("REPCA1", PlantControl, 7, 27, Repca1Params),
+    entry!("DERA1", Converter, 6, 41, Dera1Params),
 ];
 
 /// The registry entry for a DYR model name or alias (case-insensitive, surrounding blanks ignored).
@@ -301,7 +324,7 @@ mod tests {
                 assert!(seen.insert(n.to_ascii_uppercase()), "{n} listed twice");
             }
         }
-        assert_eq!(REGISTRY.len(), 30);
+        assert_eq!(REGISTRY.len(), 35);
     }
 
     #[test]
