@@ -23,3 +23,17 @@ pub fn map_bytes<K, V>(m: &HashMap<K, V>) -> usize {
 pub fn vec_bytes_with<T>(v: &Vec<T>, inner: impl Fn(&T) -> usize) -> usize {
     vec_bytes(v) + v.iter().map(inner).sum::<usize>()
 }
+
+/// Gives the allocator's free memory back to the operating system, where the allocator keeps it
+/// otherwise. glibc's malloc holds on to the memory of freed sessions (arenas of the simulation
+/// threads and the top of the heap): without this the server's resident size stayed at 1.3-2.6x
+/// its pre-load level after a soak's sessions had all closed (bench/soak.py). Called by the
+/// reaper after sessions were closed; elsewhere (other C libraries) it does nothing.
+pub fn release_free_memory() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: malloc_trim only walks glibc's own heap structures under their locks; it takes a
+    // byte count to leave at the heap's top and has no other precondition.
+    unsafe {
+        libc::malloc_trim(0);
+    }
+}

@@ -221,11 +221,21 @@ pub async fn serve(config: ServerConfig, on_bound: impl FnOnce(BoundAddrs), shut
         let metrics = metrics.clone();
         tokio::spawn(async move {
             let mut tick = tokio::time::interval(sessions.reap_interval());
+            // The most sessions held since the allocator last gave memory back: once fewer are
+            // open (closed or reaped), their freed memory is returned to the system.
+            let mut most_since_trim = 0usize;
             loop {
                 tick.tick().await;
                 for id in sessions.reap_idle() {
                     tracing::info!(session = %id, "idle session reaped");
                     metrics.session_reaped();
+                }
+                let open = sessions.len();
+                if open < most_since_trim {
+                    let _ = tokio::task::spawn_blocking(crate::heap::release_free_memory).await;
+                    most_since_trim = open;
+                } else {
+                    most_since_trim = open;
                 }
             }
         })
