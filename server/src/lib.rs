@@ -16,6 +16,8 @@
 //! * [`rpc`]: the gRPC server (the only module that uses tokio/tonic).
 
 pub mod dynamics;
+#[doc(hidden)]
+pub mod fuzzing;
 pub mod heap;
 pub mod io;
 pub mod models;

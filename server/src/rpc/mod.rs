@@ -18,7 +18,7 @@
 //!   session, and the optional HTTP listener serving both (`--http`).
 
 pub mod cases;
-mod convert;
+pub(crate) mod convert;
 pub mod error;
 mod fault;
 pub mod http;
