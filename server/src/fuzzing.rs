@@ -16,7 +16,7 @@ use crate::scenario::{Episode, ScenarioFile};
 /// `fuzz/regressions/`).
 pub const TARGETS: &[(&str, fn(&[u8]))] = &[("raw", raw), ("dyr", dyr), ("events", events), ("scenario", scenario), ("request", request)];
 
-/// A PSS/E RAW file: the reader, then (for a file that reads) the case summary's lookups.
+/// A PSS/E RAW file: the reader.
 pub fn raw(data: &[u8]) {
     if let Ok(text) = std::str::from_utf8(data) {
         let _ = crate::io::raw::parse_raw(text, "fuzz.raw");

@@ -221,8 +221,8 @@ pub async fn serve(config: ServerConfig, on_bound: impl FnOnce(BoundAddrs), shut
         let metrics = metrics.clone();
         tokio::spawn(async move {
             let mut tick = tokio::time::interval(sessions.reap_interval());
-            // The most sessions held since the allocator last gave memory back: once fewer are
-            // open (closed or reaped), their freed memory is returned to the system.
+            // Sessions open at the last tick: when fewer are open now (closed or reaped), their
+            // freed memory is returned to the system.
             let mut most_since_trim = 0usize;
             loop {
                 tick.tick().await;
@@ -233,10 +233,8 @@ pub async fn serve(config: ServerConfig, on_bound: impl FnOnce(BoundAddrs), shut
                 let open = sessions.len();
                 if open < most_since_trim {
                     let _ = tokio::task::spawn_blocking(crate::heap::release_free_memory).await;
-                    most_since_trim = open;
-                } else {
-                    most_since_trim = open;
                 }
+                most_since_trim = open;
             }
         })
     };
