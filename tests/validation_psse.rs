@@ -183,20 +183,16 @@ fn cases() -> Vec<Case> {
         // Renewables (WECC second generation) and DER_A.
         case("RENA_DEFAULT_FLAGS", "RENA/ThreeBusRenewable.raw", "RENA/ThreeBus_REN_A_DEFAULT_FLAG.dyr", "RENA/TEST_RENA_DEFAULT_FLAGS.csv", trip(101, 103, "1"), rena_columns()),
         case("RENA_FREQ_FLAG", "RENA/ThreeBusRenewable.raw", "RENA/ThreeBus_REN_A_FREQ_FLAG.dyr", "RENA/TEST_RENA_FREQ_FLAG.csv", trip(101, 103, "1"), rena_columns()),
-        // DERA1 is built, but this record sets VtripFlag = FtripFlag = 1, whose tripping logic
-        // (timers, partial reconnection) gridsim does not have yet (psse-models-2.md §14.2: no
-        // source implements it; PSID ignores the flags): building it fails naming DERA1.
-        Case {
-            missing: &["DERA1"],
-            ..case(
-                "DERA_FREQFLAG0",
-                "DERA/ThreeBusMulti.raw",
-                "DERA/ThreeBus_DERA1_FreqFlag0_psid.dyr",
-                "DERA/dera_freqflag0.csv",
-                (2.0, EventKind::TripBranch { from_bus: 101, to_bus: 102, circuit: "1".into() }),
-                vec![col(2, "vm:102", 0.1), angle(3, "va:102", 0.1)],
-            )
-        },
+        // The record sets VtripFlag = FtripFlag = 1; the voltage stays far inside (vl1, vh1) and
+        // the frequency timers are 99 s, so the trip logic runs but does not act.
+        case(
+            "DERA_FREQFLAG0",
+            "DERA/ThreeBusMulti.raw",
+            "DERA/ThreeBus_DERA1_FreqFlag0_psid.dyr",
+            "DERA/dera_freqflag0.csv",
+            (2.0, EventKind::TripBranch { from_bus: 101, to_bus: 102, circuit: "1".into() }),
+            vec![col(2, "vm:102", 0.1), angle(3, "va:102", 0.1)],
+        ),
         // No PSID bound: the manifest borrows the gen-trip test's (1e-3 pu on the bus voltages,
         // 0.1 pu on the synchronous machines' speed deviations).
         case(

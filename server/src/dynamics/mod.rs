@@ -14,7 +14,7 @@
 //! 4. **integrate** with the explicit trapezoidal (Heun) predictor–corrector at a fixed step, as
 //!    PSS/E does (two network solutions per step), clamping non-windup states after each stage;
 //!    at the accepted state, dead times (DEGOV's TD, [`crate::models::blocks::DeadTime`]) store
-//!    their input and discrete stabilizer states (PSS2C's output switch) are updated;
+//!    their input and discrete states (PSS2C's output switch, DERA1's trip timers) are updated;
 //! 5. **measure**: divergence checks (non-finite values, |V| outside [0, 2] pu, rotor-angle
 //!    separation), then the channels the caller asked for ([`channels`]).
 //!
@@ -282,7 +282,7 @@ impl RenewableUnit {
             None => self.cmd0,
         };
         let r = self.converter_states();
-        self.converter.converter().expect("checked at build").derivatives(&x[r.clone()], v, &cmd, &mut dx[r]);
+        self.converter.converter().expect("checked at build").derivatives(&x[r.clone()], v, &cmd, omega0, &mut dx[r]);
         out
     }
 
@@ -378,6 +378,9 @@ pub struct Simulation {
     /// Units whose stabilizer has discrete states (PSS2C's output switch), updated at each
     /// accepted step.
     discrete: Vec<usize>,
+    /// Converter units whose converter model has discrete states (DERA1's trip timers and
+    /// latches), updated at each accepted step.
+    discrete_converters: Vec<usize>,
     f0: Vec<f64>,
     f1: Vec<f64>,
     v: Vec<c64>,
@@ -646,6 +649,7 @@ impl Simulation {
             x_sub: vec![0.0; n_states],
             substepped: Vec::new(),
             discrete: Vec::new(),
+            discrete_converters: Vec::new(),
             f0: vec![0.0; n_states],
             f1: vec![0.0; n_states],
             v: v0.clone(),
@@ -791,6 +795,8 @@ impl Simulation {
         self.substepped = (0..self.units.len()).filter(|&k| self.units[k].exciter_substeps > 1).collect();
         let discrete = |u: &Unit| u.stabilizer.as_ref().is_some_and(|s| s.model().is_ok_and(|m| m.has_discrete_states()));
         self.discrete = (0..self.units.len()).filter(|&k| discrete(&self.units[k])).collect();
+        let discrete_converter = |u: &Unit| u.renewable.as_ref().is_some_and(|r| r.converter.converter().is_some_and(|c| c.has_discrete_states()));
+        self.discrete_converters = (0..self.units.len()).filter(|&k| discrete_converter(&self.units[k])).collect();
         self.rebuild_network()?;
         // The t = 0 network solution must reproduce the power flow.
         let mut v = v0.to_vec();
@@ -1165,6 +1171,15 @@ impl Simulation {
                     switched |= model.update_discrete(&mut x[u.stabilizer_states()], &stabilizer_inputs(&u.out, u.pmech));
                 }
             }
+            // Discrete converter states (DERA1's trip timers) likewise, at the terminal voltage of
+            // the evaluation just made.
+            for &k in &self.discrete_converters {
+                let u = &self.units[k];
+                if let (true, Some(r)) = (u.in_service, &u.renewable) {
+                    let model = r.converter.converter().expect("checked at build");
+                    switched |= model.update_discrete(&mut x[r.converter_states()], u.out.v, self.omega0, h);
+                }
+            }
             if switched {
                 self.derivatives(&x, &mut f0)?;
             }
@@ -1291,6 +1306,7 @@ impl Simulation {
             + [&self.x, &self.x_pred, &self.x_sub, &self.f0, &self.f1].into_iter().map(vec_bytes).sum::<usize>()
             + vec_bytes(&self.substepped)
             + vec_bytes(&self.discrete)
+            + vec_bytes(&self.discrete_converters)
             + [&self.v, &self.norton, &self.v_previous].into_iter().map(vec_bytes).sum::<usize>()
             + report
             + self.diverged.as_ref().map_or(0, |(_, m)| m.capacity())

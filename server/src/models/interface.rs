@@ -335,8 +335,21 @@ pub trait ConverterModel: DynamicModel {
     /// The current the unit injects at state `x` and terminal voltage `v`, network frame, pu on
     /// MBASE (generator convention).
     fn current(&self, x: &[f64], v: c64) -> c64;
-    /// State derivatives at terminal voltage `v` with the commands `cmd`.
-    fn derivatives(&self, x: &[f64], v: c64, cmd: &CurrentCommands, dx: &mut [f64]);
+    /// State derivatives at terminal voltage `v` with the commands `cmd`; `omega0` is the
+    /// synchronous speed in rad/s (a model that estimates its bus frequency from the angle of
+    /// `v`, which turns at ω0·Δf in the network frame, needs it; DERA1).
+    fn derivatives(&self, x: &[f64], v: c64, cmd: &CurrentCommands, omega0: f64, dx: &mut [f64]);
+    /// True when the model has discrete states (DERA1's trip timers and latches): states with
+    /// zero derivative that [`update_discrete`](Self::update_discrete) moves. The default has none.
+    fn has_discrete_states(&self) -> bool {
+        false
+    }
+    /// Updates the discrete states at an accepted step of `h` s (the engine calls it once per
+    /// step, after the step's last evaluation, with the terminal voltage `v` of that evaluation);
+    /// true when one changed in a way that moves the outputs, so that the engine re-evaluates.
+    fn update_discrete(&self, _x: &mut [f64], _v: c64, _omega0: f64, _h: f64) -> bool {
+        false
+    }
 }
 
 /// Signals a renewable electrical controller reads.

@@ -169,7 +169,7 @@ impl ConverterModel for Regca1Params {
         c64::new(ip, -iq) * (v / vm)
     }
 
-    fn derivatives(&self, x: &[f64], v: c64, cmd: &CurrentCommands, dx: &mut [f64]) {
+    fn derivatives(&self, x: &[f64], v: c64, cmd: &CurrentCommands, _omega0: f64, dx: &mut [f64]) {
         let vm = v.norm();
         dx[VF] = if self.tfltr == 0.0 { 0.0 } else { (vm - x[VF]) / self.tfltr };
         let mut dip = (cmd.ipcmd - x[IP]) / self.tg;
@@ -220,7 +220,7 @@ mod tests {
         let s_back = v * i.conj();
         assert!((s_back - s).norm() < 1e-14, "{s_back}");
         let mut dx = vec![f64::NAN; STATES.len()];
-        p.derivatives(&x, v, &cmd, &mut dx);
+        p.derivatives(&x, v, &cmd, 377.0, &mut dx);
         assert!(dx.iter().all(|d| d.abs() < 1e-12), "{dx:?}");
     }
 
@@ -237,7 +237,7 @@ mod tests {
         // does not rise further, and enforce_limits pulls one above it back.
         assert!((p.lvpl(0.65) - 0.61).abs() < 1e-12);
         let mut dx = [0.0; 3];
-        p.derivatives(&[0.61, 0.0, 0.65], c64::new(0.65, 0.0), &CurrentCommands { ipcmd: 1.0, iqcmd: 0.0 }, &mut dx);
+        p.derivatives(&[0.61, 0.0, 0.65], c64::new(0.65, 0.0), &CurrentCommands { ipcmd: 1.0, iqcmd: 0.0 }, 377.0, &mut dx);
         assert_eq!(dx[IP], 0.0);
         let mut y = [0.9, 0.0, 0.65];
         p.enforce_limits(&mut y);
@@ -253,9 +253,9 @@ mod tests {
         let mut dx = [0.0; 3];
         let v = c64::new(1.0, 0.0);
         // A command step of +1 would move Ip at 50 pu/s: capped at Rrpwr = 10; a fall is not.
-        p.derivatives(&[0.0, 0.0, 1.0], v, &CurrentCommands { ipcmd: 1.0, iqcmd: 1.0 }, &mut dx);
+        p.derivatives(&[0.0, 0.0, 1.0], v, &CurrentCommands { ipcmd: 1.0, iqcmd: 1.0 }, 377.0, &mut dx);
         assert_eq!((dx[IP], dx[IQ]), (10.0, 5.0));
-        p.derivatives(&[1.0, 1.0, 1.0], v, &CurrentCommands { ipcmd: 0.0, iqcmd: 0.0 }, &mut dx);
+        p.derivatives(&[1.0, 1.0, 1.0], v, &CurrentCommands { ipcmd: 0.0, iqcmd: 0.0 }, 377.0, &mut dx);
         assert_eq!((dx[IP], dx[IQ]), (-50.0, -2.0));
     }
 

@@ -103,8 +103,8 @@ const FANG: usize = 8;
 /// this filter is gridsim's stand-in, not a PSS/E parameter.)
 pub const FREQ_FILTER_S: f64 = 0.02;
 
-/// An angle difference brought into (−π, π].
-fn wrap(d: f64) -> f64 {
+/// An angle difference brought into (−π, π] (DERA1's frequency estimate uses it too).
+pub(crate) fn wrap(d: f64) -> f64 {
     use std::f64::consts::{PI, TAU};
     let w = (d + PI).rem_euclid(TAU) - PI;
     if w == -PI {
