@@ -36,6 +36,7 @@ static GLOBAL: Counting = Counting;
 fn stepping_does_not_allocate() {
     stepping_the_9_bus_case_does_not_allocate();
     stepping_a_case_with_renewable_units_does_not_allocate();
+    stepping_a_der_a_unit_with_tripping_does_not_allocate();
 }
 
 fn stepping_the_9_bus_case_does_not_allocate() {
@@ -63,6 +64,23 @@ fn stepping_a_case_with_renewable_units_does_not_allocate() {
     let dyr = read_dyr(&dir.join("FourBus_multigen.dyr"), &DyrOptions::default()).unwrap();
     let mut sim = build(&net, &dyr, SimOptions::default()).unwrap();
     sim.schedule(&[Event { time: 0.5, kind: EventKind::TripBranch { from_bus: 101, to_bus: 103, circuit: "1".into() } }]);
+    sim.run_until(1.0, |_| {}).unwrap();
+    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    for _ in 0..600 {
+        sim.step().unwrap();
+    }
+    let during = ALLOCATIONS.load(Ordering::Relaxed) - before;
+    assert_eq!(during, 0, "{during} allocations in 600 integration steps");
+}
+
+/// DER_A (DERA1) with voltage and frequency tripping on (discrete trip states updated at every
+/// accepted step): the DERA validation case, after its line trip.
+fn stepping_a_der_a_unit_with_tripping_does_not_allocate() {
+    let Some(dir) = common::require_data(&common::shared_dir().join("validation/psse/DERA"), "PSS/E validation traces") else { return };
+    let net = read_raw(&dir.join("ThreeBusMulti.raw")).unwrap();
+    let dyr = read_dyr(&dir.join("ThreeBus_DERA1_FreqFlag0_psid.dyr"), &DyrOptions::default()).unwrap();
+    let mut sim = build(&net, &dyr, SimOptions::default()).unwrap();
+    sim.schedule(&[Event { time: 0.5, kind: EventKind::TripBranch { from_bus: 101, to_bus: 102, circuit: "1".into() } }]);
     sim.run_until(1.0, |_| {}).unwrap();
     let before = ALLOCATIONS.load(Ordering::Relaxed);
     for _ in 0..600 {
