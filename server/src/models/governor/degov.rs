@@ -70,6 +70,14 @@ dyr_params! {
 ///   pu on speed) where PMECH = Teng meets it (4.5e-5, PSID's own margin). Machines whose swing
 ///   equation divides PMECH by 1 + Δω (GENROU, GENSAL, ...) then see Teng/(1 + Δω): an open
 ///   point until a PSS/E DEGOV trace on such a machine exists.
+/// * The remaining 4.5e-5 against that trace is not numerical (an RK4 solution at 1/1920 s of
+///   these equations misses by 4.6e-5) and not the network or the machine (the first 0.3 s after
+///   the trip agree to 5e-8, before the governor has moved): it grows with the governor's
+///   output. Rejected as causes, each worse or no better: PMECH = Teng·(1 + Δω), a torque swing
+///   equation (PELEC/(1 + Δω)), both together, the speed voltage E'·(1 + Δω), a one-sample dead
+///   time, PMECH from the previous evaluation (PSS/E's calling order), the actuator denominator
+///   1 + T5·s + T5·T6·s², constant-current or constant-power load. Fitting the trace wants a
+///   faster governor (less actuator lag, T6 ≈ 0.14 s alone), which no source's block diagram gives.
 /// * Init (Δω0 = 0): every control-box and actuator state at 0 (their input is 0), Tact0 =
 ///   PMECH0 (history filled with it). There is no load reference: DEGOV is isochronous, so
 ///   `init` returns 0 as PREF and PREF is not read. Reported violation: "ACTUATOR" (PMECH0
