@@ -1,7 +1,7 @@
 """Fixtures: the real gridsim-server binary on a free loopback port, for the whole session.
 
 The binary is $GRIDSIM_SERVER_BIN if set; otherwise target/debug/gridsim-server, brought up to date
-by `cargo test -p gridsim --no-run --test server_api` at the repository root (when that fails and
+by `cargo test -p gridsim --no-run --test integration` at the repository root (when that fails and
 an older binary exists, that one is used with a warning), started with `--listen 127.0.0.1:0`.
 
 Why that command and not `cargo build --bin gridsim-server`: a `cargo test` turns on the
@@ -38,7 +38,7 @@ def _server_binary() -> Path:
         if SERVER_BIN.is_file():
             return SERVER_BIN
         pytest.fail("gridsim-server is not built and cargo is not on PATH (set GRIDSIM_SERVER_BIN)")
-    r = subprocess.run([cargo, "test", "-p", "gridsim", "--no-run", "--test", "server_api"], cwd=REPO, capture_output=True, text=True)
+    r = subprocess.run([cargo, "test", "-p", "gridsim", "--no-run", "--test", "integration"], cwd=REPO, capture_output=True, text=True)
     if r.returncode != 0:
         if SERVER_BIN.is_file():
             warnings.warn(f"cargo build of gridsim-server failed; testing the existing {SERVER_BIN}:\n{r.stderr[-2000:]}")
