@@ -50,6 +50,9 @@ rm -f "$logs/python-env.rc"
 env_job=$!
 echo "== phase: python env + chromium (in the background; log: $logs/python-env.log)"
 
+# A fresh clone (CI) compiles gridsim once: incremental compilation's bookkeeping only slows that
+# down. Elsewhere cargo's default (incremental for the workspace) keeps edit-and-test fast.
+if [ "${CI:-}" = true ]; then export CARGO_INCREMENTAL=0; fi
 phase "rust build" cargo test --workspace --all-targets --no-run
 phase "rust tests" cargo test --workspace --all-targets
 
