@@ -508,6 +508,85 @@ fn bad_dyr_machine_not_in_raw() {
     assert_mentions(&err, &[&at(&dyr, line), "GENROU", "bus 2", "7"]);
 }
 
+/// The IEEE 9-bus DYR split in two: the machine records, then everything else (exciters and
+/// governors), each keeping its own lines.
+fn ieee9_dyr_split() -> (String, String) {
+    let text = read(&ieee9_dyr());
+    let records: Vec<&str> = text.split_inclusive('/').collect();
+    let is_machine = |r: &str| r.contains("'GENSAL'") || r.contains("'GENROU'");
+    let machines: String = records.iter().filter(|r| is_machine(r)).copied().collect();
+    let controls: String = records.iter().filter(|r| !is_machine(r)).copied().collect();
+    assert!(machines.matches('/').count() == 3 && controls.matches('/').count() >= 6, "split of ieee9.dyr");
+    (machines, controls)
+}
+
+fn simulate_csv(dyrs: &[&Path], events: &Path, out: &Path) -> Output {
+    let raw = ieee9_raw();
+    let mut args = vec!["simulate", "--raw", path_str(&raw)];
+    for d in dyrs {
+        args.extend(["--dyr", path_str(d)]);
+    }
+    args.extend(["--events", path_str(events), "--t-end", "2", "--channel", "vm:5", "--channel", "efd:2:1", "--out", path_str(out)]);
+    gridsim(&args)
+}
+
+#[test]
+fn simulate_with_two_dyr_files_adds_the_second_files_records() {
+    let dir = TempDir::new("twodyr");
+    let (machines, controls) = ieee9_dyr_split();
+    let a = dir.write("machines.dyr", &machines);
+    let b = dir.write("controls.dyr", &controls);
+    let events = dir.write("events.toml", "[[event]]\ntime = 0.5\nkind = \"change_load\"\nbus = 5\ndelta_q_mvar = 90.0\n");
+    let (one, two, only_a) = (dir.0.join("one.csv"), dir.0.join("two.csv"), dir.0.join("a.csv"));
+    assert_code(&simulate_csv(&[&ieee9_dyr()], &events, &one), 0, "simulate with ieee9.dyr");
+    assert_code(&simulate_csv(&[&a, &b], &events, &two), 0, "simulate --dyr machines --dyr controls");
+    assert_code(&simulate_csv(&[&a], &events, &only_a), 0, "simulate with the machines only");
+    // The two halves give the same run as the whole file; the first half alone does not (no
+    // AVR acts on the load step).
+    assert_eq!(read(&one), read(&two), "split DYR differs from the whole file");
+    assert_ne!(read(&one), read(&only_a), "the second DYR file had no effect");
+}
+
+#[test]
+fn simulate_with_a_model_in_two_dyr_files_names_both() {
+    let dir = TempDir::new("dupdyr");
+    let (machines, controls) = ieee9_dyr_split();
+    // The second file gives machine 2 a machine model again (its GENROU record, unchanged).
+    let genrou2 = read(&ieee9_dyr()).split_inclusive('/').find(|r| r.contains("2 'GENROU'")).unwrap().to_string();
+    let first_line = line_of(&machines, "2 'GENROU'");
+    let second = format!("{controls}\n{}", genrou2.trim_start_matches('\n'));
+    let dup_line = line_of(&second, "2 'GENROU'");
+    let a = dir.write("machines.dyr", &machines);
+    let b = dir.write("more.dyr", &second);
+    let err = expect_input_error(&["simulate", "--raw", path_str(&ieee9_raw()), "--dyr", path_str(&a), "--dyr", path_str(&b), "--t-end", "0"], "duplicate model across DYR files");
+    assert_mentions(&err, &[&at(&b, dup_line), "GENROU", "bus 2", &format!("{}:{first_line}", a.display())]);
+    // Within one file the message stays as it was: the first record's line only.
+    let one = dir.write("one.dyr", &format!("{machines}\n{}", genrou2.trim_start_matches('\n')));
+    let err = expect_input_error(&["simulate", "--raw", path_str(&ieee9_raw()), "--dyr", path_str(&one), "--t-end", "0"], "duplicate model in one file");
+    assert_mentions(&err, &[&format!("(line {first_line})")]);
+}
+
+#[test]
+fn simulate_errors_and_warnings_of_a_later_dyr_file_name_it() {
+    let dir = TempDir::new("laterdyr");
+    let (machines, controls) = ieee9_dyr_split();
+    let a = dir.write("machines.dyr", &machines);
+    let raw = ieee9_raw();
+    // A record for a generator the RAW does not have, in the second file.
+    let bad = replace_once(&controls, "     2 'IEEET1' 1 ", "     2 'IEEET1' 7 ");
+    let line = line_of(&bad, "'IEEET1' 7");
+    let b = dir.write("bad.dyr", &bad);
+    let err = expect_input_error(&["simulate", "--raw", path_str(&raw), "--dyr", path_str(&a), "--dyr", path_str(&b), "--t-end", "0"], "unknown machine in the second DYR");
+    assert_mentions(&err, &[&at(&b, line), "IEEET1", "bus 2"]);
+    // A skipped unknown model in the second file is reported with that file's name and line.
+    let unknown = replace_once(&controls, "     3 'IEEET1' 1 ", "     3 'XYZEXC' 1 ");
+    let line = line_of(&unknown, "'XYZEXC'");
+    let c = dir.write("unknown.dyr", &unknown);
+    let o = gridsim(&["simulate", "--raw", path_str(&raw), "--dyr", path_str(&a), "--dyr", path_str(&c), "--t-end", "0", "--skip-unknown-models", "--channel", "vm:5"]);
+    assert_code(&o, 0, "skip unknown model in the second DYR");
+    assert_mentions(&stderr(&o), &[&format!("{}:{line}: skipped unknown model XYZEXC", c.display())]);
+}
+
 // ---------------------------------------------------------------------------------------------
 // simulate
 

@@ -83,9 +83,12 @@ enum Command {
         #[arg(long)]
         raw: PathBuf,
         /// PSS/E DYR file: the dynamic models (machines, exciters, governors, stabilizers, renewable converters and their controls) of the
-        /// RAW's generators; `gridsim info --raw R --dyr D` lists what it holds.
-        #[arg(long)]
-        dyr: PathBuf,
+        /// RAW's generators; `gridsim info --raw R --dyr D` lists what it holds. Repeatable: the
+        /// records of a later file add to the earlier ones' (e.g. a case's DYR and a file of models
+        /// for its renewable units); a model given twice for the same unit and slot is an error
+        /// naming both file:line.
+        #[arg(long, required = true)]
+        dyr: Vec<PathBuf>,
         /// TOML file of `[[event]]` tables (time, kind and the kind's fields; --help shows them).
         #[arg(long, long_help = EVENTS_HELP)]
         events: Option<PathBuf>,
@@ -344,7 +347,7 @@ fn run_info(raw: &std::path::Path, dyr: Option<&std::path::Path>, skip_unknown: 
 #[allow(clippy::too_many_arguments)]
 fn run_simulate(
     raw: &std::path::Path,
-    dyr: &std::path::Path,
+    dyr: &[PathBuf],
     events: Option<&std::path::Path>,
     t_end: f64,
     dt: f64,
@@ -360,10 +363,14 @@ fn run_simulate(
         return Err(format!("--t-end {t_end}: must be a finite time >= 0"));
     }
     let net = read_raw(raw).map_err(|e| e.to_string())?;
-    let data = read_dyr(dyr, &DyrOptions { skip_unknown_models: skip_unknown }).map_err(dyr_error)?;
+    let opts = DyrOptions { skip_unknown_models: skip_unknown };
+    let mut data = read_dyr(&dyr[0], &opts).map_err(dyr_error)?;
+    for more in &dyr[1..] {
+        data.append(read_dyr(more, &opts).map_err(dyr_error)?);
+    }
     data.check_against(&net).map_err(|e| e.to_string())?;
     for s in &data.skipped {
-        eprintln!("warning: {}:{}: skipped unknown model {} at bus {} id {}", dyr.display(), s.line, s.model_name, s.bus, s.machine_id);
+        eprintln!("warning: {}:{}: skipped unknown model {} at bus {} id {}", data.file_of(s.file), s.line, s.model_name, s.bus, s.machine_id);
     }
     let event_list = match events {
         Some(p) => read_events(p).map_err(|e| e.to_string())?,

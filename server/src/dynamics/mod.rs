@@ -452,9 +452,9 @@ impl Simulation {
                     ModelParams::Governor(m) => governor = Some((m.clone(), r.line)),
                     ModelParams::Stabilizer(m) => stabilizer = Some((m.clone(), r.line)),
                     ModelParams::Renewable(m) => match m.family() {
-                        ModelFamily::Converter => converter = Some((m.clone(), r.line)),
-                        ModelFamily::ElectricalControl => electrical = Some((m.clone(), r.line)),
-                        _ => plant = Some((m.clone(), r.line)),
+                        ModelFamily::Converter => converter = Some((m.clone(), dyr.location(r))),
+                        ModelFamily::ElectricalControl => electrical = Some((m.clone(), dyr.location(r))),
+                        _ => plant = Some((m.clone(), dyr.location(r))),
                     },
                 }
             }
@@ -471,13 +471,13 @@ impl Simulation {
                 } else {
                     "renewable controls act on a converter model (REGCA1), not on a machine"
                 };
-                return Err(SimError::InvalidArgument(format!("{}:{}: {} at bus {} id {}: {what}", dyr.source, r.line, r.model.model_name(), g.bus, g.id)));
+                return Err(SimError::InvalidArgument(format!("{}: {} at bus {} id {}: {what}", dyr.location(r), r.model.model_name(), g.bus, g.id)));
             }
             if machine.is_none() && converter.is_none() {
                 let controller = records.first();
                 if let Some(r) = controller {
                     return Err(SimError::ControllerWithoutMachine {
-                        dyr: dyr.source.clone(),
+                        dyr: dyr.file_of(r.file).to_string(),
                         line: r.line,
                         model: r.model.model_name(),
                         bus: g.bus,
@@ -534,25 +534,25 @@ impl Simulation {
                 renewable: None,
             };
             if let Some((c, c_line)) = converter {
-                let n_of = |p: &Option<(RenewableParams, usize)>| p.as_ref().map_or(0, |(m, _)| m.state_names().len());
+                let n_of = |p: &Option<(RenewableParams, String)>| p.as_ref().map_or(0, |(m, _)| m.state_names().len());
                 let (n_c, n_e, n_p) = (c.state_names().len(), n_of(&electrical), n_of(&plant));
-                let bad = |model: &str, line: usize, what: &str| SimError::InvalidArgument(format!("{}:{line}: {model} at bus {} id {}: {what}", dyr.source, g.bus, g.id));
+                let bad = |model: &str, at: &str, what: &str| SimError::InvalidArgument(format!("{at}: {model} at bus {} id {}: {what}", g.bus, g.id));
                 for (m, line) in [Some(&(c.clone(), c_line)), electrical.as_ref(), plant.as_ref()].into_iter().flatten() {
                     if let Some(why) = m.unsupported() {
-                        let (dyr, model, bus, id) = (format!("{}:{line}", dyr.source), m.model_name(), g.bus, g.id.clone());
+                        let (dyr, model, bus, id) = (line.clone(), m.model_name(), g.bus, g.id.clone());
                         return Err(SimError::UnsupportedModel { dyr, model, bus, id, reason: format!(": {why}") });
                     }
                 }
                 // DERA1 is its own electrical control.
                 if matches!(c, RenewableParams::Dera1(_)) {
                     if let Some((m, line)) = electrical.as_ref().or(plant.as_ref()) {
-                        return Err(bad(m.model_name(), *line, "DERA1 has its own controls: it takes no REEC or REPC model"));
+                        return Err(bad(m.model_name(), line, "DERA1 has its own controls: it takes no REEC or REPC model"));
                     }
                 }
                 let mut vreg_bus = bus;
                 if let Some((RenewableParams::Repca1(p), line)) = &plant {
                     if p.ireg != 0 {
-                        vreg_bus = u32::try_from(p.ireg).ok().and_then(|b| net.bus_index(b)).ok_or_else(|| bad("REPCA1", *line, &format!("regulated bus {} is not in the case", p.ireg)))?;
+                        vreg_bus = u32::try_from(p.ireg).ok().and_then(|b| net.bus_index(b)).ok_or_else(|| bad("REPCA1", line, &format!("regulated bus {} is not in the case", p.ireg)))?;
                     }
                 }
                 unit.renewable = Some(Box::new(RenewableUnit {

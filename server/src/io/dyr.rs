@@ -36,6 +36,10 @@ pub struct DynamicRecord {
     /// Machine id, normalised (no quotes or blanks, upper case).
     pub machine_id: String,
     pub model: ModelParams,
+    /// Which file of a merged set the record comes from: 0 is [`DyrData::source`], k > 0 is
+    /// `DyrData::more_sources[k - 1]` (see [`DyrData::append`]).
+    #[serde(skip)]
+    pub file: usize,
 }
 
 /// A record of a model this crate does not have (only with `skip_unknown_models`).
@@ -46,6 +50,9 @@ pub struct SkippedRecord {
     pub machine_id: String,
     /// The model name as written in the file (without quotes).
     pub model_name: String,
+    /// Which file of a merged set the record comes from (as [`DynamicRecord::file`]).
+    #[serde(skip)]
+    pub file: usize,
 }
 
 /// The content of a DYR file.
@@ -55,6 +62,9 @@ pub struct DyrData {
     pub source: String,
     pub records: Vec<DynamicRecord>,
     pub skipped: Vec<SkippedRecord>,
+    /// Files appended after the first one (`gridsim simulate --dyr A --dyr B`), in order.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub more_sources: Vec<String>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -135,7 +145,7 @@ pub enum DyrError {
         id: String,
         raw: String,
     },
-    #[error("{file}:{line}: {model} at bus {bus} id {id}: the machine already has {family} model {first_model} (line {first_line})")]
+    #[error("{file}:{line}: {model} at bus {bus} id {id}: the machine already has {family} model {first_model} ({})", first_at(.first_file, *.first_line))]
     DuplicateModel {
         file: String,
         line: usize,
@@ -145,10 +155,36 @@ pub enum DyrError {
         family: ModelFamily,
         first_model: &'static str,
         first_line: usize,
+        /// The first record's file when it is another file of a merged set (`--dyr A --dyr B`).
+        first_file: Option<String>,
     },
 }
 
 impl DyrData {
+    /// The file a record of this (possibly merged) set was read from.
+    pub fn file_of(&self, file: usize) -> &str {
+        match file {
+            0 => &self.source,
+            k => self.more_sources.get(k - 1).map_or(self.source.as_str(), String::as_str),
+        }
+    }
+
+    /// `file:line` of a record, for messages.
+    pub fn location(&self, r: &DynamicRecord) -> String {
+        format!("{}:{}", self.file_of(r.file), r.line)
+    }
+
+    /// Adds the records of another file after this one's (several DYR files for one case: later
+    /// records add to earlier ones). A model given twice for the same unit and slot is reported
+    /// by [`DyrData::check_against`], naming both files and lines.
+    pub fn append(&mut self, other: DyrData) {
+        let base = 1 + self.more_sources.len();
+        self.more_sources.push(other.source);
+        self.more_sources.extend(other.more_sources);
+        self.records.extend(other.records.into_iter().map(|r| DynamicRecord { file: base + r.file, ..r }));
+        self.skipped.extend(other.skipped.into_iter().map(|r| SkippedRecord { file: base + r.file, ..r }));
+    }
+
     /// Number of records per model name (registry names, e.g. `"GENROU"`).
     pub fn model_counts(&self) -> BTreeMap<String, usize> {
         let mut counts = BTreeMap::new();
@@ -175,7 +211,7 @@ impl DyrData {
             let model = r.model.model_name();
             if net.generator_index(r.bus, &r.machine_id).is_none() {
                 return Err(DyrError::UnknownMachine {
-                    file: self.source.clone(),
+                    file: self.file_of(r.file).to_string(),
                     line: r.line,
                     model,
                     bus: r.bus,
@@ -190,7 +226,7 @@ impl DyrData {
             let family = r.model.family();
             if let Some(f) = first.get(&(r.bus, r.machine_id.as_str(), family)) {
                 return Err(DyrError::DuplicateModel {
-                    file: self.source.clone(),
+                    file: self.file_of(r.file).to_string(),
                     line: r.line,
                     model,
                     bus: r.bus,
@@ -198,11 +234,20 @@ impl DyrData {
                     family,
                     first_model: f.model.model_name(),
                     first_line: f.line,
+                    first_file: (f.file != r.file).then(|| self.file_of(f.file).to_string()),
                 });
             }
             first.insert((r.bus, r.machine_id.as_str(), family), r);
         }
         Ok(())
+    }
+}
+
+/// Where the first of two duplicate records is: `line N` in the same file, `FILE:N` in another.
+fn first_at(file: &Option<String>, line: usize) -> String {
+    match file {
+        Some(f) => format!("{f}:{line}"),
+        None => format!("line {line}"),
     }
 }
 
@@ -420,6 +465,7 @@ fn parse_record(
                 bus,
                 machine_id,
                 model_name: model_name.to_string(),
+                file: 0,
             });
             return Ok(());
         }
@@ -485,6 +531,7 @@ fn parse_record(
         bus,
         machine_id,
         model,
+        file: 0,
     });
     Ok(())
 }
@@ -810,13 +857,15 @@ mod tests {
                     line: 2,
                     bus: 1,
                     machine_id: "1".into(),
-                    model_name: "URGS3T".into()
+                    model_name: "URGS3T".into(),
+                    file: 0,
                 },
                 SkippedRecord {
                     line: 3,
                     bus: 2,
                     machine_id: "1".into(),
-                    model_name: "PSS3B".into()
+                    model_name: "PSS3B".into(),
+                    file: 0,
                 },
             ]
         );
@@ -1046,5 +1095,27 @@ mod tests {
             e.to_string().contains("line 1") && e.to_string().starts_with("t.dyr:3:"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn appended_files_keep_their_names_in_messages() {
+        let net = network_with(&[(1, "1"), (2, "G1")]);
+        let opts = DyrOptions::default();
+        let mut data = parse_dyr("1 'GENCLS' 1 3 0 /\n", "a.dyr", &opts).unwrap();
+        data.append(parse_dyr("\n2 'GENCLS' G1 3 0 /\n1 'SEXS' 1 0.4 5 20 1 -50 50 /", "b.dyr", &opts).unwrap());
+        data.check_against(&net).unwrap();
+        assert_eq!(data.records.len(), 3);
+        assert_eq!(data.location(&data.records[2]), "b.dyr:3");
+        assert_eq!(data.location(&data.records[0]), "a.dyr:1");
+
+        data.append(parse_dyr("2 'GENROU' G1 0 0 0 0 0 0 0 0 0 0 0 0 0 0 /", "c.dyr", &opts).unwrap());
+        let e = data.check_against(&net).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "c.dyr:1: GENROU at bus 2 id G1: the machine already has machine model GENCLS (b.dyr:2)"
+        );
+        let mut unknown = parse_dyr("1 'GENCLS' 1 3 0 /", "a.dyr", &opts).unwrap();
+        unknown.append(parse_dyr("3 'GENCLS' 1 3 0 /", "b.dyr", &opts).unwrap());
+        assert!(unknown.check_against(&net).unwrap_err().to_string().starts_with("b.dyr:1: GENCLS at bus 3"));
     }
 }
