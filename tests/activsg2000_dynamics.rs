@@ -133,3 +133,42 @@ fn reactive_load_step_at_7069_sags_7068_and_the_avrs_recover_it() {
         "raised {v_end_raised} vs {v_end}"
     );
 }
+
+/// The case with its renewable units modelled: ACTIVSg2000.dyr plus the project's
+/// cases/ACTIVSg2000/renewables.dyr (REGCA1 + REECA1/REECB1 + REPCA1 for the 98 in-service
+/// generators that have no machine model), merged as `gridsim simulate --dyr A --dyr B` does.
+fn activsg2000_with_renewables() -> Option<Simulation> {
+    let dir = common::require_data(&common::activsg2000_dir(), "ACTIVSg2000 case")?;
+    let net = read_raw(&dir.join("ACTIVSg2000.RAW")).unwrap();
+    let mut dyr = read_dyr(&dir.join("ACTIVSg2000.dyr"), &DyrOptions::default()).unwrap();
+    let renewables = read_dyr(&common::repo_root().join("cases/ACTIVSg2000/renewables.dyr"), &DyrOptions::default()).unwrap();
+    let n = renewables.records.len();
+    dyr.append(renewables);
+    dyr.check_against(&net).unwrap();
+    assert_eq!(n, 3 * 98, "one REGCA1 + REEC + REPCA1 set per unit without a machine model");
+    Some(build(&net, &dyr, SimOptions::default()).unwrap())
+}
+
+#[test]
+fn no_disturbance_run_with_renewables_stays_flat_for_20_s() {
+    let Some(mut sim) = activsg2000_with_renewables() else { return };
+    let r = &sim.init_report;
+    assert!(r.network_mismatch_pu < 1e-8, "t = 0 mismatch {}", r.network_mismatch_pu);
+    // Every in-service generator now has a model: none left as a constant source.
+    assert!(r.unmodelled_generators.is_empty(), "{:?}", r.unmodelled_generators);
+    assert!(r.unresolved_violations.is_empty(), "{:?}", r.unresolved_violations);
+    let worst_dx = sim.state_derivatives().unwrap().into_iter().map(|d| d.dxdt.abs()).fold(0.0, f64::max);
+    assert!(worst_dx < 1e-8, "largest initial derivative {worst_dx}");
+
+    let v0: Vec<f64> = sim.bus_voltages().iter().map(|v| v.norm()).collect();
+    let mut worst: f64 = 0.0;
+    sim.run_until(20.0, |s| {
+        for (a, b) in s.bus_voltages().iter().zip(&v0) {
+            worst = worst.max((a.norm() - b).abs());
+        }
+    })
+    .unwrap();
+    println!("ACTIVSg2000 with renewables, flat run: max |V - V0| over all buses and 20 s = {worst:.2e} pu");
+    // Issue 16 acceptance: 1e-4 pu.
+    assert!(worst < 1e-4, "drift {worst}");
+}
