@@ -561,13 +561,17 @@ def wait_reaped(target: str, tally: Tally, cfg: SoakConfig, log=print) -> dict:
     return {"left_without_close": len(tally.leftover), "found_gone": gone, "server_sessions_after": left, "waited_s": round(waited, 2)}
 
 
-def warm_up(target: str, cases: list[str], steps: int = 3) -> dict:
-    """One episode per case (Reset, a few Steps, CloseSession): loads the cases."""
+def warm_up(target: str, cases: list[str], steps: int = 3, episode_steps: int = 0) -> dict:
+    """One episode per case (Reset, a few Steps, CloseSession): loads the cases. It uses the
+    scenario the load's sessions use, so the server's warm-up cache (a few simulations per case,
+    bounded, kept for the server's life: scenario.rs WarmupCache) holds that scenario's undisturbed
+    prefix before the baseline is taken, as it would after the first trainer of a long run."""
     out = {}
+    scenario = pb.Scenario(max_steps=episode_steps) if episode_steps else None
     with GridSimClient(target, timeout=600.0) as c:
         for case in cases:
             t = time.perf_counter()
-            r = c.reset(case, 1)
+            r = c.reset(case, 1, scenario=scenario)
             load_s = time.perf_counter() - t
             hold = [g.initial_vref for g in r.action_bounds]
             for _ in range(steps):
@@ -609,7 +613,7 @@ def soak(binary: str | Path, cfg: SoakConfig, log=print) -> dict:
         log(f"server {binary} at {srv.target} (pid {pid}, {summary['server_threads']} simulation threads), RSS at start {rss_start / 1024:.1f} MiB")
 
         sampler.set_phase("warmup")
-        summary["warmup"] = warm_up(srv.target, cases)
+        summary["warmup"] = warm_up(srv.target, cases, episode_steps=cfg.episode_steps)
         sampler.set_phase("settle-baseline")
         time.sleep(cfg.settle_s)
         baseline = sampler.median_since(sampler.now() - 1.0)
