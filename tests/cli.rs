@@ -1,10 +1,11 @@
 //! End-to-end tests of the `gridsim` binary: `pf` and `info`, their JSON and text output, exit
-//! codes, and the error messages for bad input files.
+//! codes, and the error messages for bad input files; `health` against the real gridsim-server.
 //!
 //! Exit codes: 0 success, 1 power flow did not converge (a result, not a failure), 2 bad input.
 //! A panic would be 101, which every test here rules out.
 
 mod common;
+mod server_support;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -593,4 +594,38 @@ fn simulate_fault_and_clearing_recovers() {
     let last = rows.last().unwrap();
     assert!(last[1] > 0.9, "voltage recovers after clearing: {}", last[1]);
     assert!(last[2].abs() < 0.01, "the machine stays in step: speed deviation {}", last[2]);
+}
+
+// ---------------------------------------------------------------------------------------------
+// `gridsim health`: the container images' HEALTHCHECK, against the real server binary.
+
+#[test]
+fn health_is_serving_on_a_live_server_and_fails_otherwise() {
+    let mut server = server_support::TestServer::start(&[]);
+    let target = server.addr.clone();
+
+    let o = gridsim(&["health", "--target", &target]);
+    assert_code(&o, 0, "health of a live server");
+    assert_eq!(stdout(&o).trim(), "SERVING");
+    // The API's own service, with a URL as the target.
+    let o = gridsim(&["health", "--target", &server.url(), "--service", "gridsim.v1.GridSim"]);
+    assert_code(&o, 0, "health of gridsim.v1.GridSim");
+    assert_eq!(stdout(&o).trim(), "SERVING");
+    // A service the server does not have: NOT_FOUND, unhealthy.
+    let o = gridsim(&["health", "--target", &target, "--service", "no.such.Service"]);
+    assert_code(&o, 1, "health of an unknown service");
+    assert!(stderr(&o).contains("NotFound"), "{}", stderr(&o));
+
+    // Stopped (SIGTERM): nothing listens there any more, and the check says so within its timeout.
+    assert!(server.terminate().success());
+    let t = std::time::Instant::now();
+    let o = gridsim(&["health", "--target", &target, "--timeout", "2"]);
+    assert_code(&o, 1, "health of a stopped server");
+    assert!(stdout(&o).is_empty(), "{}", stdout(&o));
+    assert!(stderr(&o).starts_with(&format!("error: {target}: ")), "{}", stderr(&o));
+    assert!(t.elapsed() < std::time::Duration::from_secs(5), "{:?}", t.elapsed());
+
+    let o = gridsim(&["health", "--target", &target, "--timeout", "0"]);
+    assert_code(&o, 1, "a zero timeout");
+    assert!(stderr(&o).contains("--timeout must be a positive"), "{}", stderr(&o));
 }

@@ -1,4 +1,5 @@
-//! `gridsim`: the offline tool — power flow (`pf`) and case summaries (`info`).
+//! `gridsim`: the offline tool — power flow (`pf`), case summaries (`info`), dynamic simulation
+//! (`simulate`) — and `health`, a gridsim-server's grpc.health.v1 status (the container's HEALTHCHECK).
 
 use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
@@ -126,6 +127,20 @@ enum Command {
         #[arg(long)]
         skip_unknown_models: bool,
     },
+    /// Ask a running gridsim-server whether it serves (grpc.health.v1 Check over plaintext gRPC):
+    /// prints the status; exit 0 when SERVING, 1 otherwise (NOT_SERVING, unknown service, no
+    /// answer within --timeout). The server images' HEALTHCHECK.
+    Health {
+        /// The server's HOST:PORT (or http://HOST:PORT).
+        #[arg(long, default_value = "127.0.0.1:50051")]
+        target: String,
+        /// The service to ask about: "" is the server as a whole; gridsim.v1.GridSim the API.
+        #[arg(long, default_value = "")]
+        service: String,
+        /// Seconds allowed for connecting and for the answer.
+        #[arg(long, default_value_t = 5.0)]
+        timeout: f64,
+    },
 }
 
 /// `println!` into a String.
@@ -169,6 +184,11 @@ fn main() -> ExitCode {
         Command::Simulate { raw, dyr, events, t_end, dt, load_model, channels, out, skip_unknown_models, initial_limits } => {
             run_simulate(&raw, &dyr, events.as_deref(), t_end, dt, &load_model, &initial_limits, &channels, out.as_deref(), skip_unknown_models)
         }
+        // Exit codes of a health check: 0 healthy, 1 not (Docker reserves 2).
+        Command::Health { target, service, timeout } => Ok(run_health(&target, &service, timeout).unwrap_or_else(|message| {
+            eprintln!("error: {message}");
+            ExitCode::from(1)
+        })),
     };
     match result {
         Ok(code) => code,
@@ -177,6 +197,52 @@ fn main() -> ExitCode {
             ExitCode::from(2)
         }
     }
+}
+
+/// `gridsim health`: one grpc.health.v1 Check of `service` at `target`.
+fn run_health(target: &str, service: &str, timeout_s: f64) -> Result<ExitCode, String> {
+    use std::time::Duration;
+    use tonic_health::pb::health_check_response::ServingStatus;
+    use tonic_health::pb::health_client::HealthClient;
+    use tonic_health::pb::HealthCheckRequest;
+
+    if !(timeout_s.is_finite() && timeout_s > 0.0) {
+        return Err(format!("--timeout must be a positive number of seconds, not {timeout_s}"));
+    }
+    let timeout = Duration::from_secs_f64(timeout_s);
+    let uri = if target.contains("://") { target.to_string() } else { format!("http://{target}") };
+    // The causes of a transport error ("transport error" alone says little), each said once.
+    let chain = |e: &dyn std::error::Error| {
+        let mut s = e.to_string();
+        let mut last = s.clone();
+        let mut source = e.source();
+        while let Some(c) = source {
+            let text = c.to_string();
+            if text != last {
+                s.push_str(&format!(": {text}"));
+            }
+            last = text;
+            source = c.source();
+        }
+        s
+    };
+    let endpoint = tonic::transport::Endpoint::from_shared(uri).map_err(|e| format!("--target {target}: {}", chain(&e)))?.connect_timeout(timeout).timeout(timeout);
+    let runtime = tokio::runtime::Builder::new_current_thread().enable_all().build().map_err(|e| format!("starting the runtime: {e}"))?;
+    let status = runtime.block_on(async {
+        let channel = tokio::time::timeout(timeout, endpoint.connect())
+            .await
+            .map_err(|_| format!("{target}: no connection within {timeout_s} s"))?
+            .map_err(|e| format!("{target}: {}", chain(&e)))?;
+        let request = HealthCheckRequest { service: service.to_string() };
+        match tokio::time::timeout(timeout, HealthClient::new(channel).check(request)).await {
+            Err(_) => Err(format!("{target}: no answer within {timeout_s} s")),
+            Ok(Err(status)) => Err(format!("{target}: health check of {service:?}: {:?}: {}", status.code(), status.message())),
+            Ok(Ok(response)) => Ok(response.into_inner().status),
+        }
+    })?;
+    let name = ServingStatus::try_from(status).map(|s| s.as_str_name()).unwrap_or("UNKNOWN_VALUE");
+    write_stdout(&format!("{name}\n"))?;
+    Ok(if status == ServingStatus::Serving as i32 { ExitCode::SUCCESS } else { ExitCode::from(1) })
 }
 
 /// A DYR error's message; an unknown model also gets the flag that skips such records.
