@@ -13,7 +13,11 @@
 #   3. rust tests: runs them (the cross-component tests start the real binaries; the benches run
 #      once each, as a smoke test);
 #   4. python tests: pytest on client-py/tests against target/debug/gridsim-server, which phase 2
-#      built (the fixture's cargo build is then a no-op).
+#      built (the fixture's cargo build is then a no-op);
+#   5. docker: scripts/test-docker.sh (builds the images, runs docker/compose.yaml and
+#      docker/compose.ray.yaml with short runs, cleans up) when a Docker engine answers
+#      (`docker info`) and Compose is there; otherwise the line "== phase: docker skipped: WHY".
+#      SKIP_DOCKER=1 skips it too.
 # Reference data is read from ../shared (override with GRIDSIM_SHARED_DIR /
 # GRIDSIM_ACTIVSG2000_DIR); under CI=true missing data is a failure.
 # Measured from a fresh clone on an idle 2-core machine: see README.md ("Tests").
@@ -65,5 +69,17 @@ tail -n 3 "$logs/python-env.log"
 say "== phase: python env + chromium ($env_s s in the background; waited $((SECONDS - t0)) s for it here)"
 
 phase "python tests" .venv/bin/python -m pytest -q --durations=10 client-py/tests
+
+docker_skip=""
+if [ "${SKIP_DOCKER:-0}" = 1 ]; then docker_skip="SKIP_DOCKER=1"
+elif ! command -v docker >/dev/null 2>&1; then docker_skip="no docker command"
+elif ! docker info >/dev/null 2>&1; then docker_skip="no Docker engine answers (docker info)"
+elif ! docker compose version >/dev/null 2>&1 && ! docker-compose version >/dev/null 2>&1; then docker_skip="no Docker Compose (docker compose, docker-compose)"
+fi
+if [ -n "$docker_skip" ]; then
+  say "== phase: docker skipped: $docker_skip"
+else
+  phase "docker" scripts/test-docker.sh
+fi
 printf '%s\n' "${summary[@]}"
 echo "== all tests passed ($((SECONDS - start)) s)"
