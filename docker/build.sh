@@ -39,7 +39,7 @@ case "$profile" in dev) dir=debug ;; *) dir="$profile" ;; esac
 if [ "$profile" = dev ]; then
   # As client-py/tests/conftest.py: built the way `cargo test` builds them (its features), so that
   # after scripts/test.sh's Rust phases this is a no-op (a `cargo build` would recompile crates).
-  cargo test -q -p gridsim --no-run --test cli >target/docker-cargo.log 2>&1 || { cat target/docker-cargo.log >&2; exit 1; }
+  cargo test -q -p gridsim --no-run --test integration >target/docker-cargo.log 2>&1 || { cat target/docker-cargo.log >&2; exit 1; }
 else
   cargo build -q --profile "$profile" -p gridsim --bin gridsim-server --bin gridsim
 fi

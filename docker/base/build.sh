@@ -34,8 +34,13 @@ if [ "${FORCE:-0}" = 1 ]; then docker rmi "$python_tag" "$base_tag" >/dev/null 2
 if have "$base_tag"; then
   echo "base/build.sh: $base_tag present, reused"
 else
-  command -v debootstrap >/dev/null || { echo "base/build.sh: needs debootstrap (apt-get install debootstrap)" >&2; exit 1; }
   [ "$(id -u)" = 0 ] || { echo "base/build.sh: debootstrap needs root (run it with sudo)" >&2; exit 1; }
+  # A fresh machine has no debootstrap: Debian's package (the machine's own apt source).
+  if ! command -v debootstrap >/dev/null; then
+    command -v apt-get >/dev/null || { echo "base/build.sh: needs debootstrap (no apt-get to install it)" >&2; exit 1; }
+    echo "base/build.sh: installing Debian's debootstrap package"
+    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq debootstrap >/dev/null
+  fi
   url="$(mirror)"
   root="$(mktemp -d /var/tmp/gridsim-base.XXXXXX)"
   trap 'rm -rf "$root"' EXIT
