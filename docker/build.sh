@@ -49,7 +49,9 @@ for b in gridsim-server gridsim; do
 done
 # What the runtime stage must provide: only libc and libgcc (both in every Debian image).
 for b in gridsim-server gridsim; do
-  if ldd "docker/bin/$b" | grep -v -E 'linux-vdso|ld-linux|lib(c|m|gcc_s)\.so' | grep -q .; then
+  # (Captured, not piped into grep -q: under pipefail an early-exiting grep fails the pipeline.)
+  others=$(ldd "docker/bin/$b" | grep -v -E 'linux-vdso|ld-linux|lib(c|m|gcc_s)\.so' || true)
+  if [ -n "$others" ]; then
     echo "build.sh: $b needs libraries the base may lack:" >&2
     ldd "docker/bin/$b" >&2
     exit 1

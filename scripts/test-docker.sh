@@ -23,6 +23,10 @@ start=$SECONDS
 t_step=$SECONDS
 step() { echo "== docker: $1 ($((SECONDS - t_step)) s)"; t_step=$SECONDS; }
 fail() { echo "test-docker.sh: FAILED: $*" >&2; exit 1; }
+# `has PATTERN CMD...`: CMD's output (stdout and stderr) contains PATTERN. Not `CMD | grep -q`:
+# under pipefail that pipeline fails when grep -q stops reading at its first match and CMD, still
+# writing, gets SIGPIPE (exit 141), which made a present line look absent.
+has() { local out; out=$("${@:2}" 2>&1) || true; grep -q -- "$1" <<<"$out"; }
 
 docker info >/dev/null 2>&1 || fail "no Docker engine answers (docker info)"
 if docker compose version >/dev/null 2>&1; then compose=(docker compose); else compose=(docker-compose); fi
@@ -75,7 +79,7 @@ step "build"
 
 # -- 2. the server image -----------------------------------------------------------------------
 [ "$(docker image inspect -f '{{.Config.User}}' "$server_image")" = "10001:10001" ] || fail "server image user: $(docker image inspect -f '{{.Config.User}}' "$server_image")"
-docker image inspect -f '{{json .Config.Healthcheck.Test}}' "$server_image" | grep -q '"gridsim","health"' || fail "server image has no gridsim health HEALTHCHECK"
+has '"gridsim","health"' docker image inspect -f '{{json .Config.Healthcheck.Test}}' "$server_image" || fail "server image has no gridsim health HEALTHCHECK"
 [ "$(docker run --rm --entrypoint id "$server_image" -u)" = 10001 ] || fail "the server does not run as uid 10001"
 # A folder of case folders, mounted read-only: a copy of the 9-bus case under another name.
 mkdir -p "$work/cases/mounted9"
@@ -90,7 +94,7 @@ for _ in $(seq 60); do
   sleep 1
 done
 [ "$h" = healthy ] || { docker logs "$cid"; fail "server with --case-dir is $h after 60 s"; }
-docker logs "$cid" 2>&1 | grep -q 'cases=ieee9, mounted9' || { docker logs "$cid"; fail "the mounted case is not served"; }
+has 'cases=ieee9, mounted9' docker logs "$cid" || { docker logs "$cid"; fail "the mounted case is not served"; }
 [ "$(docker exec "$cid" gridsim health)" = SERVING ] || fail "gridsim health in the container"
 docker rm -f "$cid" >/dev/null
 extra=()
@@ -136,8 +140,8 @@ step "compose.yaml: 2 trainers x $GRIDSIM_EPISODES episodes, outputs, health, gr
 "${c_train[@]}" run -d --no-deps --name "${tag}-long" trainer-deviation --target server:50051 --episodes 1000 \
   --out /runs/long --no-progress >/dev/null
 extra+=("${tag}-long")
-for _ in $(seq 120); do docker logs "${tag}-long" 2>&1 | grep -q "gridsim-train: case" && break; sleep 0.5; done
-docker logs "${tag}-long" 2>&1 | grep -q "gridsim-train: case" || { docker logs "${tag}-long"; fail "the long trainer did not start"; }
+for _ in $(seq 120); do has "gridsim-train: case" docker logs "${tag}-long" && break; sleep 0.5; done
+has "gridsim-train: case" docker logs "${tag}-long" || { docker logs "${tag}-long"; fail "the long trainer did not start"; }
 sleep 2
 t0=$("$py" -c 'import time; print(time.time())')
 docker stop -t 10 "$server_cid" >/dev/null
@@ -145,7 +149,7 @@ stop_s=$("$py" -c "import time; print(f'{time.time() - $t0:.1f}')")
 code=$(docker inspect -f '{{.State.ExitCode}}' "$server_cid")
 [ "$code" = 0 ] || { docker logs "$server_cid" | tail; fail "the server exited with $code on SIGTERM (after $stop_s s)"; }
 "$py" -c "import sys; sys.exit(0 if $stop_s < 10 else 1)" || fail "the SIGTERM stop took $stop_s s"
-docker logs "$server_cid" 2>&1 | grep -q "shutting down" || fail "the server did not log its graceful stop"
+has "shutting down" docker logs "$server_cid" || fail "the server did not log its graceful stop"
 "${c_train[@]}" down -v --remove-orphans -t 5 >/dev/null 2>&1
 docker rm -f "${extra[@]}" >/dev/null 2>&1 || true
 extra=()
@@ -160,12 +164,12 @@ ip_of() { docker inspect -f '{{range .NetworkSettings.Networks}}{{.IPAddress}}{{
 ip1=$(ip_of "$w1") ip2=$(ip_of "$w2")
 # Under way: both runners report, and the first ten episodes have been learnt from.
 for _ in $(seq 600); do
-  docker logs "$head_cid" 2>&1 | grep -q "^episode 10/" && break
+  has "^episode 10/" docker logs "$head_cid" && break
   [ "$(docker inspect -f '{{.State.Running}}' "$head_cid")" = true ] || break
   sleep 0.5
 done
-docker logs "$head_cid" 2>&1 | grep -q "^episode 10/" || fail "the Ray run did not reach episode 10 in 300 s"
-docker logs "$head_cid" 2>&1 | grep -q "on $ip2," || fail "no runner on ray-worker-2 ($ip2)"
+has "^episode 10/" docker logs "$head_cid" || fail "the Ray run did not reach episode 10 in 300 s"
+has "on $ip2," docker logs "$head_cid" || fail "no runner on ray-worker-2 ($ip2)"
 docker kill "$w2" >/dev/null
 killed_at=$(docker logs "$head_cid" 2>&1 | grep -c '^episode ' || true)
 code=$(timeout 600 docker wait "$head_cid") || fail "the Ray run did not finish in 600 s after the kill"
