@@ -441,6 +441,9 @@ async fn server_refuses_every_dyr_the_cli_refuses() {
         ("SecondExciter", format!("{dyr}{exciter_of_gen3}"), "IEEET1"),
         ("WrongMachineId", format!("{dyr}{}", exciter_of_gen3.replacen("'IEEET1' 1", "'IEEET1' 2", 1)), "bus 3"),
         ("ShortRecord", dyr.replacen("0.40180E-01  2.5000       0.19028    /", "0.40180E-01  2.5000   /", 1), "IEEET1"),
+        // Parameter values the models cannot run with (CheckParams): the message names the field.
+        ("InvertedLimits", dyr.replacen(exciter_of_gen3, &exciter_of_gen3.replacen("5.0000      -5.0000", "-6.0000      -5.0000", 1), 1), "VRMAX = -6.0000 is below VRMIN"),
+        ("ZeroInertia", dyr.replacen("0.50000E-01   3.3333", "0.50000E-01   0.0000", 1), "GENROU at bus 2 id 1: H = 0.0000 must be > 0"),
     ];
     for (name, text, _) in &variants {
         let dir = root.join(name);

@@ -95,6 +95,19 @@ pub enum DyrError {
         field: &'static str,
         text: String,
     },
+    /// A value the model cannot run with ([`crate::models::CheckParams`]); `line` is the line the
+    /// value is on.
+    #[error("{file}:{line}: {model} at bus {bus} id {id}: {field} = {text} {rule}")]
+    InvalidParameter {
+        file: String,
+        line: usize,
+        model: &'static str,
+        bus: u32,
+        id: String,
+        field: &'static str,
+        text: String,
+        rule: String,
+    },
     #[error("{file}:{line}: {model} at bus {bus} id {id}: expected {expected} values ({icons} ICONs + {cons} CONs), found {found}")]
     WrongValueCount {
         file: String,
@@ -512,6 +525,19 @@ fn parse_record(
                 .get(index)
                 .map_or_else(String::new, |t| t.text.to_string()),
         },
+        ParamError::Invalid { field, value, rule, .. } => {
+            let token = entry.field_names.iter().position(|f| *f == field).and_then(|k| values.get(k));
+            DyrError::InvalidParameter {
+                file: file.to_string(),
+                line: token.map_or(line, |t| t.line),
+                model: entry.name,
+                bus,
+                id: machine_id.clone(),
+                field,
+                text: token.map_or_else(|| value.to_string(), |t| t.text.to_string()),
+                rule,
+            }
+        }
         ParamError::WrongCount {
             icons, cons, found, ..
         } => DyrError::WrongValueCount {
@@ -823,6 +849,41 @@ mod tests {
         assert!(e.to_string().contains("ICON MODE"), "{e}");
     }
 
+    /// A value the model cannot run with is an error naming the file, the line the value is on,
+    /// the model, the machine, the field (PSS/E symbol) and what it must be; values PSS/E data
+    /// uses to bypass a block (zero lags, a zero transducer) are accepted.
+    #[test]
+    fn invalid_parameter_values_name_the_file_line_and_field() {
+        let ieeet1 = |vrmax: &str, kf: &str, tf: &str| {
+            format!("     2 'IEEET1' 1    0.0000       20.000       0.20000       {vrmax}      -5.0000\n     1.0000       0.31400      {kf}  {tf}      0.0000       1.5000\n     0.40180E-01  2.5000       0.19028    /\n")
+        };
+        parse(&ieee9_prefix(&ieeet1("5.0000", "0.63000E-01", "0.35000"))).unwrap();
+        // Inverted regulator limits, reported on VRMAX's line (the record's first).
+        let e = parse(&ieee9_prefix(&ieeet1("-6.0000", "0.63000E-01", "0.35000"))).unwrap_err();
+        assert!(matches!(&e, DyrError::InvalidParameter { line: 2, model: "IEEET1", bus: 2, field: "VRMAX", text, .. } if text == "-6.0000"), "{e:?}");
+        assert_eq!(e.to_string(), "t.dyr:2: IEEET1 at bus 2 id 1: VRMAX = -6.0000 is below VRMIN = -5 (the limits are the wrong way round)");
+        // A rate feedback gain with a zero time constant (line 3), but not with a zero gain too.
+        let e = parse(&ieee9_prefix(&ieeet1("5.0000", "0.63000E-01", "0.0000"))).unwrap_err();
+        assert!(matches!(&e, DyrError::InvalidParameter { line: 3, field: "TF", .. }), "{e:?}");
+        assert!(e.to_string().contains("TF = 0.0000 must be > 0"), "{e}");
+        parse(&ieee9_prefix(&ieeet1("5.0000", "0.0000", "0.0000"))).unwrap();
+        // A machine time constant of zero, and a reactance ordering the flux equations divide by.
+        let genrou = |tpdo: &str, xl: &str| format!("     2 'GENROU' 1    {tpdo}   0.03 0.535 0.05 3.3333 0.0 1.71994 1.65984 0.23002 0.37805 0.161 {xl} 0.09 0.38 /\n");
+        let e = parse(&genrou("0.0", "0.10003")).unwrap_err();
+        assert!(matches!(&e, DyrError::InvalidParameter { line: 1, model: "GENROU", field: "T'do", .. }), "{e:?}");
+        let e = parse(&genrou("6.0", "0.3")).unwrap_err();
+        assert!(e.to_string().ends_with("X'd = 0.23002 must be > Xl = 0.3 (the flux coefficients divide by X'd − Xl)"), "{e}");
+        // A droop of zero.
+        let e = parse("1 'TGOV1' 1 0.0 0.5 1.0 0.0 2.1 7.0 0.0 /").unwrap_err();
+        assert!(matches!(&e, DyrError::InvalidParameter { field: "R", .. }), "{e:?}");
+        parse("1 'TGOV1' 1 0.05 0.0 1.0 0.0 2.1 0.0 0.0 /").unwrap(); // T1 = T3 = 0 bypass their blocks
+    }
+
+    /// A one-line GENCLS record before `rest`, so `rest` starts on line 2.
+    fn ieee9_prefix(rest: &str) -> String {
+        format!("1 'GENCLS' 1 3 0 /\n{rest}")
+    }
+
     #[test]
     fn unknown_model_is_an_error_unless_skipped() {
         let text = "1 'GENCLS' 1 3 0 /\n1 'URGS3T' 1  0.05 0.4 0.1 3.0 0.9 2.0 1.0 -0.05 0.0 /\n2 'PSS3B' '1 ' 1 0 /\n";
@@ -1073,7 +1134,7 @@ mod tests {
             "t.dyr:2: GENCLS at bus 3 id 1: no such generator in case.raw"
         );
 
-        let dup = parse("1 'GENCLS' 1 3 0 /\n1 'SEXS' 1 0.4 5 20 1 -50 50 /\n1 'GENROU' 1 0 0 0 0 0 0 0 0 0 0 0 0 0 0 /").unwrap();
+        let dup = parse("1 'GENCLS' 1 3 0 /\n1 'SEXS' 1 0.4 5 20 1 -50 50 /\n1 'GENROU' 1 6.0 0.03 0.535 0.05 3.3333 0.0 1.72 1.66 0.23 0.378 0.161 0.1 0.09 0.38 /").unwrap();
         let e = dup.check_against(&net).unwrap_err();
         match &e {
             DyrError::DuplicateModel {
@@ -1108,7 +1169,7 @@ mod tests {
         assert_eq!(data.location(&data.records[2]), "b.dyr:3");
         assert_eq!(data.location(&data.records[0]), "a.dyr:1");
 
-        data.append(parse_dyr("2 'GENROU' G1 0 0 0 0 0 0 0 0 0 0 0 0 0 0 /", "c.dyr", &opts).unwrap());
+        data.append(parse_dyr("2 'GENROU' G1 6.0 0.03 0.535 0.05 3.3333 0.0 1.72 1.66 0.23 0.378 0.161 0.1 0.09 0.38 /", "c.dyr", &opts).unwrap());
         let e = data.check_against(&net).unwrap_err();
         assert_eq!(
             e.to_string(),

@@ -27,7 +27,7 @@ pub mod stabilizer;
 pub use exciter::ExciterParams;
 pub use governor::GovernorParams;
 pub use machine::MachineParams;
-pub use params::{DyrParams, ParamError};
+pub use params::{CheckParams, DyrParams, ParamError};
 pub use renewable::RenewableParams;
 pub use stabilizer::StabilizerParams;
 
@@ -171,8 +171,11 @@ impl ModelEntry {
     }
 }
 
-fn build<P: DyrParams + Into<ModelParams>>(values: &[f64]) -> Result<ModelParams, ParamError> {
-    P::from_values(values).map(Into::into)
+/// Reads a record's values into the model's parameters and checks them ([`CheckParams`]).
+fn build<P: DyrParams + CheckParams + Into<ModelParams>>(values: &[f64]) -> Result<ModelParams, ParamError> {
+    let params = P::from_values(values)?;
+    params.check()?;
+    Ok(params.into())
 }
 
 const fn same_str(a: &str, b: &str) -> bool {
@@ -300,6 +303,22 @@ mod tests {
     use super::*;
     use std::collections::HashSet;
 
+    /// Values every model accepts ([`CheckParams`]): ICONs 0, CONs 1, but for the machine
+    /// reactances (Xd ≥ X'd > X''d > Xl) and REGCA1's Lvpnt0 < Lvpnt1.
+    pub(crate) fn sample_values(e: &ModelEntry) -> Vec<f64> {
+        (0..e.value_count())
+            .map(|k| match (k < e.icon_count, e.rust_field_names[k]) {
+                (true, _) => 0.0,
+                (false, "xl") => 0.1,
+                (false, "xppd") => 0.2,
+                (false, "xpd") => 0.3,
+                (false, "xpq") => 0.5,
+                (false, "lvpnt0") => 0.5,
+                _ => 1.0,
+            })
+            .collect()
+    }
+
     #[test]
     fn nearest_name_suggests_typos_only() {
         assert_eq!(nearest_name("IEET1"), Some("IEEET1")); // a letter missing
@@ -341,8 +360,7 @@ mod tests {
     #[test]
     fn every_entry_builds_its_own_model() {
         for e in REGISTRY {
-            // ICONs are 0 here, which every model accepts.
-            let m = (e.build)(&vec![0.0; e.value_count()]).unwrap();
+            let m = (e.build)(&sample_values(e)).unwrap();
             assert_eq!(m.model_name(), e.name);
             assert_eq!(m.family(), e.family);
             assert_eq!(m.to_values().len(), e.value_count());

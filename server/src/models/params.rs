@@ -44,6 +44,71 @@ pub enum ParamError {
         index: usize,
         value: f64,
     },
+    /// A value the model cannot run with: a time constant it divides by that is not positive,
+    /// limits given the wrong way round, a droop of zero. `field` is the PSS/E symbol; `rule`
+    /// says what the value must be and why.
+    #[error("{model}: {field} = {value} {rule}")]
+    Invalid {
+        model: &'static str,
+        field: &'static str,
+        value: f64,
+        rule: String,
+    },
+}
+
+/// A model's own check of its parameter values, run once when a DYR record is read (every model
+/// implements it, so each file says what it needs; a model that accepts any value returns
+/// `Ok(())`). It rejects only what the model's equations cannot run with, never what PSS/E data
+/// uses to switch a block off (a zero lag or transducer time constant is a pass-through, so those
+/// are not checked here).
+pub trait CheckParams {
+    fn check(&self) -> Result<(), ParamError>;
+}
+
+/// `value > 0`: a time constant, inertia or gain that the model divides by.
+pub fn positive(model: &'static str, field: &'static str, value: f64, why: &str) -> Result<(), ParamError> {
+    if value > 0.0 && value.is_finite() {
+        Ok(())
+    } else {
+        Err(ParamError::Invalid { model, field, value, rule: format!("must be > 0 ({why})") })
+    }
+}
+
+/// `value != 0`: a droop or gain that the model divides by (either sign).
+pub fn nonzero(model: &'static str, field: &'static str, value: f64, why: &str) -> Result<(), ParamError> {
+    if value != 0.0 && value.is_finite() {
+        Ok(())
+    } else {
+        Err(ParamError::Invalid { model, field, value, rule: format!("must not be 0 ({why})") })
+    }
+}
+
+/// `low <= high` for a pair of limits, `(symbol, value)` each; reported on the upper one.
+pub fn limits_ordered(model: &'static str, low: (&'static str, f64), high: (&'static str, f64)) -> Result<(), ParamError> {
+    if low.1 <= high.1 {
+        Ok(())
+    } else {
+        Err(ParamError::Invalid { model, field: high.0, value: high.1, rule: format!("is below {} = {} (the limits are the wrong way round)", low.0, low.1) })
+    }
+}
+
+/// `a > b` strictly, `(symbol, value)` each, with the reason (e.g. a reactance ordering the
+/// model's coefficients divide by); reported on `a`.
+pub fn greater(model: &'static str, a: (&'static str, f64), b: (&'static str, f64), why: &str) -> Result<(), ParamError> {
+    if a.1 > b.1 {
+        Ok(())
+    } else {
+        Err(ParamError::Invalid { model, field: a.0, value: a.1, rule: format!("must be > {} = {} ({why})", b.0, b.1) })
+    }
+}
+
+/// `a >= b`, as [`greater`] but allowing equality.
+pub fn at_least(model: &'static str, a: (&'static str, f64), b: (&'static str, f64), why: &str) -> Result<(), ParamError> {
+    if a.1 >= b.1 {
+        Ok(())
+    } else {
+        Err(ParamError::Invalid { model, field: a.0, value: a.1, rule: format!("must be >= {} = {} ({why})", b.0, b.1) })
+    }
 }
 
 /// The interface every generated `Params` struct implements.

@@ -8,6 +8,7 @@ use crate::models::interface::{check_limit_fields, LimitField, DynamicModel, Exc
 use crate::models::params::dyr_params;
 
 use super::common::{ac_vfe, div_or_zero, exciter_saturation, hv_gate, lv_gate};
+use crate::models::params::{CheckParams, ParamError, limits_ordered, positive};
 
 dyr_params! {
     /// ESAC1A: IEEE 421.5 (1992) AC1A excitation system (psse-models.md §2.6).
@@ -54,6 +55,20 @@ dyr_params! {
             /// exciter field voltage minimum, pu.
             vrmin = "VRMIN",
         }
+    }
+}
+
+impl CheckParams for Esac1aParams {
+    /// What the equations cannot run with (see the doc comments of the fields).
+    fn check(&self) -> Result<(), ParamError> {
+        let m = Self::NAME;
+        positive(m, "TE", self.te, "the exciter integrates 1/TE")?;
+        if self.kf != 0.0 {
+            positive(m, "TF", self.tf, "the rate feedback divides by it when the gain is not 0")?;
+        }
+        limits_ordered(m, ("VAMIN", self.vamin), ("VAMAX", self.vamax))?;
+        limits_ordered(m, ("VRMIN", self.vrmin), ("VRMAX", self.vrmax))?;
+        Ok(())
     }
 }
 

@@ -5,6 +5,7 @@ use crate::models::interface::{DynamicModel, ExciterInputs, ExciterModel, LimitV
 use crate::models::params::dyr_params;
 
 use super::common::DcCore;
+use crate::models::params::{CheckParams, ParamError, limits_ordered, positive};
 
 dyr_params! {
     /// ESDC1A: IEEE 421.5 (1992) DC1A excitation system (psse-models.md §2.2).
@@ -45,6 +46,19 @@ dyr_params! {
             /// saturation factor at E2, pu.
             se2 = "SE(E2)",
         }
+    }
+}
+
+impl CheckParams for Esdc1aParams {
+    /// What the equations cannot run with (see the doc comments of the fields).
+    fn check(&self) -> Result<(), ParamError> {
+        let m = Self::NAME;
+        positive(m, "TE", self.te, "the exciter integrates 1/TE")?;
+        if self.kf != 0.0 {
+            positive(m, "TF1", self.tf1, "the rate feedback divides by it when the gain is not 0")?;
+        }
+        limits_ordered(m, ("VRMIN", self.vrmin), ("VRMAX", self.vrmax))?;
+        Ok(())
     }
 }
 

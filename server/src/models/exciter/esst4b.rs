@@ -8,6 +8,7 @@ use crate::models::interface::{check_limit, check_limit_fields, LimitField, Dyna
 use crate::models::params::dyr_params;
 
 use super::common::{div_or_zero, lv_gate, summing};
+use crate::models::params::{CheckParams, ParamError, limits_ordered};
 
 dyr_params! {
     /// ESST4B: IEEE 421.5 ST4B static excitation system, potential/compound source and
@@ -50,6 +51,16 @@ dyr_params! {
             /// potential source phase angle, degrees.
             thetap = "THETAP",
         }
+    }
+}
+
+impl CheckParams for Esst4bParams {
+    /// What the equations cannot run with (see the doc comments of the fields).
+    fn check(&self) -> Result<(), ParamError> {
+        let m = Self::NAME;
+        limits_ordered(m, ("VRMIN", self.vrmin), ("VRMAX", self.vrmax))?;
+        limits_ordered(m, ("VMMIN", self.vmmin), ("VMMAX", self.vmmax))?;
+        Ok(())
     }
 }
 

@@ -8,6 +8,7 @@ use crate::models::interface::{check_limit_fields, LimitField, DynamicModel, Exc
 use crate::models::params::dyr_params;
 
 use super::common::{ac_vfe, div_or_zero, exciter_saturation, summed_signals};
+use crate::models::params::{CheckParams, ParamError, limits_ordered, positive};
 
 dyr_params! {
     /// EXAC2: IEEE 1981 type AC2 excitation system, high initial response with field current
@@ -62,6 +63,20 @@ dyr_params! {
             /// saturation factor at E2, pu.
             se2 = "SE(E2)",
         }
+    }
+}
+
+impl CheckParams for Exac2Params {
+    /// What the equations cannot run with (see the doc comments of the fields).
+    fn check(&self) -> Result<(), ParamError> {
+        let m = Self::NAME;
+        positive(m, "TE", self.te, "the exciter integrates 1/TE")?;
+        if self.kf != 0.0 {
+            positive(m, "TF", self.tf, "the rate feedback divides by it when the gain is not 0")?;
+        }
+        limits_ordered(m, ("VAMIN", self.vamin), ("VAMAX", self.vamax))?;
+        limits_ordered(m, ("VRMIN", self.vrmin), ("VRMAX", self.vrmax))?;
+        Ok(())
     }
 }
 

@@ -9,6 +9,7 @@ use crate::models::interface::{check_limit, check_limit_fields, LimitField, Dyna
 use crate::models::params::dyr_params;
 
 use super::common::{div_or_zero, exciter_saturation, summed_signals};
+use crate::models::params::{CheckParams, ParamError, limits_ordered};
 
 dyr_params! {
     /// EXPIC1: proportional/integral excitation system (psse-models.md §2.9).
@@ -64,6 +65,16 @@ dyr_params! {
             /// rectifier loading factor, pu.
             kc = "KC",
         }
+    }
+}
+
+impl CheckParams for Expic1Params {
+    /// What the equations cannot run with (see the doc comments of the fields).
+    fn check(&self) -> Result<(), ParamError> {
+        let m = Self::NAME;
+        limits_ordered(m, ("VRMIN", self.vrmin), ("VRMAX", self.vrmax))?;
+        limits_ordered(m, ("EFDMIN", self.efdmin), ("EFDMAX", self.efdmax))?;
+        Ok(())
     }
 }
 

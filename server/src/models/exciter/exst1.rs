@@ -6,6 +6,7 @@ use crate::models::interface::{check_limit_fields, LimitField, DynamicModel, Exc
 use crate::models::params::dyr_params;
 
 use super::common::{div_or_zero, summed_signals};
+use crate::models::params::{CheckParams, ParamError, limits_ordered, positive};
 
 dyr_params! {
     /// EXST1: IEEE 1981 type ST1 static excitation system (not described in psse-models.md;
@@ -38,6 +39,19 @@ dyr_params! {
             /// rate feedback time constant, s (> 0).
             tf = "TF",
         }
+    }
+}
+
+impl CheckParams for Exst1Params {
+    /// What the equations cannot run with (see the doc comments of the fields).
+    fn check(&self) -> Result<(), ParamError> {
+        let m = Self::NAME;
+        if self.kf != 0.0 {
+            positive(m, "TF", self.tf, "the rate feedback divides by it when the gain is not 0")?;
+        }
+        limits_ordered(m, ("VIMIN", self.vimin), ("VIMAX", self.vimax))?;
+        limits_ordered(m, ("VRMIN", self.vrmin), ("VRMAX", self.vrmax))?;
+        Ok(())
     }
 }
 

@@ -6,6 +6,7 @@ use crate::models::interface::{check_limit_fields, DynamicModel, ExciterInputs, 
 use crate::models::params::dyr_params;
 
 use super::common::{dc_effective_ke, dc_limit_fields, dc_regulator_limits, div_or_zero, exciter_saturation, summed_signals, summing};
+use crate::models::params::{CheckParams, ParamError, limits_ordered, positive};
 
 dyr_params! {
     /// IEEET1: IEEE 1968 type 1 excitation system, DC exciter (psse-models.md §2.1).
@@ -42,6 +43,19 @@ dyr_params! {
             /// saturation factor at E2, pu.
             se2 = "SE(E2)",
         }
+    }
+}
+
+impl CheckParams for Ieeet1Params {
+    /// What the equations cannot run with (see the doc comments of the fields).
+    fn check(&self) -> Result<(), ParamError> {
+        let m = Self::NAME;
+        positive(m, "TE", self.te, "the exciter integrates 1/TE")?;
+        if self.kf != 0.0 {
+            positive(m, "TF", self.tf, "the rate feedback divides by it when the gain is not 0")?;
+        }
+        limits_ordered(m, ("VRMIN", self.vrmin), ("VRMAX", self.vrmax))?;
+        Ok(())
     }
 }
 

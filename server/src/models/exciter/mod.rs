@@ -118,7 +118,7 @@ mod tests {
     #[test]
     fn every_exciter_has_dynamics_with_named_states() {
         for e in crate::models::REGISTRY.iter().filter(|e| e.family == crate::models::ModelFamily::Exciter) {
-            let ModelParams::Exciter(p) = (lookup(e.name).unwrap().build)(&vec![0.0; e.value_count()]).unwrap() else {
+            let ModelParams::Exciter(p) = (lookup(e.name).unwrap().build)(&crate::models::tests::sample_values(e)).unwrap() else {
                 panic!("{} is not an exciter", e.name);
             };
             let m = p.model().unwrap();

@@ -5,6 +5,7 @@ use crate::models::interface::{check_limit_fields, LimitField, DynamicModel, Exc
 use crate::models::params::dyr_params;
 
 use super::common::{div_or_zero, summed_signals, summing};
+use crate::models::params::{CheckParams, ParamError, limits_ordered, positive};
 
 dyr_params! {
     /// SCRX: bus-fed or solid-fed static exciter (psse-models.md §2.10).
@@ -28,6 +29,16 @@ dyr_params! {
             /// crowbar resistance ratio: 0 = negative field current allowed.
             rc_rfd = "rc/rfd",
         }
+    }
+}
+
+impl CheckParams for ScrxParams {
+    /// What the equations cannot run with (see the doc comments of the fields).
+    fn check(&self) -> Result<(), ParamError> {
+        let m = Self::NAME;
+        positive(m, "TB", self.tb, "the lag divides by TB")?;
+        limits_ordered(m, ("EMIN", self.emin), ("EMAX", self.emax))?;
+        Ok(())
     }
 }
 

@@ -5,6 +5,7 @@ use crate::models::interface::{check_limit_fields, LimitField, DynamicModel, Exc
 use crate::models::params::dyr_params;
 
 use super::common::{div_or_zero, summed_signals};
+use crate::models::params::{CheckParams, ParamError, limits_ordered, positive};
 
 dyr_params! {
     /// SEXS: simplified excitation system (psse-models.md §2.11).
@@ -24,6 +25,16 @@ dyr_params! {
             /// field voltage maximum, pu of the EFD base.
             emax = "EMAX",
         }
+    }
+}
+
+impl CheckParams for SexsParams {
+    /// What the equations cannot run with (see the doc comments of the fields).
+    fn check(&self) -> Result<(), ParamError> {
+        let m = Self::NAME;
+        positive(m, "TB", self.tb, "the lag divides by TB")?;
+        limits_ordered(m, ("EMIN", self.emin), ("EMAX", self.emax))?;
+        Ok(())
     }
 }
 

@@ -7,6 +7,7 @@ use super::clamp_state;
 use crate::models::blocks::{integrator_nonwindup, lead_lag_2nd};
 use crate::models::interface::{check_limit_fields, DynamicModel, GovernorInputs, GovernorModel, LimitField, LimitViolation};
 use crate::models::params::dyr_params;
+use crate::models::params::{CheckParams, ParamError, limits_ordered};
 
 dyr_params! {
     /// DEGOV: Woodward diesel governor (psse-models-2.md §4).
@@ -34,6 +35,15 @@ dyr_params! {
             /// actuator (torque) minimum, pu on MBASE.
             tmin = "TMIN",
         }
+    }
+}
+
+impl CheckParams for DegovParams {
+    /// What the equations cannot run with (see the doc comments of the fields).
+    fn check(&self) -> Result<(), ParamError> {
+        let m = Self::NAME;
+        limits_ordered(m, ("TMIN", self.tmin), ("TMAX", self.tmax))?;
+        Ok(())
     }
 }
 

@@ -7,6 +7,7 @@ use super::clamp_state;
 use crate::models::blocks::{lag, lag_nonwindup, BlockOut};
 use crate::models::interface::{check_limit_fields, DynamicModel, GovernorInputs, GovernorModel, LimitField, LimitViolation};
 use crate::models::params::dyr_params;
+use crate::models::params::{CheckParams, ParamError, limits_ordered, positive};
 
 dyr_params! {
     /// GAST: gas turbine-governor (psse-models-2.md §3).
@@ -32,6 +33,18 @@ dyr_params! {
             /// turbine damping, pu on MBASE.
             dturb = "DTURB",
         }
+    }
+}
+
+impl CheckParams for GastParams {
+    /// What the equations cannot run with (see the doc comments of the fields).
+    fn check(&self) -> Result<(), ParamError> {
+        let m = Self::NAME;
+        positive(m, "T1", self.t1, "the fuel valve lag divides by it")?;
+        positive(m, "T2", self.t2, "the turbine lag divides by it")?;
+        positive(m, "T3", self.t3, "the load-limit measurement divides by it")?;
+        limits_ordered(m, ("VMIN", self.vmin), ("VMAX", self.vmax))?;
+        Ok(())
     }
 }
 

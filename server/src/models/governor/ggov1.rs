@@ -11,6 +11,7 @@ use crate::models::interface::{
     LimitViolation,
 };
 use crate::models::params::dyr_params;
+use crate::models::params::{CheckParams, ParamError, limits_ordered, positive};
 
 dyr_params! {
     /// GGOV1: GE general governor/turbine model (psse-models.md §3.5). 2 ICONs + 33 CONs;
@@ -90,6 +91,17 @@ dyr_params! {
             /// maximum rate of load limit decrease, pu/s.
             rdown = "Rdown",
         }
+    }
+}
+
+impl CheckParams for Ggov1Params {
+    /// What the equations cannot run with (see the doc comments of the fields).
+    fn check(&self) -> Result<(), ParamError> {
+        let m = Self::NAME;
+        positive(m, "Kturb", self.kturb, "the turbine power divides by it")?;
+        limits_ordered(m, ("minerr", self.minerr), ("maxerr", self.maxerr))?;
+        limits_ordered(m, ("Vmin", self.vmin), ("Vmax", self.vmax))?;
+        Ok(())
     }
 }
 

@@ -9,6 +9,7 @@ use crate::models::interface::{
     check_limit_fields, DynamicModel, GovernorInputs, GovernorModel, LimitField, LimitViolation,
 };
 use crate::models::params::dyr_params;
+use crate::models::params::{CheckParams, ParamError, limits_ordered, positive};
 
 dyr_params! {
     /// HYGOV: hydro turbine-governor (psse-models.md §3.4). No ICONs: 12 CONs.
@@ -40,6 +41,21 @@ dyr_params! {
             /// no-load flow, pu.
             qnl = "qNL",
         }
+    }
+}
+
+impl CheckParams for HygovParams {
+    /// What the equations cannot run with (see the doc comments of the fields).
+    fn check(&self) -> Result<(), ParamError> {
+        let m = Self::NAME;
+        positive(m, "r", self.r_temp, "the transient droop r·Tr divides the governor")?;
+        positive(m, "Tr", self.tr, "the transient droop r·Tr divides the governor")?;
+        positive(m, "Tf", self.tf, "the filter divides by it")?;
+        positive(m, "Tg", self.tg, "the servo divides by it")?;
+        positive(m, "TW", self.tw, "the water column divides by TW")?;
+        positive(m, "At", self.at, "the turbine gain divides the initial gate")?;
+        limits_ordered(m, ("GMIN", self.gmin), ("GMAX", self.gmax))?;
+        Ok(())
     }
 }
 

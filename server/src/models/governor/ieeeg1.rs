@@ -10,6 +10,7 @@ use crate::models::interface::{
     check_limit_fields, DynamicModel, GovernorInputs, GovernorModel, LimitField, LimitViolation,
 };
 use crate::models::params::dyr_params;
+use crate::models::params::{CheckParams, ParamError, limits_ordered, positive};
 
 dyr_params! {
     /// IEEEG1: IEEE type 1 speed governor, steam turbine with up to four stages and two shafts
@@ -63,6 +64,17 @@ dyr_params! {
             /// stage 4 fraction to the low-pressure shaft.
             k8 = "K8",
         }
+    }
+}
+
+impl CheckParams for Ieeeg1Params {
+    /// What the equations cannot run with (see the doc comments of the fields).
+    fn check(&self) -> Result<(), ParamError> {
+        let m = Self::NAME;
+        positive(m, "T3", self.t3, "the valve rate is the error over T3")?;
+        limits_ordered(m, ("UC", self.uc), ("UO", self.uo))?;
+        limits_ordered(m, ("PMIN", self.pmin), ("PMAX", self.pmax))?;
+        Ok(())
     }
 }
 

@@ -8,6 +8,7 @@ use crate::models::interface::{
     check_limit_fields, DynamicModel, GovernorInputs, GovernorModel, LimitField, LimitViolation,
 };
 use crate::models::params::dyr_params;
+use crate::models::params::{CheckParams, ParamError, limits_ordered};
 
 dyr_params! {
     /// IEESGO: IEEE standard turbine-governor (psse-models.md §3.3).
@@ -37,6 +38,15 @@ dyr_params! {
             /// lower power limit, pu on MBASE.
             pmin = "PMIN",
         }
+    }
+}
+
+impl CheckParams for IeesgoParams {
+    /// What the equations cannot run with (see the doc comments of the fields).
+    fn check(&self) -> Result<(), ParamError> {
+        let m = Self::NAME;
+        limits_ordered(m, ("PMIN", self.pmin), ("PMAX", self.pmax))?;
+        Ok(())
     }
 }
 

@@ -9,6 +9,7 @@ use crate::models::interface::{
     check_limit_fields, DynamicModel, GovernorInputs, GovernorModel, LimitField, LimitViolation,
 };
 use crate::models::params::dyr_params;
+use crate::models::params::{CheckParams, ParamError, limits_ordered, positive};
 
 dyr_params! {
     /// TGOV1: steam turbine-governor (psse-models.md §3.1).
@@ -30,6 +31,16 @@ dyr_params! {
             /// turbine damping coefficient, pu on MBASE.
             dt = "Dt",
         }
+    }
+}
+
+impl CheckParams for Tgov1Params {
+    /// What the equations cannot run with (see the doc comments of the fields).
+    fn check(&self) -> Result<(), ParamError> {
+        let m = Self::NAME;
+        positive(m, "R", self.r, "the droop divides the speed error by R")?;
+        limits_ordered(m, ("VMIN", self.vmin), ("VMAX", self.vmax))?;
+        Ok(())
     }
 }
 

@@ -18,6 +18,7 @@ use crate::models::interface::{DynamicModel, MachineInit, MachineModel, MachineO
 use crate::models::params::dyr_params;
 
 use super::{DELTA, SPEED_DEV};
+use crate::models::params::{CheckParams, ParamError};
 
 dyr_params! {
     /// CSVGN1: static var compensator (psse-models-2.md §9).
@@ -45,6 +46,13 @@ dyr_params! {
             /// capacitor bank, Mvar.
             cbase = "CBASE",
         }
+    }
+}
+
+impl CheckParams for Csvgn1Params {
+    /// Every value runs (zero time constants bypass their blocks).
+    fn check(&self) -> Result<(), ParamError> {
+        Ok(())
     }
 }
 

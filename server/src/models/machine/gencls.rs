@@ -8,6 +8,7 @@ use crate::models::interface::{DynamicModel, MachineInit, MachineModel, MachineO
 use crate::models::params::dyr_params;
 
 use super::{stator_outputs, DELTA, SPEED_DEV};
+use crate::models::params::{CheckParams, ParamError, at_least};
 
 dyr_params! {
     /// GENCLS: classical machine, constant voltage behind the RAW source reactance ZSORCE
@@ -20,6 +21,15 @@ dyr_params! {
             /// speed damping, pu torque / pu speed deviation on MBASE.
             d = "D",
         }
+    }
+}
+
+impl CheckParams for GenclsParams {
+    /// What the equations cannot run with (see the doc comments of the fields).
+    fn check(&self) -> Result<(), ParamError> {
+        let m = Self::NAME;
+        at_least(m, ("H", self.h), ("0", 0.0), "0 is an infinite bus")?;
+        Ok(())
     }
 }
 

@@ -14,6 +14,7 @@ use crate::models::interface::{DynamicModel, MachineInit, MachineModel, MachineO
 use crate::models::params::dyr_params;
 
 use super::genrou::{GenrouConsts, GenrouParams, STATES};
+use crate::models::params::{CheckParams, ParamError, at_least, greater, positive};
 
 dyr_params! {
     /// GENROE: round-rotor synchronous machine with exponential saturation (psse-models-2.md §1).
@@ -50,6 +51,25 @@ dyr_params! {
             /// saturation factor at 1.2 pu flux.
             s12 = "S(1.2)",
         }
+    }
+}
+
+impl CheckParams for GenroeParams {
+    /// What the equations cannot run with (see the doc comments of the fields).
+    fn check(&self) -> Result<(), ParamError> {
+        let m = Self::NAME;
+        positive(m, "H", self.h, "the swing equation divides by 2H")?;
+        positive(m, "T'do", self.tpdo, "the field winding's lag")?;
+        positive(m, "T''do", self.tppdo, "the d-axis damper lag")?;
+        positive(m, "T'qo", self.tpqo, "the q-axis field lag")?;
+        positive(m, "T''qo", self.tppqo, "the q-axis damper lag")?;
+        greater(m, ("X'd", self.xpd), ("Xl", self.xl), "the flux coefficients divide by X'd − Xl")?;
+        greater(m, ("X'q", self.xpq), ("Xl", self.xl), "the flux coefficients divide by X'q − Xl")?;
+        at_least(m, ("Xd", self.xd), ("X'd", self.xpd), "a machine reactance ordering")?;
+        at_least(m, ("X'd", self.xpd), ("X''d", self.xppd), "a machine reactance ordering")?;
+        at_least(m, ("Xq", self.xq), ("X'q", self.xpq), "a machine reactance ordering")?;
+        at_least(m, ("X'q", self.xpq), ("X''d", self.xppd), "a machine reactance ordering")?;
+        Ok(())
     }
 }
 

@@ -9,6 +9,7 @@ use crate::models::interface::{DynamicModel, MachineInit, MachineModel, MachineO
 use crate::models::params::dyr_params;
 
 use super::{rotor_frame, stator_outputs, to_dq, DELTA, SPEED_DEV};
+use crate::models::params::{CheckParams, ParamError, at_least, greater, positive};
 
 dyr_params! {
     /// GENSAL: salient-pole synchronous machine, quadratic saturation on the d axis
@@ -41,6 +42,22 @@ dyr_params! {
             /// saturation factor at 1.2 pu flux.
             s12 = "S(1.2)",
         }
+    }
+}
+
+impl CheckParams for GensalParams {
+    /// What the equations cannot run with (see the doc comments of the fields).
+    fn check(&self) -> Result<(), ParamError> {
+        let m = Self::NAME;
+        positive(m, "H", self.h, "the swing equation divides by 2H")?;
+        positive(m, "T'do", self.tpdo, "the field winding's lag")?;
+        positive(m, "T''do", self.tppdo, "the d-axis damper lag")?;
+        positive(m, "T''qo", self.tppqo, "the q-axis damper lag")?;
+        greater(m, ("X'd", self.xpd), ("Xl", self.xl), "the flux coefficients divide by X'd − Xl")?;
+        at_least(m, ("Xd", self.xd), ("X'd", self.xpd), "a machine reactance ordering")?;
+        at_least(m, ("X'd", self.xpd), ("X''d", self.xppd), "a machine reactance ordering")?;
+        greater(m, ("Xd", self.xd), ("Xl", self.xl), "the q-axis coefficient divides by Xd − Xl")?;
+        Ok(())
     }
 }
 

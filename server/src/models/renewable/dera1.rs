@@ -19,6 +19,7 @@ use crate::models::blocks::{deadband, pi_nonwindup};
 use crate::models::interface::{check_limit, ConverterModel, CurrentCommands, DynamicModel, LimitViolation};
 use crate::models::params::dyr_params;
 use crate::models::renewable::repca1::{wrap, FREQ_FILTER_S};
+use crate::models::params::{CheckParams, ParamError, limits_ordered, positive};
 
 dyr_params! {
     /// DERA1: aggregated distributed energy resources, DER_A (psse-models-2.md §14).
@@ -105,6 +106,23 @@ dyr_params! {
             iqh1 = "Iqh1",
             iql1 = "Iql1",
         }
+    }
+}
+
+impl CheckParams for Dera1Params {
+    /// What the equations cannot run with (see the doc comments of the fields).
+    fn check(&self) -> Result<(), ParamError> {
+        let m = Self::NAME;
+        positive(m, "Tg", self.tg, "the converter current lag divides by Tg")?;
+        limits_ordered(m, ("Iql1", self.iql1), ("Iqh1", self.iqh1))?;
+        limits_ordered(m, ("Pmin", self.pmin), ("Pmax", self.pmax))?;
+        limits_ordered(m, ("dPmin", self.dpmin), ("dPmax", self.dpmax))?;
+        limits_ordered(m, ("femin", self.femin), ("femax", self.femax))?;
+        limits_ordered(m, ("dbd1", self.dbd1), ("dbd2", self.dbd2))?;
+        limits_ordered(m, ("fdbd1", self.fdbd1), ("fdbd2", self.fdbd2))?;
+        limits_ordered(m, ("vl0", self.vl0), ("vl1", self.vl1))?;
+        limits_ordered(m, ("vh1", self.vh1), ("vh0", self.vh0))?;
+        Ok(())
     }
 }
 

@@ -11,6 +11,7 @@
 use super::common::ReecCore;
 use crate::models::interface::{CurrentCommands, DynamicModel, ElectricalControlInputs, ElectricalControlModel, LimitViolation, PlantReferences};
 use crate::models::params::dyr_params;
+use crate::models::params::{CheckParams, ParamError, limits_ordered};
 
 dyr_params! {
     /// REECB1: renewable electrical control, type B (psse-models-2.md §12).
@@ -73,6 +74,21 @@ dyr_params! {
             /// Pord lag, s.
             tpord = "Tpord",
         }
+    }
+}
+
+impl CheckParams for Reecb1Params {
+    /// What the equations cannot run with (see the doc comments of the fields).
+    fn check(&self) -> Result<(), ParamError> {
+        let m = Self::NAME;
+        limits_ordered(m, ("Vdip", self.vdip), ("Vup", self.vup))?;
+        limits_ordered(m, ("Iql1", self.iql1), ("Iqh1", self.iqh1))?;
+        limits_ordered(m, ("Qmin", self.qmin), ("Qmax", self.qmax))?;
+        limits_ordered(m, ("Vmin", self.vmin), ("Vmax", self.vmax))?;
+        limits_ordered(m, ("dPmin", self.dpmin), ("dPmax", self.dpmax))?;
+        limits_ordered(m, ("Pmin", self.pmin), ("Pmax", self.pmax))?;
+        limits_ordered(m, ("dbd1", self.dbd1), ("dbd2", self.dbd2))?;
+        Ok(())
     }
 }
 

@@ -15,6 +15,7 @@ use faer::c64;
 
 use crate::models::interface::{check_limit, ConverterModel, CurrentCommands, DynamicModel, LimitViolation};
 use crate::models::params::dyr_params;
+use crate::models::params::{CheckParams, ParamError, greater, positive};
 
 dyr_params! {
     /// REGCA1: renewable generator/converter (psse-models-2.md §10).
@@ -53,6 +54,16 @@ dyr_params! {
             /// PSS/E's network-iteration acceleration factor (not used).
             accel = "Accel",
         }
+    }
+}
+
+impl CheckParams for Regca1Params {
+    /// What the equations cannot run with (see the doc comments of the fields).
+    fn check(&self) -> Result<(), ParamError> {
+        let m = Self::NAME;
+        positive(m, "Tg", self.tg, "the converter current lag divides by Tg")?;
+        greater(m, ("Lvpnt1", self.lvpnt1), ("Lvpnt0", self.lvpnt0), "the low-voltage active current ramp divides by Lvpnt1 − Lvpnt0")?;
+        Ok(())
     }
 }
 

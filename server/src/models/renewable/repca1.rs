@@ -16,6 +16,7 @@ use faer::c64;
 use crate::models::blocks::{deadband, lead_lag, pi_nonwindup};
 use crate::models::interface::{check_limit, DynamicModel, LimitViolation, PlantControlInputs, PlantControlModel, PlantReferences};
 use crate::models::params::dyr_params;
+use crate::models::params::{CheckParams, ParamError, limits_ordered};
 
 dyr_params! {
     /// REPCA1: renewable plant controller, type A (psse-models-2.md §13).
@@ -81,6 +82,20 @@ dyr_params! {
             ddn = "Ddn",
             dup = "Dup",
         }
+    }
+}
+
+impl CheckParams for Repca1Params {
+    /// What the equations cannot run with (see the doc comments of the fields).
+    fn check(&self) -> Result<(), ParamError> {
+        let m = Self::NAME;
+        limits_ordered(m, ("emin", self.emin), ("emax", self.emax))?;
+        limits_ordered(m, ("Qmin", self.qmin), ("Qmax", self.qmax))?;
+        limits_ordered(m, ("femin", self.femin), ("femax", self.femax))?;
+        limits_ordered(m, ("Pmin", self.pmin), ("Pmax", self.pmax))?;
+        limits_ordered(m, ("dbd1", self.dbd1), ("dbd2", self.dbd2))?;
+        limits_ordered(m, ("fdbd1", self.fdbd1), ("fdbd2", self.fdbd2))?;
+        Ok(())
     }
 }
 

@@ -6,6 +6,7 @@
 use crate::models::blocks::{lead_lag_tc, washout_tc, TimeConstant};
 use crate::models::interface::{DynamicModel, StabilizerInputs, StabilizerModel};
 use crate::models::params::dyr_params;
+use crate::models::params::{CheckParams, ParamError, limits_ordered};
 
 dyr_params! {
     /// IEEEST: IEEE standard power system stabilizer (psse-models.md §4). 2 ICONs + 17 CONs.
@@ -52,6 +53,15 @@ dyr_params! {
             /// cut-off: output 0 when ECOMP < VCL, pu (0: no lower cut-off).
             vcl = "VCL",
         }
+    }
+}
+
+impl CheckParams for IeeestParams {
+    /// What the equations cannot run with (see the doc comments of the fields).
+    fn check(&self) -> Result<(), ParamError> {
+        let m = Self::NAME;
+        limits_ordered(m, ("LSMIN", self.lsmin), ("LSMAX", self.lsmax))?;
+        Ok(())
     }
 }
 

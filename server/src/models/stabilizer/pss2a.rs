@@ -6,6 +6,7 @@
 use super::dual_input::DualInputChain;
 use crate::models::interface::{DynamicModel, StabilizerInputs, StabilizerModel};
 use crate::models::params::dyr_params;
+use crate::models::params::{CheckParams, ParamError, limits_ordered, positive};
 
 dyr_params! {
     /// PSS2A: IEEE dual-input stabilizer (psse-models-2.md §5).
@@ -60,6 +61,17 @@ dyr_params! {
             /// output minimum, pu.
             vstmin = "VSTMIN",
         }
+    }
+}
+
+impl CheckParams for Pss2aParams {
+    /// What the equations cannot run with (see the doc comments of the fields).
+    fn check(&self) -> Result<(), ParamError> {
+        let m = Self::NAME;
+        positive(m, "TW1", self.tw1, "the first washout of input 1")?;
+        positive(m, "TW3", self.tw3, "the first washout of input 2")?;
+        limits_ordered(m, ("VSTMIN", self.vstmin), ("VSTMAX", self.vstmax))?;
+        Ok(())
     }
 }
 

@@ -7,6 +7,7 @@
 use super::dual_input::DualInputChain;
 use crate::models::interface::{DynamicModel, StabilizerInputs, StabilizerModel};
 use crate::models::params::dyr_params;
+use crate::models::params::{CheckParams, ParamError, limits_ordered, positive};
 
 dyr_params! {
     /// PSS2C: IEEE 421.5-2016 dual-input stabilizer (psse-models-2.md §7).
@@ -85,6 +86,19 @@ dyr_params! {
             /// time constant of the compensated-frequency input (code 7, not implemented), s.
             tcomp = "TCOMP",
         }
+    }
+}
+
+impl CheckParams for Pss2cParams {
+    /// What the equations cannot run with (see the doc comments of the fields).
+    fn check(&self) -> Result<(), ParamError> {
+        let m = Self::NAME;
+        positive(m, "TW1", self.tw1, "the first washout of input 1")?;
+        positive(m, "TW3", self.tw3, "the first washout of input 2")?;
+        limits_ordered(m, ("VS1MIN", self.vs1min), ("VS1MAX", self.vs1max))?;
+        limits_ordered(m, ("VS2MIN", self.vs2min), ("VS2MAX", self.vs2max))?;
+        limits_ordered(m, ("VSTMIN", self.vstmin), ("VSTMAX", self.vstmax))?;
+        Ok(())
     }
 }
 

@@ -6,6 +6,7 @@
 use crate::models::blocks::{lead_lag, washout};
 use crate::models::interface::{DynamicModel, StabilizerInputs, StabilizerModel};
 use crate::models::params::dyr_params;
+use crate::models::params::{CheckParams, ParamError, positive};
 
 dyr_params! {
     /// STAB1: speed-sensitive stabilizer (psse-models-2.md §8).
@@ -27,6 +28,15 @@ dyr_params! {
             /// output limit (symmetric, ±HLIM), pu.
             hlim = "HLIM",
         }
+    }
+}
+
+impl CheckParams for Stab1Params {
+    /// What the equations cannot run with (see the doc comments of the fields).
+    fn check(&self) -> Result<(), ParamError> {
+        let m = Self::NAME;
+        positive(m, "T", self.t, "the washout divides by T")?;
+        Ok(())
     }
 }
 
