@@ -25,6 +25,8 @@ mod server_api;
 mod server_batch;
 #[path = "server_concurrency.rs"]
 mod server_concurrency;
+#[path = "server_disturbances.rs"]
+mod server_disturbances;
 #[path = "server_http.rs"]
 mod server_http;
 #[path = "server_reliability.rs"]

@@ -20,7 +20,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::dynamics::events::EventKind;
+use crate::dynamics::events::{Event, EventKind};
 use crate::dynamics::{LoadModel, SimError, SimOptions, Simulation};
 use crate::io::dyr::DyrData;
 use crate::network::Network;
@@ -109,6 +109,193 @@ pub enum Disturbance {
     },
     /// Fixed load changes.
     Schedule { changes: Vec<LoadChange> },
+    /// A fault to ground at a bus, cleared after `clearing_time_s` (optionally by opening a
+    /// branch at the clearing instant: the classic "fault, then clear by tripping the line").
+    BusFault(BusFault),
+    /// Opens a line or transformer.
+    BranchTrip(BranchTrip),
+    /// Takes a generator out of service.
+    GeneratorTrip(GeneratorTrip),
+    /// One of `contingencies` drawn with the Reset seed: uniformly, or in proportion to
+    /// `weights` (one per contingency) when given.
+    RandomContingency {
+        contingencies: Vec<Contingency>,
+        #[serde(default)]
+        weights: Vec<f64>,
+    },
+}
+
+/// A branch (line or two-winding transformer) named by its end buses (either order) and circuit.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BranchRef {
+    pub from_bus: u32,
+    pub to_bus: u32,
+    #[serde(default = "default_id")]
+    pub circuit: String,
+}
+
+/// A fault of impedance r + jx (pu on the system base; 0 + j0 is a bolted fault) to ground at
+/// `bus` from `time_s` (default: the end of the warm-up) for `clearing_time_s` seconds.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BusFault {
+    pub bus: u32,
+    #[serde(default)]
+    pub time_s: Option<f64>,
+    pub clearing_time_s: f64,
+    #[serde(default)]
+    pub r_pu: f64,
+    #[serde(default)]
+    pub x_pu: f64,
+    /// The branch opened when the fault is cleared (none: the fault clears by itself).
+    #[serde(default)]
+    pub trip_branch: Option<BranchRef>,
+}
+
+/// Opens a branch at `time_s` (default: the end of the warm-up).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BranchTrip {
+    pub from_bus: u32,
+    pub to_bus: u32,
+    #[serde(default = "default_id")]
+    pub circuit: String,
+    #[serde(default)]
+    pub time_s: Option<f64>,
+}
+
+/// Takes generator (bus, id) out of service at `time_s` (default: the end of the warm-up).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GeneratorTrip {
+    pub bus: u32,
+    #[serde(default = "default_id")]
+    pub id: String,
+    #[serde(default)]
+    pub time_s: Option<f64>,
+}
+
+/// One item of a random contingency list.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Contingency {
+    BusFault(BusFault),
+    BranchTrip(BranchTrip),
+    GeneratorTrip(GeneratorTrip),
+}
+
+impl Contingency {
+    fn name(&self) -> &'static str {
+        match self {
+            Contingency::BusFault(_) => "bus_fault",
+            Contingency::BranchTrip(_) => "branch_trip",
+            Contingency::GeneratorTrip(_) => "generator_trip",
+        }
+    }
+}
+
+/// Whether the network has an in-service-or-not line or two-winding transformer (the branches
+/// `EventKind::TripBranch` opens) between the buses, with that circuit.
+fn has_branch(net: &Network, from_bus: u32, to_bus: u32, circuit: &str) -> bool {
+    let ckt = crate::network::normalize_id(circuit);
+    let same = |a: u32, b: u32| (a == from_bus && b == to_bus) || (a == to_bus && b == from_bus);
+    net.lines.iter().any(|l| same(l.from_bus, l.to_bus) && l.circuit == ckt) || net.transformers.iter().any(|t| same(t.w1.bus, t.w2.bus) && t.circuit == ckt)
+}
+
+impl BusFault {
+    fn validate(&self, net: &Network, field: &str) -> Result<(), String> {
+        if net.bus_index(self.bus).filter(|&i| !net.buses[i].is_star_point).is_none() {
+            return Err(format!("{field}.bus = {}: bus {} is not in the case", self.bus, self.bus));
+        }
+        if let Some(t) = self.time_s {
+            if !(t.is_finite() && t >= 0.0) {
+                return Err(format!("{field}.time_s = {t}: must be finite and >= 0"));
+            }
+        }
+        if !(self.clearing_time_s.is_finite() && self.clearing_time_s > 0.0) {
+            return Err(format!("{field}.clearing_time_s = {}: must be finite and > 0", self.clearing_time_s));
+        }
+        for (name, v) in [("r_pu", self.r_pu), ("x_pu", self.x_pu)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(format!("{field}.{name} = {v}: the fault impedance must be finite and >= 0"));
+            }
+        }
+        if let Some(b) = &self.trip_branch {
+            if !has_branch(net, b.from_bus, b.to_bus, &b.circuit) {
+                return Err(format!("{field}.trip_branch: no branch {}-{} circuit {} in the case", b.from_bus, b.to_bus, b.circuit));
+            }
+        }
+        Ok(())
+    }
+
+    fn events(&self, warmup_s: f64, out: &mut Vec<Event>) {
+        let t0 = self.time_s.unwrap_or(warmup_s);
+        let t1 = t0 + self.clearing_time_s;
+        out.push(Event { time: t0, kind: EventKind::BusFault { bus: self.bus, r: self.r_pu, x: self.x_pu } });
+        out.push(Event { time: t1, kind: EventKind::ClearFault { bus: self.bus } });
+        if let Some(b) = &self.trip_branch {
+            out.push(Event { time: t1, kind: EventKind::TripBranch { from_bus: b.from_bus, to_bus: b.to_bus, circuit: b.circuit.clone() } });
+        }
+    }
+}
+
+impl BranchTrip {
+    fn validate(&self, net: &Network, field: &str) -> Result<(), String> {
+        if !has_branch(net, self.from_bus, self.to_bus, &self.circuit) {
+            return Err(format!("{field}: no branch {}-{} circuit {} in the case", self.from_bus, self.to_bus, self.circuit));
+        }
+        if let Some(t) = self.time_s {
+            if !(t.is_finite() && t >= 0.0) {
+                return Err(format!("{field}.time_s = {t}: must be finite and >= 0"));
+            }
+        }
+        Ok(())
+    }
+
+    fn events(&self, warmup_s: f64, out: &mut Vec<Event>) {
+        let kind = EventKind::TripBranch { from_bus: self.from_bus, to_bus: self.to_bus, circuit: self.circuit.clone() };
+        out.push(Event { time: self.time_s.unwrap_or(warmup_s), kind });
+    }
+}
+
+impl GeneratorTrip {
+    fn validate(&self, net: &Network, field: &str) -> Result<(), String> {
+        match net.generator_index(self.bus, &self.id) {
+            Some(g) if net.generators[g].in_service => {}
+            Some(_) => return Err(format!("{field}: generator at bus {} id {} is out of service in the case", self.bus, self.id)),
+            None => return Err(format!("{field}: no generator at bus {} id {} in the case", self.bus, self.id)),
+        }
+        if let Some(t) = self.time_s {
+            if !(t.is_finite() && t >= 0.0) {
+                return Err(format!("{field}.time_s = {t}: must be finite and >= 0"));
+            }
+        }
+        Ok(())
+    }
+
+    fn events(&self, warmup_s: f64, out: &mut Vec<Event>) {
+        out.push(Event { time: self.time_s.unwrap_or(warmup_s), kind: EventKind::TripGenerator { bus: self.bus, id: self.id.clone() } });
+    }
+}
+
+impl Contingency {
+    fn validate(&self, net: &Network, field: &str) -> Result<(), String> {
+        let field = format!("{field}.{}", self.name());
+        match self {
+            Contingency::BusFault(f) => f.validate(net, &field),
+            Contingency::BranchTrip(b) => b.validate(net, &field),
+            Contingency::GeneratorTrip(g) => g.validate(net, &field),
+        }
+    }
+
+    fn events(&self, warmup_s: f64, out: &mut Vec<Event>) {
+        match self {
+            Contingency::BusFault(f) => f.events(warmup_s, out),
+            Contingency::BranchTrip(b) => b.events(warmup_s, out),
+            Contingency::GeneratorTrip(g) => g.events(warmup_s, out),
+        }
+    }
 }
 
 /// Everything that defines an episode.
@@ -207,6 +394,52 @@ impl ScenarioFile {
         }
         Ok(s)
     }
+}
+
+/// The line (1-based) of scenario file `text` where the disturbance of `preset` (`None`: the
+/// case's own) is written, for messages of the checks that need the network: the line of the key
+/// the message names (`disturbance.bus_fault.bus = …` → the `bus` line of that table) when it can
+/// be found, else the disturbance's table header, else the preset's.
+pub fn disturbance_line(text: &str, preset: Option<&str>, message: &str) -> Option<usize> {
+    let prefix = match preset {
+        Some(p) => format!("presets.{p}.disturbance"),
+        None => "disturbance".to_string(),
+    };
+    let header = |line: &str| -> Option<String> {
+        let t = line.trim();
+        let inner = t.strip_prefix("[[").or_else(|| t.strip_prefix('['))?;
+        let end = inner.find(']')?;
+        Some(inner[..end].split('.').map(|seg| seg.trim().trim_matches('"')).collect::<Vec<_>>().join("."))
+    };
+    let lines: Vec<&str> = text.lines().collect();
+    let is_ours = |h: &str| h.eq_ignore_ascii_case(&prefix) || h.to_ascii_lowercase().starts_with(&format!("{}.", prefix.to_ascii_lowercase()));
+    let start = lines.iter().position(|l| header(l).is_some_and(|h| is_ours(&h)));
+    let Some(start) = start else {
+        // `disturbance = { … }` inline in the preset's table, or the preset's header.
+        let p = preset?;
+        let table = lines.iter().position(|l| header(l).is_some_and(|h| h.eq_ignore_ascii_case(&format!("presets.{p}"))))?;
+        let inline = lines[table + 1..].iter().take_while(|l| header(l).is_none()).position(|l| l.trim_start().starts_with("disturbance"));
+        return Some(table + 1 + inline.map_or(0, |k| k + 1));
+    };
+    // The key the message names (its first word's last segment), inside the disturbance's tables.
+    let field = message.split([' ', ':']).next().unwrap_or("");
+    if !field.contains('[') {
+        if let Some(key) = field.rsplit('.').next().filter(|k| !k.is_empty() && field.starts_with("disturbance.")) {
+            for (k, l) in lines.iter().enumerate().skip(start + 1) {
+                if let Some(h) = header(l) {
+                    if !is_ours(&h) {
+                        break;
+                    }
+                    continue;
+                }
+                let t = l.trim_start();
+                if t.strip_prefix(key).is_some_and(|rest| rest.trim_start().starts_with('=')) {
+                    return Some(k + 1);
+                }
+            }
+        }
+    }
+    Some(start + 1)
 }
 
 impl ScenarioParams {
@@ -313,25 +546,109 @@ impl ScenarioParams {
                     }
                 }
             }
+            Disturbance::BusFault(f) => f.validate(net, "disturbance.bus_fault")?,
+            Disturbance::BranchTrip(b) => b.validate(net, "disturbance.branch_trip")?,
+            Disturbance::GeneratorTrip(g) => g.validate(net, "disturbance.generator_trip")?,
+            Disturbance::RandomContingency { contingencies, weights } => {
+                if contingencies.is_empty() {
+                    return Err("disturbance.random_contingency.contingencies is empty".into());
+                }
+                for (k, c) in contingencies.iter().enumerate() {
+                    c.validate(net, &format!("disturbance.random_contingency.contingencies[{k}]"))?;
+                }
+                if !weights.is_empty() {
+                    if weights.len() != contingencies.len() {
+                        return Err(format!(
+                            "disturbance.random_contingency.weights has {} values for {} contingencies (one each, or none for a uniform draw)",
+                            weights.len(),
+                            contingencies.len()
+                        ));
+                    }
+                    if let Some(k) = weights.iter().position(|w| !(w.is_finite() && *w >= 0.0)) {
+                        return Err(format!("disturbance.random_contingency.weights[{k}] = {}: must be finite and >= 0", weights[k]));
+                    }
+                    if !(weights.iter().sum::<f64>() > 0.0) {
+                        return Err("disturbance.random_contingency.weights: at least one must be > 0".into());
+                    }
+                }
+            }
         }
         Ok(())
     }
 
     /// The load changes of an episode, drawn with `seed`, in time order.
     pub fn draw_disturbances(&self, seed: u64) -> Vec<LoadChange> {
+        load_changes(&self.draw_events(seed))
+    }
+
+    /// The engine events of an episode's disturbance (load changes, faults and their clearing,
+    /// trips), drawn with `seed`, in time order (events at the same time in the order they apply;
+    /// an events TOML of them gives `gridsim simulate` the same disturbance).
+    pub fn draw_events(&self, seed: u64) -> Vec<Event> {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let mut out = match &self.disturbance {
-            Disturbance::None => Vec::new(),
+        let change = |c: &LoadChange| Event { time: c.time_s, kind: EventKind::ChangeLoad { bus: c.bus, id: None, delta_p_mw: c.delta_p_mw, delta_q_mvar: c.delta_q_mvar } };
+        let mut out = Vec::new();
+        match &self.disturbance {
+            Disturbance::None => {}
             Disturbance::RandomLoadStep { buses, bus, time_s } => {
                 let pick = rng.random_range(0..buses.len());
                 let r = bus.and_then(|b| buses.iter().find(|r| r.bus == b)).unwrap_or(&buses[pick]);
                 let q = if r.max_mvar > r.min_mvar { rng.random_range(r.min_mvar..=r.max_mvar) } else { r.min_mvar };
-                vec![LoadChange { time_s: time_s.unwrap_or(self.warmup_s), bus: r.bus, delta_p_mw: 0.0, delta_q_mvar: q }]
+                out.push(change(&LoadChange { time_s: time_s.unwrap_or(self.warmup_s), bus: r.bus, delta_p_mw: 0.0, delta_q_mvar: q }));
             }
-            Disturbance::Schedule { changes } => changes.clone(),
-        };
-        out.sort_by(|a, b| a.time_s.total_cmp(&b.time_s));
+            Disturbance::Schedule { changes } => out.extend(changes.iter().map(change)),
+            Disturbance::BusFault(f) => f.events(self.warmup_s, &mut out),
+            Disturbance::BranchTrip(b) => b.events(self.warmup_s, &mut out),
+            Disturbance::GeneratorTrip(g) => g.events(self.warmup_s, &mut out),
+            Disturbance::RandomContingency { contingencies, weights } => {
+                let k = draw_index(&mut rng, contingencies.len(), weights);
+                contingencies[k].events(self.warmup_s, &mut out);
+            }
+        }
+        // Stable: events at the same time keep their order (a fault's clearing, then its trip).
+        out.sort_by(|a, b| a.time.total_cmp(&b.time));
         out
+    }
+}
+
+/// An index in `0..n`: uniform when `weights` is empty, else in proportion to the weights
+/// (validated: n finite values >= 0, sum > 0).
+fn draw_index(rng: &mut ChaCha8Rng, n: usize, weights: &[f64]) -> usize {
+    if weights.is_empty() {
+        return rng.random_range(0..n);
+    }
+    let total: f64 = weights.iter().sum();
+    let u = rng.random::<f64>() * total;
+    let mut acc = 0.0;
+    for (k, w) in weights.iter().enumerate() {
+        acc += w;
+        if u < acc && *w > 0.0 {
+            return k;
+        }
+    }
+    weights.iter().rposition(|w| *w > 0.0).unwrap_or(n - 1)
+}
+
+/// The load changes among events.
+fn load_changes(events: &[Event]) -> Vec<LoadChange> {
+    events
+        .iter()
+        .filter_map(|e| match &e.kind {
+            EventKind::ChangeLoad { bus, delta_p_mw, delta_q_mvar, .. } => Some(LoadChange { time_s: e.time, bus: *bus, delta_p_mw: *delta_p_mw, delta_q_mvar: *delta_q_mvar }),
+            _ => None,
+        })
+        .collect()
+}
+
+/// "the load change at bus 5", "the fault at bus 7", … (for messages).
+fn describe_event(kind: &EventKind) -> String {
+    match kind {
+        EventKind::ChangeLoad { bus, .. } => format!("the load change at bus {bus}"),
+        EventKind::BusFault { bus, .. } => format!("the fault at bus {bus}"),
+        EventKind::ClearFault { bus } => format!("the clearing of the fault at bus {bus}"),
+        EventKind::TripBranch { from_bus, to_bus, circuit } => format!("the trip of branch {from_bus}-{to_bus} circuit {circuit}"),
+        EventKind::TripGenerator { bus, id } => format!("the trip of generator {bus} id {id}"),
+        EventKind::SetVref { bus, .. } | EventKind::SetPref { bus, .. } => format!("the set-point change at bus {bus}"),
     }
 }
 
@@ -428,7 +745,8 @@ pub struct Episode {
     params: ScenarioParams,
     /// Initial Vref of each controlled generator (aref).
     aref: Vec<f64>,
-    disturbances: Vec<LoadChange>,
+    /// The disturbance's engine events, in time order.
+    disturbances: Vec<Event>,
     next_disturbance: usize,
     /// Monitored voltages sampled once per agent step, oldest first.
     history: VecDeque<Vec<f64>>,
@@ -486,7 +804,7 @@ impl Episode {
             }
             aref.push(s.vref);
         }
-        let disturbances = params.draw_disturbances(seed);
+        let disturbances = params.draw_events(seed);
         let history_capacity = params.observation_samples().max(params.reward.window_samples(params.agent_step_s) + 1);
         let mut ep = Self {
             sim,
@@ -514,7 +832,7 @@ impl Episode {
         times.reverse();
         // The samples before the first disturbance do not depend on the seed: fork them from the
         // cache, or simulate them and offer them to it.
-        let first_disturbance = ep.disturbances.first().map_or(f64::INFINITY, |d| d.time_s);
+        let first_disturbance = ep.disturbances.first().map_or(f64::INFINITY, |d| d.time);
         let prefix = times.iter().take_while(|&&t| t < first_disturbance - EVENT_EPS_S).count();
         let key = cache.map(|_| {
             let mut undisturbed = ep.params.clone();
@@ -599,14 +917,13 @@ impl Episode {
         let dt = self.params.integration_step_s;
         loop {
             while let Some(d) = self.disturbances.get(self.next_disturbance) {
-                if d.time_s > self.sim.time() + EVENT_EPS_S {
+                if d.time > self.sim.time() + EVENT_EPS_S {
                     break;
                 }
-                let kind = EventKind::ChangeLoad { bus: d.bus, id: None, delta_p_mw: d.delta_p_mw, delta_q_mvar: d.delta_q_mvar };
                 self.next_disturbance += 1;
-                self.sim
-                    .apply(&kind)
-                    .map_err(|e| RunStop::Diverged(format!("simulation diverged at t = {:.4} s applying the load change at bus {}: {e}", self.sim.time(), d.bus)))?;
+                if let Err(e) = self.sim.apply(&d.kind) {
+                    return Err(RunStop::Diverged(format!("simulation diverged at t = {:.4} s applying {}: {e}", self.sim.time(), describe_event(&d.kind))));
+                }
             }
             if self.sim.time() >= t_end - 0.5 * dt {
                 return Ok(());
@@ -758,6 +1075,8 @@ impl Episode {
             Disturbance::None => 0,
             Disturbance::RandomLoadStep { buses, .. } => vec_bytes(buses),
             Disturbance::Schedule { changes } => vec_bytes(changes),
+            Disturbance::BusFault(_) | Disturbance::BranchTrip(_) | Disturbance::GeneratorTrip(_) => 0,
+            Disturbance::RandomContingency { contingencies, weights } => vec_bytes(contingencies) + vec_bytes(weights),
         };
         let params = p.load_model.capacity() + vec_bytes(&p.monitored_buses) + vec_bytes_with(&p.controlled_generators, |g| g.id.capacity()) + disturbance;
         std::mem::size_of::<Self>()
@@ -784,7 +1103,12 @@ impl Episode {
         &self.aref
     }
     /// The load changes drawn for this episode.
-    pub fn disturbances(&self) -> &[LoadChange] {
+    pub fn disturbances(&self) -> Vec<LoadChange> {
+        load_changes(&self.disturbances)
+    }
+    /// The engine events of this episode's disturbance (load changes, faults, clearings, trips),
+    /// in the order they apply.
+    pub fn events(&self) -> &[Event] {
         &self.disturbances
     }
 }
@@ -953,10 +1277,125 @@ mod tests {
     }
 
     #[test]
+    fn the_fault_and_n1_presets_parse_validate_and_draw() {
+        let (net, _, _) = ieee9();
+        let f = ScenarioFile::parse(IEEE9_SCENARIO, "s").unwrap();
+        for p in f.presets.keys() {
+            f.with_preset(p).unwrap().validate(&net).unwrap_or_else(|e| panic!("preset {p}: {e}"));
+        }
+        let fault = f.with_preset("fault7").unwrap();
+        let ev = fault.draw_events(3);
+        assert_eq!(ev, fault.draw_events(4), "a fixed fault does not depend on the seed");
+        let t1 = 5.0 + 0.08333333333333333;
+        assert_eq!(
+            ev,
+            vec![
+                Event { time: 5.0, kind: EventKind::BusFault { bus: 7, r: 0.0, x: 0.0 } },
+                Event { time: t1, kind: EventKind::ClearFault { bus: 7 } },
+                Event { time: t1, kind: EventKind::TripBranch { from_bus: 5, to_bus: 7, circuit: "1".into() } },
+            ]
+        );
+        assert!(fault.draw_disturbances(0).is_empty(), "no load change");
+        let n1 = f.with_preset("n1_lines").unwrap();
+        let Disturbance::RandomContingency { contingencies, weights } = &n1.disturbance else { panic!("n1_lines is a contingency list") };
+        assert_eq!((contingencies.len(), weights.len()), (6, 0));
+        let mut counts = [0usize; 6];
+        for seed in 0..600 {
+            let e = n1.draw_events(seed);
+            assert_eq!(e, n1.draw_events(seed));
+            assert_eq!(e.len(), 1);
+            let EventKind::TripBranch { from_bus, to_bus, .. } = &e[0].kind else { panic!("{e:?}") };
+            let k = contingencies.iter().position(|c| matches!(c, Contingency::BranchTrip(b) if (b.from_bus, b.to_bus) == (*from_bus, *to_bus))).unwrap();
+            counts[k] += 1;
+        }
+        assert!(counts.iter().all(|&n| n > 70 && n < 130), "uniform: {counts:?}");
+        // Weighted: in proportion, and a zero weight is never drawn.
+        let mut w = n1.clone();
+        w.disturbance = Disturbance::RandomContingency { contingencies: contingencies.clone(), weights: vec![3.0, 1.0, 0.0, 0.0, 0.0, 0.0] };
+        w.validate(&net).unwrap();
+        let first = (0..800).filter(|&s| matches!(&w.draw_events(s)[0].kind, EventKind::TripBranch { from_bus: 4, to_bus: 5, .. })).count();
+        let second = (0..800).filter(|&s| matches!(&w.draw_events(s)[0].kind, EventKind::TripBranch { from_bus: 4, to_bus: 6, .. })).count();
+        assert_eq!(first + second, 800);
+        assert!(first > 540 && first < 660, "3:1 -> {first} of 800");
+    }
+
+    #[test]
+    fn bad_disturbances_name_the_field() {
+        let (net, _, _) = ieee9();
+        let base = ScenarioFile::parse(IEEE9_SCENARIO, "s").unwrap().scenario();
+        let fault = |f: &dyn Fn(&mut BusFault)| {
+            let mut b = BusFault { bus: 7, time_s: None, clearing_time_s: 0.1, r_pu: 0.0, x_pu: 0.0, trip_branch: None };
+            f(&mut b);
+            Disturbance::BusFault(b)
+        };
+        let trip = |f: u32, t: u32, c: &str| Contingency::BranchTrip(BranchTrip { from_bus: f, to_bus: t, circuit: c.into(), time_s: None });
+        for (d, msg) in [
+            (fault(&|b| b.bus = 10), "disturbance.bus_fault.bus = 10"),
+            (fault(&|b| b.clearing_time_s = -1.0), "disturbance.bus_fault.clearing_time_s = -1"),
+            (fault(&|b| b.x_pu = f64::NAN), "disturbance.bus_fault.x_pu = NaN"),
+            (fault(&|b| b.r_pu = -0.1), "disturbance.bus_fault.r_pu = -0.1"),
+            (fault(&|b| b.trip_branch = Some(BranchRef { from_bus: 7, to_bus: 9, circuit: "1".into() })), "disturbance.bus_fault.trip_branch: no branch 7-9 circuit 1"),
+            (Disturbance::BranchTrip(BranchTrip { from_bus: 1, to_bus: 4, circuit: "2".into(), time_s: None }), "disturbance.branch_trip: no branch 1-4 circuit 2"),
+            (Disturbance::BranchTrip(BranchTrip { from_bus: 1, to_bus: 4, circuit: "1".into(), time_s: Some(f64::INFINITY) }), "disturbance.branch_trip.time_s = inf"),
+            (Disturbance::GeneratorTrip(GeneratorTrip { bus: 4, id: "1".into(), time_s: None }), "disturbance.generator_trip: no generator at bus 4 id 1"),
+            (Disturbance::RandomContingency { contingencies: vec![], weights: vec![] }, "disturbance.random_contingency.contingencies is empty"),
+            (Disturbance::RandomContingency { contingencies: vec![trip(4, 5, "1"), trip(4, 7, "1")], weights: vec![] }, "disturbance.random_contingency.contingencies[1].branch_trip: no branch 4-7"),
+            (Disturbance::RandomContingency { contingencies: vec![trip(4, 5, "1")], weights: vec![f64::NAN] }, "disturbance.random_contingency.weights[0] = NaN"),
+        ] {
+            let mut p = base.clone();
+            p.disturbance = d.clone();
+            let e = p.validate(&net).expect_err("refused");
+            assert!(e.starts_with(msg), "{d:?}: '{e}' does not start with '{msg}'");
+        }
+        // A transformer is a branch (either end order), and circuit ids compare as in the RAW.
+        let mut p = base.clone();
+        p.disturbance = Disturbance::BranchTrip(BranchTrip { from_bus: 7, to_bus: 2, circuit: " '1' ".into(), time_s: None });
+        p.validate(&net).unwrap();
+    }
+
+    #[test]
+    fn disturbance_errors_find_their_line() {
+        let text = "monitored_buses = [5]\n[disturbance]\nkind = \"bus_fault\"\nbus = 99\nclearing_time_s = 0.1\n\n[presets.a]\nmax_steps = 3\n[presets.a.disturbance]\nkind = \"random_contingency\"\ncontingencies = [\n  { kind = \"branch_trip\", from_bus = 4, to_bus = 9 },\n]\n[presets.b]\ndisturbance = { kind = \"generator_trip\", bus = 9 }\n[presets.c]\nmax_steps = 4\n";
+        assert_eq!(disturbance_line(text, None, "disturbance.bus_fault.bus = 99: bus 99 is not in the case"), Some(4));
+        assert_eq!(disturbance_line(text, None, "disturbance.bus_fault.x_pu = -1: …"), Some(2), "a key not written: the table's header");
+        assert_eq!(disturbance_line(text, Some("a"), "disturbance.random_contingency.contingencies[0].branch_trip: no branch 4-9"), Some(9));
+        assert_eq!(disturbance_line(text, Some("a"), "disturbance.random_contingency.contingencies is empty"), Some(11));
+        assert_eq!(disturbance_line(text, Some("b"), "disturbance.generator_trip: no generator"), Some(15), "inline table");
+        assert_eq!(disturbance_line(text, Some("c"), "disturbance.bus_fault.bus = 99"), Some(16), "the preset's header");
+        assert_eq!(disturbance_line(text, Some("zz"), "x"), None);
+    }
+
+    /// A fault episode: the faulted bus collapses during the fault and recovers after the
+    /// clearing by the line trip; a fault held long enough diverges and terminates the episode.
+    #[test]
+    fn a_fault_dips_and_recovers_and_a_long_one_diverges() {
+        let (net, dyr, pf) = ieee9();
+        let mut p = ScenarioFile::parse(IEEE9_SCENARIO, "s").unwrap().with_preset("fault7").unwrap();
+        p.monitored_buses = vec![7, 5];
+        p.agent_step_s = 1.0 / 30.0;
+        p.max_steps = 60;
+        let mut ep = Episode::new(&net, &dyr, &pf, p.clone(), 0).unwrap();
+        assert!(ep.observation()[0] < 0.01, "V7 during the bolted fault: {}", ep.observation()[0]);
+        assert_eq!(ep.events().len(), 3);
+        let a = ep.aref().to_vec();
+        let v7: Vec<f64> = (0..60).map(|_| ep.step(&a).unwrap().observation[0]).collect();
+        assert!(v7[0] < 0.01 && v7[1] < 0.01 && v7[2] > 0.7, "{:?}", &v7[..4]);
+        assert!(v7[59] > 0.95, "{}", v7[59]);
+        let mut long = p.clone();
+        long.disturbance = Disturbance::BusFault(BusFault { bus: 7, time_s: None, clearing_time_s: 2.0, r_pu: 0.0, x_pu: 0.0, trip_branch: None });
+        long.agent_step_s = 1.0;
+        long.max_steps = 50;
+        let mut ep = Episode::new(&net, &dyr, &pf, long, 0).unwrap();
+        let o = (0..50).map(|_| ep.step(&a).unwrap()).find(|o| o.terminated).expect("a 2 s fault diverges");
+        assert_eq!(o.reward.total(), -1000.0);
+        assert!(matches!(ep.step(&a), Err(EpisodeError::Ended(_))));
+    }
+
+    #[test]
     fn divergence_terminates_with_the_penalty() {
         let (net, dyr, pf) = ieee9();
         let mut p = ScenarioFile::parse(IEEE9_SCENARIO, "s").unwrap().scenario();
-        // A bolted fault is not in the protocol; a huge load step collapses the case instead.
+        // A huge load step collapses the case (a long fault: a_fault_dips_and_recovers_and_a_long_one_diverges).
         p.disturbance = Disturbance::Schedule { changes: vec![LoadChange { time_s: 6.0, bus: 5, delta_p_mw: 5000.0, delta_q_mvar: 5000.0 }] };
         let mut ep = Episode::new(&net, &dyr, &pf, p, 0).unwrap();
         let a = ep.aref().to_vec();

@@ -113,6 +113,8 @@ def reset_info(r: pb.ResetResponse, server_seed: int, timing: bool = False) -> d
         "session_id": r.session_id,
         "server_seed": int(server_seed),
         "disturbances": [json_format.MessageToDict(c, preserving_proto_field_name=True, always_print_fields_with_no_presence=True) for c in r.disturbances],
+        # Every engine event of the disturbance (load changes, faults, clearings, trips).
+        "events": [json_format.MessageToDict(e, preserving_proto_field_name=True, always_print_fields_with_no_presence=True) for e in r.events],
         "initial_vref": np.array([g.initial_vref for g in r.action_bounds], dtype=np.float64),
         "terminated": bool(r.terminated),
         "termination_reason": r.termination_reason,

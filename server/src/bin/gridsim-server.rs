@@ -88,7 +88,7 @@ struct Args {
     /// holds up to --max-batch-size observations.
     #[arg(long, value_name = "N", default_value_t = 20_000)]
     max_observation_size: usize,
-    /// Most items of a scenario's disturbance (scheduled load changes, or random_load_step buses).
+    /// Most items of a scenario's disturbance (scheduled load changes, random_load_step buses, or random_contingency contingencies).
     #[arg(long, value_name = "N", default_value_t = 1_000)]
     max_disturbance_changes: usize,
     /// Most items of one StepBatch (also at most --max-sessions).

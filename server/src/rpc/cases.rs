@@ -279,9 +279,14 @@ impl CaseEntry {
             SimError::UnsupportedModel { .. } | SimError::ControllerWithoutMachine { .. } | SimError::StepUpTransformer { .. } => LoadError::Unsupported(e.to_string()),
             other => failed(other.to_string()),
         })?;
-        scenario.validate(&net).map_err(|e| failed(format!("{}: {e}", self.scenario_source)))?;
+        // Disturbance errors name the file's line (`file:line: field …`).
+        let at = |preset: Option<&str>, e: &str| match crate::scenario::disturbance_line(&self.scenario_text, preset, e).filter(|_| e.starts_with("disturbance")) {
+            Some(line) => format!("{}:{line}", self.scenario_source),
+            None => self.scenario_source.clone(),
+        };
+        scenario.validate(&net).map_err(|e| failed(format!("{}: {e}", at(None, &e))))?;
         for p in scenarios.presets.keys() {
-            scenarios.with_preset(p).and_then(|s| s.validate(&net)).map_err(|e| failed(format!("{}: preset {p}: {e}", self.scenario_source)))?;
+            scenarios.with_preset(p).and_then(|s| s.validate(&net)).map_err(|e| failed(format!("{}: preset {p}: {e}", at(Some(p), &e))))?;
         }
         let initial_vref = sim
             .units()

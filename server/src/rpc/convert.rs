@@ -4,7 +4,8 @@
 use super::error::SessionError;
 use super::pb;
 use crate::reward::{RewardKind, RewardOverride, RewardParams};
-use crate::scenario::{ControlledGenerator, Disturbance, LoadChange, LoadStepRange, ScenarioOverride, ScenarioParams};
+use crate::dynamics::events::{Event, EventKind};
+use crate::scenario::{BranchRef, BranchTrip, BusFault, Contingency, ControlledGenerator, Disturbance, GeneratorTrip, LoadChange, LoadStepRange, ScenarioOverride, ScenarioParams};
 
 fn invalid(msg: impl Into<String>) -> SessionError {
     SessionError::InvalidArgument(msg.into())
@@ -24,7 +25,7 @@ impl TryFrom<pb::Disturbance> for Disturbance {
     fn try_from(d: pb::Disturbance) -> Result<Self, SessionError> {
         use pb::disturbance::Kind;
         Ok(match d.kind {
-            None => return Err(invalid("scenario.disturbance: set one of none, random_load_step, schedule")),
+            None => return Err(invalid("scenario.disturbance: set one of none, random_load_step, schedule, bus_fault, branch_trip, generator_trip, random_contingency")),
             Some(Kind::None(_)) => Disturbance::None,
             Some(Kind::RandomLoadStep(r)) => Disturbance::RandomLoadStep {
                 buses: r.buses.into_iter().map(|b| LoadStepRange { bus: b.bus, min_mvar: b.min_mvar, max_mvar: b.max_mvar }).collect(),
@@ -32,8 +33,117 @@ impl TryFrom<pb::Disturbance> for Disturbance {
                 time_s: r.time_s,
             },
             Some(Kind::Schedule(s)) => Disturbance::Schedule { changes: s.changes.into_iter().map(LoadChange::from).collect() },
+            Some(Kind::BusFault(f)) => Disturbance::BusFault(f.into()),
+            Some(Kind::BranchTrip(b)) => Disturbance::BranchTrip(b.into()),
+            Some(Kind::GeneratorTrip(g)) => Disturbance::GeneratorTrip(g.into()),
+            Some(Kind::RandomContingency(r)) => {
+                use pb::contingency::Kind as C;
+                let mut contingencies = Vec::with_capacity(r.contingencies.len());
+                for (k, c) in r.contingencies.into_iter().enumerate() {
+                    contingencies.push(match c.kind {
+                        Some(C::BusFault(f)) => Contingency::BusFault(f.into()),
+                        Some(C::BranchTrip(b)) => Contingency::BranchTrip(b.into()),
+                        Some(C::GeneratorTrip(g)) => Contingency::GeneratorTrip(g.into()),
+                        None => return Err(invalid(format!("scenario.disturbance.random_contingency.contingencies[{k}]: set one of bus_fault, branch_trip, generator_trip"))),
+                    });
+                }
+                Disturbance::RandomContingency { contingencies, weights: r.weights }
+            }
         })
     }
+}
+
+/// Empty ids and circuits mean "1", as in ControlledGenerator.
+fn id_or_1(id: String) -> String {
+    if id.trim().is_empty() {
+        "1".to_string()
+    } else {
+        id
+    }
+}
+
+impl From<pb::BusFault> for BusFault {
+    fn from(f: pb::BusFault) -> Self {
+        BusFault {
+            bus: f.bus,
+            time_s: f.time_s,
+            clearing_time_s: f.clearing_time_s,
+            r_pu: f.r_pu,
+            x_pu: f.x_pu,
+            trip_branch: f.trip_branch.map(|b| BranchRef { from_bus: b.from_bus, to_bus: b.to_bus, circuit: id_or_1(b.circuit) }),
+        }
+    }
+}
+
+impl From<pb::BranchTrip> for BranchTrip {
+    fn from(b: pb::BranchTrip) -> Self {
+        BranchTrip { from_bus: b.from_bus, to_bus: b.to_bus, circuit: id_or_1(b.circuit), time_s: b.time_s }
+    }
+}
+
+impl From<pb::GeneratorTrip> for GeneratorTrip {
+    fn from(g: pb::GeneratorTrip) -> Self {
+        GeneratorTrip { bus: g.bus, id: id_or_1(g.id), time_s: g.time_s }
+    }
+}
+
+fn bus_fault_to_pb(f: &BusFault, warmup_s: f64) -> pb::BusFault {
+    pb::BusFault {
+        bus: f.bus,
+        time_s: Some(f.time_s.unwrap_or(warmup_s)),
+        clearing_time_s: f.clearing_time_s,
+        r_pu: f.r_pu,
+        x_pu: f.x_pu,
+        trip_branch: f.trip_branch.as_ref().map(|b| pb::BranchRef { from_bus: b.from_bus, to_bus: b.to_bus, circuit: b.circuit.clone() }),
+    }
+}
+
+fn branch_trip_to_pb(b: &BranchTrip, warmup_s: f64) -> pb::BranchTrip {
+    pb::BranchTrip { from_bus: b.from_bus, to_bus: b.to_bus, circuit: b.circuit.clone(), time_s: Some(b.time_s.unwrap_or(warmup_s)) }
+}
+
+fn generator_trip_to_pb(g: &GeneratorTrip, warmup_s: f64) -> pb::GeneratorTrip {
+    pb::GeneratorTrip { bus: g.bus, id: g.id.clone(), time_s: Some(g.time_s.unwrap_or(warmup_s)) }
+}
+
+/// An engine event of an episode's disturbance as the protocol reports it.
+pub fn event_to_pb(e: &Event) -> pb::DisturbanceEvent {
+    let mut out = pb::DisturbanceEvent { time_s: e.time, ..Default::default() };
+    match &e.kind {
+        EventKind::ChangeLoad { bus, delta_p_mw, delta_q_mvar, .. } => {
+            out.kind = "change_load".into();
+            out.bus = *bus;
+            out.delta_p_mw = *delta_p_mw;
+            out.delta_q_mvar = *delta_q_mvar;
+        }
+        EventKind::BusFault { bus, r, x } => {
+            out.kind = "bus_fault".into();
+            out.bus = *bus;
+            out.r_pu = *r;
+            out.x_pu = *x;
+        }
+        EventKind::ClearFault { bus } => {
+            out.kind = "clear_fault".into();
+            out.bus = *bus;
+        }
+        EventKind::TripBranch { from_bus, to_bus, circuit } => {
+            out.kind = "trip_branch".into();
+            out.from_bus = *from_bus;
+            out.to_bus = *to_bus;
+            out.circuit = circuit.clone();
+        }
+        EventKind::TripGenerator { bus, id } => {
+            out.kind = "trip_generator".into();
+            out.bus = *bus;
+            out.id = id.clone();
+        }
+        EventKind::SetVref { bus, id, .. } | EventKind::SetPref { bus, id, .. } => {
+            out.kind = if matches!(e.kind, EventKind::SetVref { .. }) { "set_vref" } else { "set_pref" }.into();
+            out.bus = *bus;
+            out.id = id.clone();
+        }
+    }
+    out
 }
 
 impl From<pb::LoadChange> for LoadChange {
@@ -136,6 +246,25 @@ pub fn scenario_to_pb(s: &ScenarioParams, aref: impl Fn(u32, &str) -> f64) -> pb
             time_s: Some(time_s.unwrap_or(s.warmup_s)),
         }),
         Disturbance::Schedule { changes } => Kind::Schedule(pb::LoadSchedule { changes: changes.iter().map(pb::LoadChange::from).collect() }),
+        Disturbance::BusFault(f) => Kind::BusFault(bus_fault_to_pb(f, s.warmup_s)),
+        Disturbance::BranchTrip(b) => Kind::BranchTrip(branch_trip_to_pb(b, s.warmup_s)),
+        Disturbance::GeneratorTrip(g) => Kind::GeneratorTrip(generator_trip_to_pb(g, s.warmup_s)),
+        Disturbance::RandomContingency { contingencies, weights } => {
+            use pb::contingency::Kind as C;
+            Kind::RandomContingency(pb::RandomContingency {
+                contingencies: contingencies
+                    .iter()
+                    .map(|c| pb::Contingency {
+                        kind: Some(match c {
+                            Contingency::BusFault(f) => C::BusFault(bus_fault_to_pb(f, s.warmup_s)),
+                            Contingency::BranchTrip(b) => C::BranchTrip(branch_trip_to_pb(b, s.warmup_s)),
+                            Contingency::GeneratorTrip(g) => C::GeneratorTrip(generator_trip_to_pb(g, s.warmup_s)),
+                        }),
+                    })
+                    .collect(),
+                weights: weights.clone(),
+            })
+        }
     };
     pb::Scenario {
         agent_step_s: Some(s.agent_step_s),

@@ -157,6 +157,8 @@ impl Limits {
             Disturbance::None => 0,
             Disturbance::RandomLoadStep { buses, .. } => buses.len(),
             Disturbance::Schedule { changes } => changes.len(),
+            Disturbance::BusFault(_) | Disturbance::BranchTrip(_) | Disturbance::GeneratorTrip(_) => 1,
+            Disturbance::RandomContingency { contingencies, weights } => contingencies.len().max(weights.len()),
         };
         if changes > self.max_disturbance_changes {
             return Err(over(format!("the disturbance has {changes} items"), self.max_disturbance_changes, "max-disturbance-changes"));

@@ -261,6 +261,7 @@ impl GridSimService {
             terminated,
             termination_reason: reason,
             wall_ms,
+            events: ep.events().iter().map(convert::event_to_pb).collect(),
         })
     }
 }

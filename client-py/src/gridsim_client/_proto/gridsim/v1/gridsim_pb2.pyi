@@ -107,14 +107,114 @@ class Scenario(_message.Message):
     def __init__(self, agent_step_s: _Optional[float] = ..., warmup_s: _Optional[float] = ..., max_steps: _Optional[int] = ..., integration_step_s: _Optional[float] = ..., load_model: _Optional[str] = ..., monitored_buses: _Optional[_Iterable[int]] = ..., controlled_generators: _Optional[_Iterable[_Union[ControlledGenerator, _Mapping]]] = ..., observation_history_s: _Optional[float] = ..., disturbance: _Optional[_Union[Disturbance, _Mapping]] = ..., angle_limit_deg: _Optional[float] = ...) -> None: ...
 
 class Disturbance(_message.Message):
-    __slots__ = ("none", "random_load_step", "schedule")
+    __slots__ = ("none", "random_load_step", "schedule", "bus_fault", "branch_trip", "generator_trip", "random_contingency")
     NONE_FIELD_NUMBER: _ClassVar[int]
     RANDOM_LOAD_STEP_FIELD_NUMBER: _ClassVar[int]
     SCHEDULE_FIELD_NUMBER: _ClassVar[int]
+    BUS_FAULT_FIELD_NUMBER: _ClassVar[int]
+    BRANCH_TRIP_FIELD_NUMBER: _ClassVar[int]
+    GENERATOR_TRIP_FIELD_NUMBER: _ClassVar[int]
+    RANDOM_CONTINGENCY_FIELD_NUMBER: _ClassVar[int]
     none: NoDisturbance
     random_load_step: RandomLoadStep
     schedule: LoadSchedule
-    def __init__(self, none: _Optional[_Union[NoDisturbance, _Mapping]] = ..., random_load_step: _Optional[_Union[RandomLoadStep, _Mapping]] = ..., schedule: _Optional[_Union[LoadSchedule, _Mapping]] = ...) -> None: ...
+    bus_fault: BusFault
+    branch_trip: BranchTrip
+    generator_trip: GeneratorTrip
+    random_contingency: RandomContingency
+    def __init__(self, none: _Optional[_Union[NoDisturbance, _Mapping]] = ..., random_load_step: _Optional[_Union[RandomLoadStep, _Mapping]] = ..., schedule: _Optional[_Union[LoadSchedule, _Mapping]] = ..., bus_fault: _Optional[_Union[BusFault, _Mapping]] = ..., branch_trip: _Optional[_Union[BranchTrip, _Mapping]] = ..., generator_trip: _Optional[_Union[GeneratorTrip, _Mapping]] = ..., random_contingency: _Optional[_Union[RandomContingency, _Mapping]] = ...) -> None: ...
+
+class BranchRef(_message.Message):
+    __slots__ = ("from_bus", "to_bus", "circuit")
+    FROM_BUS_FIELD_NUMBER: _ClassVar[int]
+    TO_BUS_FIELD_NUMBER: _ClassVar[int]
+    CIRCUIT_FIELD_NUMBER: _ClassVar[int]
+    from_bus: int
+    to_bus: int
+    circuit: str
+    def __init__(self, from_bus: _Optional[int] = ..., to_bus: _Optional[int] = ..., circuit: _Optional[str] = ...) -> None: ...
+
+class BusFault(_message.Message):
+    __slots__ = ("bus", "time_s", "clearing_time_s", "r_pu", "x_pu", "trip_branch")
+    BUS_FIELD_NUMBER: _ClassVar[int]
+    TIME_S_FIELD_NUMBER: _ClassVar[int]
+    CLEARING_TIME_S_FIELD_NUMBER: _ClassVar[int]
+    R_PU_FIELD_NUMBER: _ClassVar[int]
+    X_PU_FIELD_NUMBER: _ClassVar[int]
+    TRIP_BRANCH_FIELD_NUMBER: _ClassVar[int]
+    bus: int
+    time_s: float
+    clearing_time_s: float
+    r_pu: float
+    x_pu: float
+    trip_branch: BranchRef
+    def __init__(self, bus: _Optional[int] = ..., time_s: _Optional[float] = ..., clearing_time_s: _Optional[float] = ..., r_pu: _Optional[float] = ..., x_pu: _Optional[float] = ..., trip_branch: _Optional[_Union[BranchRef, _Mapping]] = ...) -> None: ...
+
+class BranchTrip(_message.Message):
+    __slots__ = ("from_bus", "to_bus", "circuit", "time_s")
+    FROM_BUS_FIELD_NUMBER: _ClassVar[int]
+    TO_BUS_FIELD_NUMBER: _ClassVar[int]
+    CIRCUIT_FIELD_NUMBER: _ClassVar[int]
+    TIME_S_FIELD_NUMBER: _ClassVar[int]
+    from_bus: int
+    to_bus: int
+    circuit: str
+    time_s: float
+    def __init__(self, from_bus: _Optional[int] = ..., to_bus: _Optional[int] = ..., circuit: _Optional[str] = ..., time_s: _Optional[float] = ...) -> None: ...
+
+class GeneratorTrip(_message.Message):
+    __slots__ = ("bus", "id", "time_s")
+    BUS_FIELD_NUMBER: _ClassVar[int]
+    ID_FIELD_NUMBER: _ClassVar[int]
+    TIME_S_FIELD_NUMBER: _ClassVar[int]
+    bus: int
+    id: str
+    time_s: float
+    def __init__(self, bus: _Optional[int] = ..., id: _Optional[str] = ..., time_s: _Optional[float] = ...) -> None: ...
+
+class RandomContingency(_message.Message):
+    __slots__ = ("contingencies", "weights")
+    CONTINGENCIES_FIELD_NUMBER: _ClassVar[int]
+    WEIGHTS_FIELD_NUMBER: _ClassVar[int]
+    contingencies: _containers.RepeatedCompositeFieldContainer[Contingency]
+    weights: _containers.RepeatedScalarFieldContainer[float]
+    def __init__(self, contingencies: _Optional[_Iterable[_Union[Contingency, _Mapping]]] = ..., weights: _Optional[_Iterable[float]] = ...) -> None: ...
+
+class Contingency(_message.Message):
+    __slots__ = ("bus_fault", "branch_trip", "generator_trip")
+    BUS_FAULT_FIELD_NUMBER: _ClassVar[int]
+    BRANCH_TRIP_FIELD_NUMBER: _ClassVar[int]
+    GENERATOR_TRIP_FIELD_NUMBER: _ClassVar[int]
+    bus_fault: BusFault
+    branch_trip: BranchTrip
+    generator_trip: GeneratorTrip
+    def __init__(self, bus_fault: _Optional[_Union[BusFault, _Mapping]] = ..., branch_trip: _Optional[_Union[BranchTrip, _Mapping]] = ..., generator_trip: _Optional[_Union[GeneratorTrip, _Mapping]] = ...) -> None: ...
+
+class DisturbanceEvent(_message.Message):
+    __slots__ = ("time_s", "kind", "bus", "id", "from_bus", "to_bus", "circuit", "delta_p_mw", "delta_q_mvar", "r_pu", "x_pu")
+    TIME_S_FIELD_NUMBER: _ClassVar[int]
+    KIND_FIELD_NUMBER: _ClassVar[int]
+    BUS_FIELD_NUMBER: _ClassVar[int]
+    ID_FIELD_NUMBER: _ClassVar[int]
+    FROM_BUS_FIELD_NUMBER: _ClassVar[int]
+    TO_BUS_FIELD_NUMBER: _ClassVar[int]
+    CIRCUIT_FIELD_NUMBER: _ClassVar[int]
+    DELTA_P_MW_FIELD_NUMBER: _ClassVar[int]
+    DELTA_Q_MVAR_FIELD_NUMBER: _ClassVar[int]
+    R_PU_FIELD_NUMBER: _ClassVar[int]
+    X_PU_FIELD_NUMBER: _ClassVar[int]
+    time_s: float
+    kind: str
+    bus: int
+    id: str
+    from_bus: int
+    to_bus: int
+    circuit: str
+    delta_p_mw: float
+    delta_q_mvar: float
+    r_pu: float
+    x_pu: float
+    def __init__(self, time_s: _Optional[float] = ..., kind: _Optional[str] = ..., bus: _Optional[int] = ..., id: _Optional[str] = ..., from_bus: _Optional[int] = ..., to_bus: _Optional[int] = ..., circuit: _Optional[str] = ..., delta_p_mw: _Optional[float] = ..., delta_q_mvar: _Optional[float] = ..., r_pu: _Optional[float] = ..., x_pu: _Optional[float] = ...) -> None: ...
 
 class NoDisturbance(_message.Message):
     __slots__ = ()
@@ -197,7 +297,7 @@ class ResetRequest(_message.Message):
     def __init__(self, case: _Optional[str] = ..., seed: _Optional[int] = ..., session_id: _Optional[str] = ..., preset: _Optional[str] = ..., scenario: _Optional[_Union[Scenario, _Mapping]] = ..., reward: _Optional[_Union[RewardConfig, _Mapping]] = ..., snapshot_id: _Optional[str] = ...) -> None: ...
 
 class ResetResponse(_message.Message):
-    __slots__ = ("session_id", "observation", "scenario", "reward", "disturbances", "action_bounds", "observation_labels", "terminated", "termination_reason", "wall_ms")
+    __slots__ = ("session_id", "observation", "scenario", "reward", "disturbances", "action_bounds", "observation_labels", "terminated", "termination_reason", "wall_ms", "events")
     SESSION_ID_FIELD_NUMBER: _ClassVar[int]
     OBSERVATION_FIELD_NUMBER: _ClassVar[int]
     SCENARIO_FIELD_NUMBER: _ClassVar[int]
@@ -208,6 +308,7 @@ class ResetResponse(_message.Message):
     TERMINATED_FIELD_NUMBER: _ClassVar[int]
     TERMINATION_REASON_FIELD_NUMBER: _ClassVar[int]
     WALL_MS_FIELD_NUMBER: _ClassVar[int]
+    EVENTS_FIELD_NUMBER: _ClassVar[int]
     session_id: str
     observation: Observation
     scenario: Scenario
@@ -218,7 +319,8 @@ class ResetResponse(_message.Message):
     terminated: bool
     termination_reason: str
     wall_ms: float
-    def __init__(self, session_id: _Optional[str] = ..., observation: _Optional[_Union[Observation, _Mapping]] = ..., scenario: _Optional[_Union[Scenario, _Mapping]] = ..., reward: _Optional[_Union[RewardConfig, _Mapping]] = ..., disturbances: _Optional[_Iterable[_Union[LoadChange, _Mapping]]] = ..., action_bounds: _Optional[_Iterable[_Union[ControlledGenerator, _Mapping]]] = ..., observation_labels: _Optional[_Iterable[str]] = ..., terminated: _Optional[bool] = ..., termination_reason: _Optional[str] = ..., wall_ms: _Optional[float] = ...) -> None: ...
+    events: _containers.RepeatedCompositeFieldContainer[DisturbanceEvent]
+    def __init__(self, session_id: _Optional[str] = ..., observation: _Optional[_Union[Observation, _Mapping]] = ..., scenario: _Optional[_Union[Scenario, _Mapping]] = ..., reward: _Optional[_Union[RewardConfig, _Mapping]] = ..., disturbances: _Optional[_Iterable[_Union[LoadChange, _Mapping]]] = ..., action_bounds: _Optional[_Iterable[_Union[ControlledGenerator, _Mapping]]] = ..., observation_labels: _Optional[_Iterable[str]] = ..., terminated: _Optional[bool] = ..., termination_reason: _Optional[str] = ..., wall_ms: _Optional[float] = ..., events: _Optional[_Iterable[_Union[DisturbanceEvent, _Mapping]]] = ...) -> None: ...
 
 class StepRequest(_message.Message):
     __slots__ = ("session_id", "action")
