@@ -138,13 +138,16 @@ async fn fault_cleared_by_a_line_trip_matches_gridsim_simulate() {
     let text = std::fs::read_to_string(&csv).unwrap();
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let rows: Vec<Vec<f64>> = lines.map(|l| l.split(',').map(|x| x.parse().unwrap()).collect()).collect();
+    let fields: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    let rows: Vec<Vec<f64>> = fields.iter().map(|f| f.iter().map(|x| x.parse().unwrap()).collect()).collect();
     let col = |name: &str| header.iter().position(|h| *h == name).unwrap_or_else(|| panic!("no column {name} in {header:?}"));
     // Before the fault the CLI's bus 7 is at its power-flow voltage.
     assert!((rows[599][col("vm:7")] - 1.0258).abs() < 1e-3, "{}", rows[599][col("vm:7")]);
     let mut worst: f64 = 0.0;
+    let mut compared = 0;
     for s in &states {
-        let row = &rows[(s.time / DT).round() as usize];
+        let k = (s.time / DT).round() as usize;
+        let (row, text) = (&rows[k], &fields[k]);
         assert!((row[0] - s.time).abs() < 1e-6, "row at {} for the step at {}", row[0], s.time);
         let g2 = &s.machines[&2];
         let mut pairs: Vec<(String, f64, f64)> = s.vm.iter().map(|(b, v)| (format!("vm:{b}"), row[col(&format!("vm:{b}"))], *v)).collect();
@@ -155,9 +158,12 @@ async fn fault_cleared_by_a_line_trip_matches_gridsim_simulate() {
             let d = (cli - server).abs();
             worst = worst.max(d);
             assert!(d < 1e-8, "t = {:.4} s {name}: simulate {cli} vs server {server} (diff {d:e})", s.time);
+            // The same engine path: the server's value printed as the CLI prints it is the CLI's text.
+            assert_eq!(format!("{server:.8}"), text[col(&name)], "t = {:.4} s {name}", s.time);
+            compared += 1;
         }
     }
-    println!("fault7: {} steps compared, largest |simulate - server| = {worst:.2e} (CSV written with 8 decimals)", states.len());
+    println!("fault7: {} steps, {compared} values compared: each prints as the CLI's CSV (8 decimals); largest |simulate - server| = {worst:.2e}", states.len());
     let _ = std::fs::remove_dir_all(&dir);
 }
 
