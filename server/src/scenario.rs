@@ -5,8 +5,9 @@
 //! Timeline: t = 0 is the power-flow equilibrium. The warm-up runs undisturbed to `warmup_s`; the
 //! disturbances due at its end are applied, and the first observation is taken. Each Step sets the
 //! controlled generators' Vref (the action, clipped to its bounds), simulates `agent_step_s` and
-//! observes. A load change at time t is applied when the simulation reaches t, before the
-//! observation taken at t. The step that reaches `max_steps` is truncated; a step in which the
+//! observes. A disturbance event at time t (load change, fault, fault clearing, branch or
+//! generator trip: the engine's [`EventKind`]s, as `gridsim simulate --events` applies them) is
+//! applied when the simulation reaches t, before the observation taken at t. The step that reaches `max_steps` is truncated; a step in which the
 //! simulation diverges is terminated with the divergence penalty.
 //!
 //! A scenario file (`cases/<case>/scenario.toml`) holds every field of [`ScenarioOverride`] at the
