@@ -22,7 +22,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::dynamics::events::{Event, EventKind};
-use crate::dynamics::{LoadModel, SimError, SimOptions, Simulation};
+use crate::dynamics::{LoadModel, SimError, SimOptions, Simulation, UnitId};
 use crate::io::dyr::DyrData;
 use crate::network::Network;
 use crate::powerflow::PowerFlowSolution;
@@ -744,6 +744,8 @@ impl WarmupCache {
 pub struct Episode {
     sim: Simulation,
     params: ScenarioParams,
+    /// The controlled generators, in action order, resolved once (actions index them).
+    controlled: Vec<UnitId>,
     /// Initial Vref of each controlled generator (aref).
     aref: Vec<f64>,
     /// The disturbance's engine events, in time order.
@@ -798,8 +800,11 @@ impl Episode {
         };
         let sim = Simulation::new(net, dyr, pf, opts).map_err(EpisodeError::Build)?;
         let mut aref = Vec::with_capacity(params.controlled_generators.len());
+        let mut controlled = Vec::with_capacity(params.controlled_generators.len());
         for g in &params.controlled_generators {
-            let s = sim.unit_signals(g.bus, &g.id).map_err(|e| EpisodeError::InvalidScenario(format!("controlled_generators: {e}")))?;
+            let unit = sim.unit_id(g.bus, &g.id).map_err(|e| EpisodeError::InvalidScenario(format!("controlled_generators: {e}")))?;
+            let s = sim.signals(unit);
+            controlled.push(unit);
             if !s.has_machine {
                 return Err(EpisodeError::InvalidScenario(format!("controlled_generators: bus {} id {} has no machine model", g.bus, g.id)));
             }
@@ -809,6 +814,7 @@ impl Episode {
         let history_capacity = params.observation_samples().max(params.reward.window_samples(params.agent_step_s) + 1);
         let mut ep = Self {
             sim,
+            controlled,
             aref,
             disturbances,
             next_disturbance: 0,
@@ -819,12 +825,10 @@ impl Episode {
             observation: Vec::new(),
             params,
         };
-        for g in ep.params.controlled_generators.clone() {
+        for &unit in &ep.controlled {
             // Setting the initial value back checks that the generator has an exciter.
-            let value = ep.sim.unit_signals(g.bus, &g.id).map(|s| s.vref).unwrap_or(0.0);
-            ep.sim
-                .apply(&EventKind::SetVref { bus: g.bus, id: g.id.clone(), value })
-                .map_err(|e| EpisodeError::InvalidScenario(format!("controlled_generators: {e}")))?;
+            let value = ep.sim.signals(unit).vref;
+            ep.sim.set_vref(unit, value).map_err(|e| EpisodeError::InvalidScenario(format!("controlled_generators: {e}")))?;
         }
         // Warm-up, sampled at the agent-step instants that lead up to its end.
         let dt_a = ep.params.agent_step_s;
@@ -993,11 +997,11 @@ impl Episode {
         let mut applied = Vec::with_capacity(n);
         let mut clipped = false;
         let mut failure = None;
-        for (g, &a) in self.params.controlled_generators.iter().zip(action) {
+        for ((g, &unit), &a) in self.params.controlled_generators.iter().zip(&self.controlled).zip(action) {
             let v = a.clamp(g.vref_min, g.vref_max);
             clipped |= v != a;
             applied.push(v);
-            if let Err(e) = self.sim.apply(&EventKind::SetVref { bus: g.bus, id: g.id.clone(), value: v }) {
+            if let Err(e) = self.sim.set_vref(unit, v) {
                 failure.get_or_insert(format!("setting Vref at bus {}: {e}", g.bus));
             }
         }

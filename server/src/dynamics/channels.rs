@@ -13,7 +13,7 @@
 
 use faer::c64;
 
-use super::{SimError, Simulation};
+use super::{SimError, Simulation, UnitId};
 use crate::network::ybus::BranchAdmittance;
 use crate::network::{normalize_id, Network};
 
@@ -21,13 +21,13 @@ use crate::network::{normalize_id, Network};
 enum Quantity {
     Vm(usize),
     Va(usize),
-    Angle(u32, String),
-    Speed(u32, String),
-    Omega(u32, String),
-    Pelec(u32, String),
-    Qelec(u32, String),
-    Pmech(u32, String),
-    Efd(u32, String),
+    Angle(UnitId),
+    Speed(UnitId),
+    Omega(UnitId),
+    Pelec(UnitId),
+    Qelec(UnitId),
+    Pmech(UnitId),
+    Efd(UnitId),
     /// Branch flow at the FROM end: the element's admittance block, and whether it is a line
     /// (index into lines) or a transformer winding (index into transformers).
     Flow { reactive: bool, branch: BranchRef, from_is_first: bool, block: BranchAdmittance },
@@ -58,11 +58,10 @@ pub fn parse_channels(specs: &[String], sim: &Simulation) -> Result<Vec<Channel>
             let i = net.bus_index(b).ok_or_else(|| bad(format!("bus {b} is not in the case")))?;
             Ok((b, i))
         };
-        let machine = |bus: &str, id: &str| -> Result<(u32, String), SimError> {
+        let machine = |bus: &str, id: &str| -> Result<UnitId, SimError> {
             let (b, _) = bus_of(bus)?;
             let id = normalize_id(id);
-            sim.unit_signals(b, &id).map_err(|_| bad(format!("no in-service generator {id} at bus {b}")))?;
-            Ok((b, id))
+            sim.unit_id(b, &id).map_err(|_| bad(format!("no in-service generator {id} at bus {b}")))
         };
         match parts.as_slice() {
             ["vm", "*"] => {
@@ -73,15 +72,15 @@ pub fn parse_channels(specs: &[String], sim: &Simulation) -> Result<Vec<Channel>
             ["vm", b] => out.push(Channel { header: spec.clone(), quantity: Quantity::Vm(bus_of(b)?.1) }),
             ["va", b] => out.push(Channel { header: spec.clone(), quantity: Quantity::Va(bus_of(b)?.1) }),
             [kind @ ("angle" | "speed" | "omega" | "pelec" | "qelec" | "pmech" | "efd"), b, id] => {
-                let (b, id) = machine(b, id)?;
+                let unit = machine(b, id)?;
                 let q = match *kind {
-                    "angle" => Quantity::Angle(b, id),
-                    "speed" => Quantity::Speed(b, id),
-                    "omega" => Quantity::Omega(b, id),
-                    "pelec" => Quantity::Pelec(b, id),
-                    "qelec" => Quantity::Qelec(b, id),
-                    "pmech" => Quantity::Pmech(b, id),
-                    _ => Quantity::Efd(b, id),
+                    "angle" => Quantity::Angle(unit),
+                    "speed" => Quantity::Speed(unit),
+                    "omega" => Quantity::Omega(unit),
+                    "pelec" => Quantity::Pelec(unit),
+                    "qelec" => Quantity::Qelec(unit),
+                    "pmech" => Quantity::Pmech(unit),
+                    _ => Quantity::Efd(unit),
                 };
                 out.push(Channel { header: spec.clone(), quantity: q });
             }
@@ -149,13 +148,13 @@ pub fn sample(channels: &[Channel], sim: &Simulation, out: &mut Vec<f64>) -> Res
         let value = match &ch.quantity {
             Quantity::Vm(i) => v[*i].norm(),
             Quantity::Va(i) => v[*i].arg().to_degrees(),
-            Quantity::Angle(b, id) => sim.unit_signals(*b, id)?.angle_rad.to_degrees(),
-            Quantity::Speed(b, id) => sim.unit_signals(*b, id)?.speed_dev,
-            Quantity::Omega(b, id) => 1.0 + sim.unit_signals(*b, id)?.speed_dev,
-            Quantity::Pelec(b, id) => sim.unit_signals(*b, id)?.p_mw,
-            Quantity::Qelec(b, id) => sim.unit_signals(*b, id)?.q_mvar,
-            Quantity::Pmech(b, id) => sim.unit_signals(*b, id)?.pmech_mw,
-            Quantity::Efd(b, id) => sim.unit_signals(*b, id)?.efd,
+            Quantity::Angle(u) => sim.signals(*u).angle_rad.to_degrees(),
+            Quantity::Speed(u) => sim.signals(*u).speed_dev,
+            Quantity::Omega(u) => 1.0 + sim.signals(*u).speed_dev,
+            Quantity::Pelec(u) => sim.signals(*u).p_mw,
+            Quantity::Qelec(u) => sim.signals(*u).q_mvar,
+            Quantity::Pmech(u) => sim.signals(*u).pmech_mw,
+            Quantity::Efd(u) => sim.signals(*u).efd,
             Quantity::Flow { reactive, branch, from_is_first, block: blk } => {
                 let (f, t, on) = match branch {
                     BranchRef::Line(k) => (net.lines[*k].from_bus, net.lines[*k].to_bus, net.lines[*k].in_service),

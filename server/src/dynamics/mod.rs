@@ -1069,6 +1069,31 @@ impl Simulation {
         self.net.bus_index(bus).ok_or_else(|| SimError::NotFound { what: "bus", name: bus.to_string() })
     }
 
+    /// The handle of the generator at (bus, id), resolved once (a search over the units) so that
+    /// what reads or sets a generator every step (channels, observations, actions) indexes it.
+    pub fn unit_id(&self, bus: u32, id: &str) -> Result<UnitId, SimError> {
+        self.unit_index(bus, id).map(UnitId)
+    }
+
+    /// Every generator's handle with its (bus, id), in the simulation's order.
+    pub fn unit_ids(&self) -> impl Iterator<Item = (UnitId, u32, &str)> {
+        self.units.iter().enumerate().map(|(k, u)| (UnitId(k), u.bus_number, u.id.as_str()))
+    }
+
+    /// Sets the exciter voltage reference of a generator (an agent's action), absolute pu: what
+    /// [`Self::apply`] does for [`EventKind::SetVref`], without the search for the unit.
+    pub fn set_vref(&mut self, unit: UnitId, value: f64) -> Result<(), SimError> {
+        let u = &mut self.units[unit.0];
+        if u.exciter.is_none() {
+            return Err(SimError::NotFound { what: "exciter", name: format!("bus {} id {}", u.bus_number, u.id) });
+        }
+        u.vref = value;
+        // As after any change: the step starts from a fresh network solution and derivatives.
+        self.v_previous_valid = false;
+        self.f0_valid = false;
+        Ok(())
+    }
+
     fn unit_index(&self, bus: u32, id: &str) -> Result<usize, SimError> {
         let id = crate::network::normalize_id(id);
         self.units
@@ -1324,9 +1349,14 @@ impl Simulation {
     /// Signals of the generator at (bus, id): angle (rad), speed deviation (pu), P (MW), Q (Mvar),
     /// PMECH (MW), EFD (pu), VREF, PREF.
     pub fn unit_signals(&self, bus: u32, id: &str) -> Result<UnitSignals, SimError> {
-        let u = &self.units[self.unit_index(bus, id)?];
+        Ok(self.signals(self.unit_id(bus, id)?))
+    }
+
+    /// [`Self::unit_signals`] of a resolved generator.
+    pub fn signals(&self, unit: UnitId) -> UnitSignals {
+        let u = &self.units[unit.0];
         let on = u.in_service;
-        Ok(UnitSignals {
+        UnitSignals {
             angle_rad: u.out.angle,
             speed_dev: if on { u.out.speed_dev } else { 0.0 },
             p_mw: if on { u.out.pelec * u.mbase } else { 0.0 },
@@ -1336,7 +1366,7 @@ impl Simulation {
             vref: u.vref,
             pref: u.pref,
             has_machine: u.machine.is_some(),
-        })
+        }
     }
 
     /// Current (bus, id) of every generator in the simulation.
@@ -1457,6 +1487,12 @@ pub struct StateDerivative {
     pub state: &'static str,
     pub dxdt: f64,
 }
+
+/// A generator of one simulation, resolved from its (bus, id) by [`Simulation::unit_id`]: its
+/// index among the simulation's units, valid for that simulation and its copies (units are never
+/// removed; a tripped one stays, out of service).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct UnitId(usize);
 
 /// Signals of one generator.
 #[derive(Debug, Clone, Copy, serde::Serialize)]

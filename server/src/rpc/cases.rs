@@ -289,8 +289,8 @@ impl CaseEntry {
             scenarios.with_preset(p).and_then(|s| s.validate(&net)).map_err(|e| failed(format!("{}: preset {p}: {e}", at(Some(p), &e))))?;
         }
         let initial_vref = sim
-            .units()
-            .map(|(b, id)| ((b, id.to_string()), sim.unit_signals(b, id).map(|s| s.vref).unwrap_or(f64::NAN)))
+            .unit_ids()
+            .map(|(unit, b, id)| ((b, id.to_string()), sim.signals(unit).vref))
             .collect();
         let n_generators = sim.units().count();
         Ok(Arc::new(LoadedCase {

@@ -343,9 +343,9 @@ impl pb::grid_sim_server::GridSim for GridSimService {
             .map(|(b, v)| pb::BusVoltage { bus: b.number, vm_pu: v.norm(), va_deg: v.arg().to_degrees() })
             .collect();
         let machines = sim
-            .units()
-            .filter_map(|(bus, id)| {
-                let s = sim.unit_signals(bus, id).ok()?;
+            .unit_ids()
+            .filter_map(|(unit, bus, id)| {
+                let s = sim.signals(unit);
                 Some(pb::MachineState {
                     bus,
                     id: id.to_string(),
