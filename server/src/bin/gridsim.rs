@@ -56,7 +56,7 @@ struct Cli {
 enum Command {
     /// Solve the power flow of a RAW case (Newton–Raphson).
     Pf {
-        /// PSS/E RAW file (revision 32 or 33).
+        /// PSS/E RAW file (revisions 30 to 35).
         #[arg(long)]
         raw: PathBuf,
         /// Start from 1 pu / 0° instead of the voltages stored in the RAW.
@@ -80,7 +80,7 @@ enum Command {
     },
     /// Run a dynamic (transient-stability) simulation and write the channels to CSV.
     Simulate {
-        /// PSS/E RAW file (revision 32 or 33): the network and its power flow starting point.
+        /// PSS/E RAW file (revisions 30 to 35): the network and its power flow starting point.
         #[arg(long)]
         raw: PathBuf,
         /// PSS/E DYR file: the dynamic models (machines, exciters, governors, stabilizers, renewable converters and their controls) of the
@@ -120,7 +120,7 @@ enum Command {
     },
     /// Print record counts of a RAW case and, with --dyr, model counts of its dynamic data.
     Info {
-        /// PSS/E RAW file (revision 32 or 33).
+        /// PSS/E RAW file (revisions 30 to 35).
         #[arg(long)]
         raw: PathBuf,
         /// PSS/E DYR file of the case: also count its dynamic models and check them against the RAW.
@@ -384,6 +384,9 @@ fn run_info(raw: &std::path::Path, dyr: Option<&std::path::Path>, skip_unknown: 
     outln!(out, "  owners              {}", net.owners.len());
     for (name, total, active) in &net.unsupported_counts {
         outln!(out, "  {name:<19} {total} ({active} in service; not modelled)");
+    }
+    for w in &net.warnings {
+        outln!(out, "  warning: {w}");
     }
     if let Some(dyr) = dyr {
         let data = read_dyr(dyr, &DyrOptions { skip_unknown_models: skip_unknown }).map_err(dyr_error)?;

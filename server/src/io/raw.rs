@@ -1,4 +1,10 @@
-//! PSS/E RAW power-flow data reader (revisions 32 and 33).
+//! PSS/E RAW power-flow data reader (revisions 30 to 35).
+//!
+//! The record layouts of each revision are listed in the README ("Case files"): revision 30 keeps
+//! the bus shunt (GL, BL) on the bus record and has no fixed shunt section; 30 and 31 put the
+//! switched shunts in other places and without ADJM/STAT; 34 and 35 add the system-wide data, the
+//! system switching devices, branch and winding names and twelve ratings, and (35) the node
+//! fields NREG/NOD and the per-block status of switched shunts.
 //!
 //! The file is read section by section in PSS/E's fixed order. Every record is tokenised with the
 //! same rules: fields are separated by commas and/or blanks, strings are quoted with `'` (or `"`)
@@ -39,7 +45,7 @@ pub enum RawError {
     MissingField { at: Location, record: &'static str, field: &'static str, found: usize },
     #[error("{at}: file ends inside the {section} section (no '0 /' end-of-section record and no 'Q')")]
     Truncated { at: Location, section: &'static str },
-    #[error("{at}: RAW revision {version} is not supported (supported: 32, 33)")]
+    #[error("{at}: RAW revision {version} is not supported (supported: 30 to 35)")]
     UnsupportedVersion { at: Location, version: i64 },
     #[error("{at}: bus record: field I: bus {bus} is defined twice (first at line {first_line})")]
     DuplicateBus { at: Location, bus: u32, first_line: usize },
@@ -81,8 +87,13 @@ pub fn parse_raw(text: &str, file: &str) -> Result<Network, RawError> {
         return Err(rec.invalid(format!("IC = {ic}: only a base case (IC = 0) can be read")));
     }
     net.sbase_mva = rec.f64_or(1, "SBASE", 100.0)?;
-    let version = rec.int_or(2, "REV", 33)?;
-    if !(32..=33).contains(&version) {
+    // REV may be left out (older writers): then the revision named in the header comment
+    // ("/ PSS/E-30.3", "/ PSS(R)E-31 RAW"), else 33.
+    let version = match rec.text(2) {
+        Some(_) => rec.int_or(2, "REV", 33)?,
+        None => revision_from_comment(header.1).unwrap_or(33),
+    };
+    if !(30..=35).contains(&version) {
         return Err(RawError::UnsupportedVersion { at: rec.at(), version });
     }
     net.version = version as u32;
@@ -90,21 +101,36 @@ pub fn parse_raw(text: &str, file: &str) -> Result<Network, RawError> {
     if net.sbase_mva <= 0.0 {
         return Err(rec.invalid(format!("field SBASE: {} MVA must be positive", net.sbase_mva)));
     }
+    net.zero_impedance_threshold_pu = DEFAULT_THRSHZ;
     for k in 0..2 {
         let title = reader.next_raw_line().ok_or_else(|| reader.truncated("case identification"))?;
         net.title[k] = title.1.trim().to_string();
+    }
+    let v = net.version;
+    if v >= 34 {
+        read_system_wide(&mut reader, &mut net)?;
     }
 
     read_buses(&mut reader, &mut net)?;
     net.index_buses();
     read_loads(&mut reader, &mut net)?;
-    read_fixed_shunts(&mut reader, &mut net)?;
+    if v >= 31 {
+        // Revision 30 has no fixed shunt section: the bus records carry GL and BL.
+        read_fixed_shunts(&mut reader, &mut net)?;
+    }
     read_generators(&mut reader, &mut net)?;
     read_lines(&mut reader, &mut net)?;
+    if v >= 34 {
+        read_switching_devices(&mut reader, &mut net)?;
+    }
     read_transformers(&mut reader, &mut net)?;
     read_areas(&mut reader, &mut net)?;
     skip_unsupported(&mut reader, &mut net, "two-terminal DC line", 3, |r| r.int_or(1, "MDC", 0).map(|m| m != 0))?;
     skip_unsupported(&mut reader, &mut net, "VSC DC line", 3, |r| r.int_or(1, "MDC", 0).map(|m| m != 0))?;
+    if v == 30 {
+        // Revision 30: switched shunts follow the VSC DC lines.
+        read_switched_shunts(&mut reader, &mut net)?;
+    }
     read_impedance_tables(&mut reader)?;
     skip_unsupported(&mut reader, &mut net, "multi-terminal DC line", 0, |_| Ok(true))?;
     skip_unsupported(&mut reader, &mut net, "multi-section line", 1, |_| Ok(true))?;
@@ -112,13 +138,23 @@ pub fn parse_raw(text: &str, file: &str) -> Result<Network, RawError> {
     skip_section(&mut reader, "inter-area transfer")?;
     read_named_list(&mut reader, "owner", "OWNAME", &mut net.owners)?;
     skip_unsupported(&mut reader, &mut net, "FACTS device", 1, |r| r.int_or(3, "MODE", 1).map(|m| m != 0))?;
-    read_switched_shunts(&mut reader, &mut net)?;
-    skip_unsupported(&mut reader, &mut net, "GNE device", 0, |_| Ok(true))?;
-    if net.version >= 33 {
+    if v >= 31 {
+        read_switched_shunts(&mut reader, &mut net)?;
+    }
+    if v >= 32 {
+        skip_unsupported(&mut reader, &mut net, "GNE device", 0, |_| Ok(true))?;
+    }
+    if v >= 33 {
         skip_unsupported(&mut reader, &mut net, "induction machine", 1, |r| r.int_or(2, "STAT", 1).map(|s| s != 0))?;
+    }
+    if v >= 34 {
+        skip_substations(&mut reader, &mut net);
     }
 
     check_islands(&net)?;
+    for w in &net.warnings {
+        tracing::warn!("{w}");
+    }
     Ok(net)
 }
 
@@ -208,6 +244,20 @@ impl<'a> RecordReader<'a> {
             return Some((n + 1, line));
         }
         None
+    }
+
+    /// The next non-blank physical line, without consuming it.
+    fn peek_nonblank(&mut self) -> Option<&'a str> {
+        let save = self.next;
+        let mut found = None;
+        while let Some((_, line)) = self.next_raw_line() {
+            if !line.trim().is_empty() {
+                found = Some(line);
+                break;
+            }
+        }
+        self.next = save;
+        found
     }
 
     fn truncated(&self, section: &'static str) -> RawError {
@@ -383,11 +433,67 @@ fn parse_int(text: &str) -> Option<i64> {
     })
 }
 
+/// PSS/E's default zero-impedance line threshold THRSHZ, pu.
+pub const DEFAULT_THRSHZ: f64 = 0.0001;
+
+/// The revision named in a header comment such as `/ PSS/E-30.3` or `/ PSS(R)E-31 RAW`.
+fn revision_from_comment(line: &str) -> Option<i64> {
+    let comment = line.split_once('/')?.1.to_ascii_uppercase();
+    let at = comment.find("PSS")?;
+    let rest = &comment[at..];
+    let dash = rest.find("E-")?;
+    let digits: String = rest[dash + 2..].chars().take_while(|c| c.is_ascii_digit()).collect();
+    let rev: i64 = digits.parse().ok()?;
+    (20..=40).contains(&rev).then_some(rev)
+}
+
 // ---------------------------------------------------------------------------------------------
 // Sections
 
+/// The system-wide data of revisions 34 and 35 (GENERAL, GAUSS, NEWTON, ADJUST, TYSL, SOLVER and
+/// RATING records): THRSHZ of the GENERAL record is kept, the rest are solution settings of
+/// PSS/E's own solvers and are read over. A file that goes straight to the bus data is accepted.
+fn read_system_wide(reader: &mut RecordReader, net: &mut Network) -> Result<(), RawError> {
+    let present = reader.peek_nonblank().is_some_and(|line| {
+        let first = tokenize(line).into_iter().next().and_then(|f| f.text).unwrap_or_default();
+        line.to_ascii_uppercase().contains("SYSTEM-WIDE") || parse_int(&first).is_none()
+    });
+    if !present {
+        return Ok(());
+    }
+    while let Some(r) = reader.next_record("system-wide")? {
+        if !r.text(0).is_some_and(|t| t.eq_ignore_ascii_case("GENERAL")) {
+            continue;
+        }
+        // Settings are KEY=VALUE pairs; "THRSHZ = 0.0001" may be split over three fields.
+        let texts: Vec<&str> = (1..r.fields.len()).filter_map(|k| r.text(k)).collect();
+        for (k, t) in texts.iter().enumerate() {
+            let upper = t.to_ascii_uppercase();
+            if !upper.starts_with("THRSHZ") {
+                continue;
+            }
+            let after = t[6..].trim_start().trim_start_matches('=').trim();
+            let value = if !after.is_empty() {
+                after
+            } else {
+                texts[k + 1..].iter().copied().find(|x| *x != "=").map(|x| x.trim_start_matches('=').trim()).unwrap_or("")
+            };
+            let thr = parse_real(value).ok_or_else(|| r.bad("THRSHZ", value, "number"))?;
+            if thr < 0.0 {
+                return Err(r.bad("THRSHZ", value, "non-negative threshold"));
+            }
+            net.zero_impedance_threshold_pu = thr;
+        }
+    }
+    Ok(())
+}
+
 fn read_buses(reader: &mut RecordReader, net: &mut Network) -> Result<(), RawError> {
     let mut first_line: HashMap<u32, usize> = HashMap::new();
+    // Revision 30: I, NAME, BASKV, IDE, GL, BL, AREA, ZONE, VM, VA, OWNER.
+    // Later: I, NAME, BASKV, IDE, AREA, ZONE, OWNER, VM, VA (, NVHI, NVLO, EVHI, EVLO).
+    let v30 = net.version == 30;
+    let (area, zone, owner, vm_at, va_at) = if v30 { (6, 7, 10, 8, 9) } else { (4, 5, 6, 7, 8) };
     while let Some(r) = reader.next_record("bus")? {
         let raw_number = r.int_req(0, "I")?;
         if raw_number <= 0 || raw_number > 999_999 {
@@ -400,9 +506,15 @@ fn read_buses(reader: &mut RecordReader, net: &mut Network) -> Result<(), RawErr
         first_line.insert(number, r.line);
         let ide = r.int_or(3, "IDE", 1)?;
         let kind = BusType::from_ide(ide).ok_or_else(|| r.bad("IDE", &ide.to_string(), "bus type (1, 2, 3 or 4)"))?;
-        let vm = r.f64_or(7, "VM", 1.0)?;
+        let vm = r.f64_or(vm_at, "VM", 1.0)?;
         if vm <= 0.0 {
             return Err(r.bad("VM", &vm.to_string(), "positive voltage magnitude"));
+        }
+        if v30 {
+            let (gl, bl) = (r.f64_or(4, "GL", 0.0)?, r.f64_or(5, "BL", 0.0)?);
+            if gl != 0.0 || bl != 0.0 {
+                net.fixed_shunts.push(FixedShunt { line: r.line, bus: number, id: "1".into(), in_service: true, gl_mw: gl, bl_mvar: bl });
+            }
         }
         net.buses.push(Bus {
             line: r.line,
@@ -410,11 +522,11 @@ fn read_buses(reader: &mut RecordReader, net: &mut Network) -> Result<(), RawErr
             name: r.string_or(1, "").trim().to_string(),
             base_kv: r.f64_or(2, "BASKV", 0.0)?,
             kind,
-            area: r.u32_or(4, "AREA", 1)?,
-            zone: r.u32_or(5, "ZONE", 1)?,
-            owner: r.u32_or(6, "OWNER", 1)?,
+            area: r.u32_or(area, "AREA", 1)?,
+            zone: r.u32_or(zone, "ZONE", 1)?,
+            owner: r.u32_or(owner, "OWNER", 1)?,
             vm,
-            va_deg: r.f64_or(8, "VA", 0.0)?,
+            va_deg: r.f64_or(va_at, "VA", 0.0)?,
             is_star_point: false,
         });
     }
@@ -424,6 +536,22 @@ fn read_buses(reader: &mut RecordReader, net: &mut Network) -> Result<(), RawErr
 fn read_loads(reader: &mut RecordReader, net: &mut Network) -> Result<(), RawError> {
     while let Some(r) = reader.next_record("load")? {
         let bus = r.bus(0, "I", net)?;
+        let mut pl = r.f64_or(5, "PL", 0.0)?;
+        let mut ql = r.f64_or(6, "QL", 0.0)?;
+        if net.version >= 34 {
+            // I, ..., SCALE, INTRPT, DGENP, DGENQ, DGENF (, LOADTYPE in 35): distributed generation
+            // in service (DGENF = 1) nets against the constant-power part.
+            let dgenp = r.f64_or(14, "DGENP", 0.0)?;
+            let dgenq = r.f64_or(15, "DGENQ", 0.0)?;
+            let dgenf = r.int_or(16, "DGENF", 0)?;
+            if !(0..=1).contains(&dgenf) {
+                return Err(r.bad("DGENF", &dgenf.to_string(), "flag (0 or 1)"));
+            }
+            if dgenf == 1 {
+                pl -= dgenp;
+                ql -= dgenq;
+            }
+        }
         net.loads.push(Load {
             line: r.line,
             bus,
@@ -431,8 +559,8 @@ fn read_loads(reader: &mut RecordReader, net: &mut Network) -> Result<(), RawErr
             in_service: r.status(2, "STATUS", 1)?,
             area: r.u32_or(3, "AREA", 1)?,
             zone: r.u32_or(4, "ZONE", 1)?,
-            pl_mw: r.f64_or(5, "PL", 0.0)?,
-            ql_mvar: r.f64_or(6, "QL", 0.0)?,
+            pl_mw: pl,
+            ql_mvar: ql,
             ip_mw: r.f64_or(7, "IP", 0.0)?,
             iq_mvar: r.f64_or(8, "IQ", 0.0)?,
             yp_mw: r.f64_or(9, "YP", 0.0)?,
@@ -463,13 +591,25 @@ fn read_fixed_shunts(reader: &mut RecordReader, net: &mut Network) -> Result<(),
 
 fn read_generators(reader: &mut RecordReader, net: &mut Network) -> Result<(), RawError> {
     let mut seen: HashSet<(u32, String)> = HashSet::new();
+    // Revision 35 puts NREG after IREG and BASLOD after PB: every later field moves by one, WMOD
+    // and WPF by two. (Revision 34 appends NREG after WPF; 30 has no WMOD and WPF.)
+    let v35 = net.version >= 35;
+    let s = usize::from(v35);
+    let (wmod_at, wpf_at) = if v35 { (28, 29) } else { (26, 27) };
     while let Some(r) = reader.next_record("generator")? {
         let bus = r.bus(0, "I", net)?;
         let id = normalize_id(&r.string_or(1, "1"));
         if !seen.insert((bus, id.clone())) {
             return Err(r.invalid(format!("field ID: generator '{id}' at bus {bus} is defined twice")));
         }
-        let mbase = r.f64_or(8, "MBASE", net.sbase_mva)?;
+        if v35 {
+            r.int_or(8, "NREG", 0)?;
+            let baslod = r.int_or(19, "BASLOD", 0)?;
+            if !(0..=3).contains(&baslod) {
+                return Err(r.bad("BASLOD", &baslod.to_string(), "base-load flag (0 to 3)"));
+            }
+        }
+        let mbase = r.f64_or(8 + s, "MBASE", net.sbase_mva)?;
         if mbase <= 0.0 {
             return Err(r.bad("MBASE", &mbase.to_string(), "positive MVA base"));
         }
@@ -488,23 +628,27 @@ fn read_generators(reader: &mut RecordReader, net: &mut Network) -> Result<(), R
             vs_pu: vs,
             ireg: r.bus_or_none(7, "IREG", net)?,
             mbase_mva: mbase,
-            zr_pu: r.f64_or(9, "ZR", 0.0)?,
-            zx_pu: r.f64_or(10, "ZX", 1.0)?,
-            rt_pu: r.f64_or(11, "RT", 0.0)?,
-            xt_pu: r.f64_or(12, "XT", 0.0)?,
-            gtap: r.f64_or(13, "GTAP", 1.0)?,
-            in_service: r.status(14, "STAT", 1)?,
-            rmpct: r.f64_or(15, "RMPCT", 100.0)?,
-            pmax_mw: r.f64_or(16, "PT", 9999.0)?,
-            pmin_mw: r.f64_or(17, "PB", -9999.0)?,
-            wmod: r.int_or(26, "WMOD", 0)?,
-            wpf: r.f64_or(27, "WPF", 1.0)?,
+            zr_pu: r.f64_or(9 + s, "ZR", 0.0)?,
+            zx_pu: r.f64_or(10 + s, "ZX", 1.0)?,
+            rt_pu: r.f64_or(11 + s, "RT", 0.0)?,
+            xt_pu: r.f64_or(12 + s, "XT", 0.0)?,
+            gtap: r.f64_or(13 + s, "GTAP", 1.0)?,
+            in_service: r.status(14 + s, "STAT", 1)?,
+            rmpct: r.f64_or(15 + s, "RMPCT", 100.0)?,
+            pmax_mw: r.f64_or(16 + s, "PT", 9999.0)?,
+            pmin_mw: r.f64_or(17 + s, "PB", -9999.0)?,
+            wmod: r.int_or(wmod_at, "WMOD", 0)?,
+            wpf: r.f64_or(wpf_at, "WPF", 1.0)?,
         });
     }
     Ok(())
 }
 
 fn read_lines(reader: &mut RecordReader, net: &mut Network) -> Result<(), RawError> {
+    // Revisions 34 and 35: I, J, CKT, R, X, B, 'NAME', RATE1..RATE12, GI, BI, GJ, BJ, ST, ...
+    // Earlier: I, J, CKT, R, X, B, RATEA, RATEB, RATEC, GI, BI, GJ, BJ, ST, ...
+    let v34 = net.version >= 34;
+    let (rate_at, shunt_at, st_at) = if v34 { (7, 19, 23) } else { (6, 9, 13) };
     while let Some(r) = reader.next_record("branch")? {
         let from_bus = r.bus(0, "I", net)?;
         let to_bus = r.bus(1, "J", net)?;
@@ -521,18 +665,78 @@ fn read_lines(reader: &mut RecordReader, net: &mut Network) -> Result<(), RawErr
             from_bus,
             to_bus,
             circuit: normalize_id(&r.string_or(2, "1")),
+            name: if v34 { r.string_or(6, "").trim().to_string() } else { String::new() },
             r_pu: rr,
             x_pu: x,
             b_pu: r.f64_or(5, "B", 0.0)?,
-            rate_a_mva: r.f64_or(6, "RATEA", 0.0)?,
-            gi_pu: r.f64_or(9, "GI", 0.0)?,
-            bi_pu: r.f64_or(10, "BI", 0.0)?,
-            gj_pu: r.f64_or(11, "GJ", 0.0)?,
-            bj_pu: r.f64_or(12, "BJ", 0.0)?,
-            in_service: r.status(13, "ST", 1)?,
+            rate_a_mva: r.f64_or(rate_at, if v34 { "RATE1" } else { "RATEA" }, 0.0)?,
+            gi_pu: r.f64_or(shunt_at, "GI", 0.0)?,
+            bi_pu: r.f64_or(shunt_at + 1, "BI", 0.0)?,
+            gj_pu: r.f64_or(shunt_at + 2, "GJ", 0.0)?,
+            bj_pu: r.f64_or(shunt_at + 3, "BJ", 0.0)?,
+            in_service: r.status(st_at, "ST", 1)?,
         });
     }
     Ok(())
+}
+
+/// System switching devices (revisions 34 and 35: I, J, CKT, X, RATE1..RATE12, STAT, NSTAT, MET,
+/// STYPE, 'NAME'): breakers and switches, taken as branches of reactance X (no resistance; X is
+/// 0.0001 pu by default, PSS/E's zero-impedance threshold).
+fn read_switching_devices(reader: &mut RecordReader, net: &mut Network) -> Result<(), RawError> {
+    while let Some(r) = reader.next_record("system switching device")? {
+        let from_bus = r.bus(0, "I", net)?;
+        let to_bus = r.bus(1, "J", net)?;
+        if from_bus == to_bus {
+            return Err(r.invalid(format!("fields I, J: switching device from bus {from_bus} to itself")));
+        }
+        let x = r.f64_or(3, "X", DEFAULT_THRSHZ)?;
+        if x == 0.0 {
+            return Err(r.invalid("field X: zero impedance switching devices are not supported".into()));
+        }
+        net.lines.push(Line {
+            line: r.line,
+            from_bus,
+            to_bus,
+            circuit: normalize_id(&r.string_or(2, "1")),
+            name: r.string_or(20, "").trim().to_string(),
+            r_pu: 0.0,
+            x_pu: x,
+            b_pu: 0.0,
+            rate_a_mva: r.f64_or(4, "RATE1", 0.0)?,
+            gi_pu: 0.0,
+            bi_pu: 0.0,
+            gj_pu: 0.0,
+            bj_pu: 0.0,
+            in_service: r.status(16, "STAT", 1)?,
+        });
+    }
+    Ok(())
+}
+
+/// The substation data of revisions 34 and 35 (node-breaker detail of buses that the bus and
+/// branch data already describe) is read over to the end of the file, with a warning.
+fn skip_substations(reader: &mut RecordReader, net: &mut Network) {
+    if reader.finished {
+        return;
+    }
+    let mut records = 0;
+    while let Some((_, line)) = reader.next_raw_line() {
+        let t = line.trim();
+        if t.eq_ignore_ascii_case("Q") {
+            reader.finished = true;
+            break;
+        }
+        if !t.is_empty() && !section_end_marker(line) {
+            records += 1;
+        }
+    }
+    if records > 0 {
+        net.warnings.push(format!(
+            "{}: substation data ({records} records) skipped: the bus and branch data describe the network",
+            net.source
+        ));
+    }
 }
 
 /// Raw winding data from lines 3–5 of a transformer record.
@@ -547,13 +751,30 @@ struct WindingData {
 }
 
 /// `windv_default`: WINDV when the field is blank (1.0, or the bus base kV when CW = 2).
-fn read_winding(r: &Record, full: bool, prefix: u8, windv_default: f64) -> Result<WindingData, RawError> {
+///
+/// Winding lines: WINDV, NOMV, ANG, then up to revision 33 RATA, RATB, RATC, COD, CONT, RMA, RMI,
+/// VMA, VMI, NTP, TAB, CR, CX (, CNXA); in 34 RATE1..RATE12, COD, CONT, RMA, ..., TAB, CR, CX,
+/// CNXA (, NOD); in 35 RATE1..RATE12, COD, CONT, NOD, RMA, ..., TAB, CR, CX, CNXA.
+fn read_winding(r: &Record, full: bool, prefix: u8, windv_default: f64, version: u32) -> Result<WindingData, RawError> {
     // Field names carry the winding number (WINDV1, NOMV1, ...) for messages.
-    let names: [[&'static str; 7]; 3] = [
-        ["WINDV1", "NOMV1", "ANG1", "RATA1", "COD1", "CONT1", "TAB1"],
-        ["WINDV2", "NOMV2", "ANG2", "RATA2", "COD2", "CONT2", "TAB2"],
-        ["WINDV3", "NOMV3", "ANG3", "RATA3", "COD3", "CONT3", "TAB3"],
-    ];
+    let names: [[&'static str; 7]; 3] = if version >= 34 {
+        [
+            ["WINDV1", "NOMV1", "ANG1", "RATE1-1", "COD1", "CONT1", "TAB1"],
+            ["WINDV2", "NOMV2", "ANG2", "RATE2-1", "COD2", "CONT2", "TAB2"],
+            ["WINDV3", "NOMV3", "ANG3", "RATE3-1", "COD3", "CONT3", "TAB3"],
+        ]
+    } else {
+        [
+            ["WINDV1", "NOMV1", "ANG1", "RATA1", "COD1", "CONT1", "TAB1"],
+            ["WINDV2", "NOMV2", "ANG2", "RATA2", "COD2", "CONT2", "TAB2"],
+            ["WINDV3", "NOMV3", "ANG3", "RATA3", "COD3", "CONT3", "TAB3"],
+        ]
+    };
+    let (cod_at, tab_at) = match version {
+        35.. => (15, 23),
+        34 => (15, 22),
+        _ => (6, 13),
+    };
     let n = names[(prefix - 1) as usize];
     let windv = r.f64_or(0, n[0], windv_default)?;
     let nomv = r.f64_or(1, n[1], 0.0)?;
@@ -565,9 +786,9 @@ fn read_winding(r: &Record, full: bool, prefix: u8, windv_default: f64) -> Resul
         nomv,
         angle_deg: r.f64_or(2, n[2], 0.0)?,
         rate_a: r.f64_or(3, n[3], 0.0)?,
-        cod: r.int_or(6, n[4], 0)?,
-        cont: r.int_or(7, n[5], 0)?,
-        table: r.int_or(13, n[6], 0)?,
+        cod: r.int_or(cod_at, n[4], 0)?,
+        cont: r.int_or(cod_at + 1, n[5], 0)?,
+        table: r.int_or(tab_at, n[6], 0)?,
     })
 }
 
@@ -575,6 +796,7 @@ fn read_transformers(reader: &mut RecordReader, net: &mut Network) -> Result<(),
     const SECTION: &str = "transformer";
     let mut next_star = net.buses.iter().map(|b| b.number).max().unwrap_or(0).max(999_999) + 1;
     let kv_of: HashMap<u32, f64> = net.buses.iter().map(|b| (b.number, b.base_kv)).collect();
+    let version = net.version;
     while let Some(r1) = reader.next_record(SECTION)? {
         let i = r1.bus(0, "I", net)?;
         let j = r1.bus(1, "J", net)?;
@@ -649,8 +871,8 @@ fn read_transformers(reader: &mut RecordReader, net: &mut Network) -> Result<(),
         if k == 0 {
             let r3 = reader.continuation(SECTION)?;
             let r4 = reader.continuation(SECTION)?;
-            let w1 = read_winding(&r3, true, 1, windv_default(i))?;
-            let w2 = read_winding(&r4, false, 2, windv_default(j))?;
+            let w1 = read_winding(&r3, true, 1, windv_default(i), version)?;
+            let w2 = read_winding(&r4, false, 2, windv_default(j), version)?;
             let (g_mag, b_mag) = magnetizing(w1.nomv);
             let (rs, xs) = impedance(&r2, 0, 1, 2, ["R1-2", "X1-2", "SBASE1-2"])?;
             if rs == 0.0 && xs == 0.0 {
@@ -675,9 +897,9 @@ fn read_transformers(reader: &mut RecordReader, net: &mut Network) -> Result<(),
             let r4 = reader.continuation(SECTION)?;
             let r5 = reader.continuation(SECTION)?;
             let wd = [
-                read_winding(&r3, true, 1, windv_default(i))?,
-                read_winding(&r4, true, 2, windv_default(j))?,
-                read_winding(&r5, true, 3, windv_default(k))?,
+                read_winding(&r3, true, 1, windv_default(i), version)?,
+                read_winding(&r4, true, 2, windv_default(j), version)?,
+                read_winding(&r5, true, 3, windv_default(k), version)?,
             ];
             let (g_mag, b_mag) = magnetizing(wd[0].nomv);
             let z12 = impedance(&r2, 0, 1, 2, ["R1-2", "X1-2", "SBASE1-2"])?;
@@ -818,33 +1040,56 @@ fn skip_unsupported(
 }
 
 fn read_switched_shunts(reader: &mut RecordReader, net: &mut Network) -> Result<(), RawError> {
+    const N_NAMES: [&str; 8] = ["N1", "N2", "N3", "N4", "N5", "N6", "N7", "N8"];
+    const B_NAMES: [&str; 8] = ["B1", "B2", "B3", "B4", "B5", "B6", "B7", "B8"];
+    const S_NAMES: [&str; 8] = ["S1", "S2", "S3", "S4", "S5", "S6", "S7", "S8"];
+    let v = net.version;
     while let Some(r) = reader.next_record("switched shunt")? {
         let bus = r.bus(0, "I", net)?;
-        // v32/v33: I, MODSW, ADJM, STAT, VSWHI, VSWLO, SWREM, RMPCT, 'RMIDNT', BINIT, N1, B1, ... N8, B8
+        // 30, 31:    I, MODSW, VSWHI, VSWLO, SWREM, RMPCT, 'RMIDNT', BINIT, N1, B1, ... N8, B8
+        // 32 to 34:  I, MODSW, ADJM, STAT, VSWHI, VSWLO, SWREM, RMPCT, 'RMIDNT', BINIT, N1, B1, ...
+        //            (34 appends NREG)
+        // 35:        I, 'ID', MODSW, ADJM, STAT, VSWHI, VSWLO, SWREG, NREG, RMPCT, 'RMIDNT', BINIT,
+        //            S1, N1, B1, ... S8, N8, B8 (a block with S = 0 is out of service)
+        let (id, mode_at, stat_at, vhi_at, rem_at, rmpct_at, binit_at, first_block, per_block) = match v {
+            30 | 31 => ("1".to_string(), 1, None, 2, 4, 5, 7, 8, 2),
+            35.. => (normalize_id(&r.string_or(1, "1")), 2, Some(4), 5, 7, 9, 11, 12, 3),
+            _ => ("1".to_string(), 1, Some(3), 4, 6, 7, 9, 10, 2),
+        };
+        if v >= 35 {
+            r.int_or(8, "NREG", 0)?;
+        }
         let mut blocks = Vec::new();
-        const N_NAMES: [&str; 8] = ["N1", "N2", "N3", "N4", "N5", "N6", "N7", "N8"];
-        const B_NAMES: [&str; 8] = ["B1", "B2", "B3", "B4", "B5", "B6", "B7", "B8"];
         for b in 0..8 {
-            let idx = 10 + 2 * b;
-            if r.text(idx).is_none() {
+            let at = first_block + per_block * b;
+            let (s_at, n_at) = if per_block == 3 { (Some(at), at + 1) } else { (None, at) };
+            if r.text(n_at).is_none() && s_at.is_none_or(|k| r.text(k).is_none()) {
                 break;
             }
-            let n = r.int_or(idx, N_NAMES[b], 0)?;
-            let step = r.f64_or(idx + 1, B_NAMES[b], 0.0)?;
-            if n != 0 {
+            let on = match s_at {
+                Some(k) => r.int_or(k, S_NAMES[b], 1)? != 0,
+                None => true,
+            };
+            let n = r.int_or(n_at, N_NAMES[b], 0)?;
+            let step = r.f64_or(n_at + 1, B_NAMES[b], 0.0)?;
+            if n != 0 && on {
                 blocks.push((n, step));
             }
         }
         net.switched_shunts.push(SwitchedShunt {
             line: r.line,
             bus,
-            mode: r.int_or(1, "MODSW", 1)?,
-            in_service: r.status(3, "STAT", 1)?,
-            v_high_pu: r.f64_or(4, "VSWHI", 1.0)?,
-            v_low_pu: r.f64_or(5, "VSWLO", 1.0)?,
-            remote_bus: r.bus_or_none(6, "SWREM", net)?,
-            rmpct: r.f64_or(7, "RMPCT", 100.0)?,
-            binit_mvar: r.f64_or(9, "BINIT", 0.0)?,
+            id,
+            mode: r.int_or(mode_at, "MODSW", 1)?,
+            in_service: match stat_at {
+                Some(k) => r.status(k, "STAT", 1)?,
+                None => true,
+            },
+            v_high_pu: r.f64_or(vhi_at, "VSWHI", 1.0)?,
+            v_low_pu: r.f64_or(vhi_at + 1, "VSWLO", 1.0)?,
+            remote_bus: r.bus_or_none(rem_at, if v >= 35 { "SWREG" } else { "SWREM" }, net)?,
+            rmpct: r.f64_or(rmpct_at, "RMPCT", 100.0)?,
+            binit_mvar: r.f64_or(binit_at, "BINIT", 0.0)?,
             blocks,
         });
     }
@@ -870,6 +1115,10 @@ fn check_islands(net: &Network) -> Result<(), RawError> {
     }
     Ok(())
 }
+
+#[cfg(test)]
+#[path = "raw_revision_tests.rs"]
+mod revision_tests;
 
 #[cfg(test)]
 mod tests {
@@ -950,8 +1199,8 @@ Q
         assert!(e.contains("file ends inside the load section"), "{e}");
         let e = err(&SMALL.replace("138.0,3,", "138.0,1,"));
         assert!(e.contains("no swing bus"), "{e}");
-        let e = err(&SMALL.replace(" 33, 0", " 31, 0"));
-        assert!(e.contains("revision 31"), "{e}");
+        let e = err(&SMALL.replace(" 33, 0", " 29, 0"));
+        assert!(e.contains("revision 29"), "{e}");
     }
 
     /// AREA, ZONE and OWNER are unsigned: a negative value is an error at its file, line and

@@ -138,6 +138,8 @@ pub struct Line {
     pub from_bus: u32,
     pub to_bus: u32,
     pub circuit: String,
+    /// Branch name (RAW revisions 34 and 35; empty before).
+    pub name: String,
     pub r_pu: f64,
     pub x_pu: f64,
     /// Total line charging susceptance, pu.
@@ -192,6 +194,8 @@ pub struct SwitchedShunt {
     /// Line of the record in the source file (for messages).
     pub line: usize,
     pub bus: u32,
+    /// Shunt identifier (RAW revision 35; "1" before).
+    pub id: String,
     pub mode: i64,
     pub in_service: bool,
     pub v_high_pu: f64,
@@ -236,6 +240,10 @@ pub struct Network {
     pub owners: Vec<(u32, String)>,
     /// Record counts of sections that are read but not modelled (name, total, in service).
     pub unsupported_counts: Vec<(&'static str, usize, usize)>,
+    /// Zero-impedance line threshold THRSHZ (pu): lines with |Z| at or below it are jumpers.
+    pub zero_impedance_threshold_pu: f64,
+    /// What the reader changed or left out, in words (also logged as warnings).
+    pub warnings: Vec<String>,
     bus_index: HashMap<u32, usize>,
 }
 
@@ -265,13 +273,14 @@ impl Network {
             + vec_bytes_with(&self.loads, |l| l.id.capacity())
             + vec_bytes_with(&self.fixed_shunts, |f| f.id.capacity())
             + vec_bytes_with(&self.generators, |g| g.id.capacity())
-            + vec_bytes_with(&self.lines, |l| l.circuit.capacity())
+            + vec_bytes_with(&self.lines, |l| l.circuit.capacity() + l.name.capacity())
             + vec_bytes_with(&self.transformers, |t| t.circuit.capacity() + t.name.capacity())
-            + vec_bytes_with(&self.switched_shunts, |s| vec_bytes(&s.blocks))
+            + vec_bytes_with(&self.switched_shunts, |s| vec_bytes(&s.blocks) + s.id.capacity())
             + vec_bytes_with(&self.areas, |a| a.name.capacity())
             + vec_bytes_with(&self.zones, |z| z.1.capacity())
             + vec_bytes_with(&self.owners, |o| o.1.capacity())
             + vec_bytes(&self.unsupported_counts)
+            + vec_bytes_with(&self.warnings, String::capacity)
             + map_bytes(&self.bus_index)
     }
 
