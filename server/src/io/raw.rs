@@ -123,7 +123,7 @@ pub fn parse_raw(text: &str, file: &str) -> Result<Network, RawError> {
     if v >= 34 {
         read_switching_devices(&mut reader, &mut net)?;
     }
-    read_transformers(&mut reader, &mut net)?;
+    let corrections = read_transformers(&mut reader, &mut net)?;
     read_areas(&mut reader, &mut net)?;
     skip_unsupported(&mut reader, &mut net, "two-terminal DC line", 3, |r| r.int_or(1, "MDC", 0).map(|m| m != 0))?;
     skip_unsupported(&mut reader, &mut net, "VSC DC line", 3, |r| r.int_or(1, "MDC", 0).map(|m| m != 0))?;
@@ -131,7 +131,8 @@ pub fn parse_raw(text: &str, file: &str) -> Result<Network, RawError> {
         // Revision 30: switched shunts follow the VSC DC lines.
         read_switched_shunts(&mut reader, &mut net)?;
     }
-    read_impedance_tables(&mut reader)?;
+    let tables = read_impedance_tables(&mut reader, net.version)?;
+    apply_impedance_corrections(&mut net, &corrections, &tables)?;
     skip_unsupported(&mut reader, &mut net, "multi-terminal DC line", 0, |_| Ok(true))?;
     skip_unsupported(&mut reader, &mut net, "multi-section line", 1, |_| Ok(true))?;
     read_named_list(&mut reader, "zone", "ZONAME", &mut net.zones)?;
@@ -792,7 +793,8 @@ fn read_winding(r: &Record, full: bool, prefix: u8, windv_default: f64, version:
     })
 }
 
-fn read_transformers(reader: &mut RecordReader, net: &mut Network) -> Result<(), RawError> {
+fn read_transformers(reader: &mut RecordReader, net: &mut Network) -> Result<Vec<PendingCorrection>, RawError> {
+    let mut corrections = Vec::new();
     const SECTION: &str = "transformer";
     let mut next_star = net.buses.iter().map(|b| b.number).max().unwrap_or(0).max(999_999) + 1;
     let kv_of: HashMap<u32, f64> = net.buses.iter().map(|b| (b.number, b.base_kv)).collect();
@@ -878,7 +880,10 @@ fn read_transformers(reader: &mut RecordReader, net: &mut Network) -> Result<(),
             if rs == 0.0 && xs == 0.0 {
                 return Err(r2.invalid("fields R1-2, X1-2: zero impedance transformers are not supported".into()));
             }
-            check_table(&r3, w1.table, stat != 0)?;
+            if w1.table != 0 {
+                let ratio1 = ratio(&w1, i);
+                corrections.push(PendingCorrection::new(&r3, "TAB1", w1.table, net.transformers.len(), ratio1, w1.angle_deg, stat != 0));
+            }
             net.transformers.push(Transformer {
                 line: record_line,
                 w1: Winding { bus: i, ratio: ratio(&w1, i), angle_deg: w1.angle_deg, control_mode: w1.cod, controlled_bus: w1.cont, rate_a_mva: w1.rate_a },
@@ -939,7 +944,11 @@ fn read_transformers(reader: &mut RecordReader, net: &mut Network) -> Result<(),
             };
             for w in 0..3 {
                 let rec = [&r3, &r4, &r5][w];
-                check_table(rec, wd[w].table, winding_in(w))?;
+                if wd[w].table != 0 {
+                    const TAB: [&str; 3] = ["TAB1", "TAB2", "TAB3"];
+                    let t = net.transformers.len();
+                    corrections.push(PendingCorrection::new(rec, TAB[w], wd[w].table, t, ratio(&wd[w], buses[w]), wd[w].angle_deg, winding_in(w)));
+                }
                 let (rw, xw) = zw[w];
                 if rw == 0.0 && xw == 0.0 {
                     return Err(r2.invalid(format!("winding {} has zero star-equivalent impedance; not supported", w + 1)));
@@ -960,13 +969,84 @@ fn read_transformers(reader: &mut RecordReader, net: &mut Network) -> Result<(),
             }
         }
     }
-    Ok(())
+    Ok(corrections)
 }
 
-/// Impedance correction tables are not applied yet: refuse a transformer in service that uses one.
-fn check_table(rec: &Record, table: i64, in_service: bool) -> Result<(), RawError> {
-    if table != 0 && in_service {
-        return Err(RawError::Unsupported { at: rec.at(), section: "transformer impedance correction table (TAB)", count: 1 });
+/// A transformer winding that names an impedance correction table (TAB); the tables follow the
+/// transformer data, so the correction is applied once they are read.
+pub(crate) struct PendingCorrection {
+    at: Location,
+    field: &'static str,
+    table: i64,
+    /// Position of the winding in `Network::transformers`.
+    transformer: usize,
+    /// The winding's off-nominal ratio (pu of its bus base voltage) and phase shift (degrees).
+    ratio: f64,
+    angle_deg: f64,
+    in_service: bool,
+}
+
+impl PendingCorrection {
+    fn new(rec: &Record, field: &'static str, table: i64, transformer: usize, ratio: f64, angle_deg: f64, in_service: bool) -> Self {
+        Self { at: rec.at(), field, table, transformer, ratio, angle_deg, in_service }
+    }
+}
+
+/// One impedance correction table: points (T, F) in ascending T, with F complex (revisions 34
+/// and 35; the imaginary part is zero before).
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct CorrectionTable {
+    pub points: Vec<(f64, f64, f64)>,
+}
+
+impl CorrectionTable {
+    /// PSS/E's rule: the T values are phase-shift angles (degrees) when the first is below 0.5 or
+    /// the last above 1.5, otherwise off-nominal turns ratios.
+    pub fn is_angle_table(&self) -> bool {
+        let first = self.points.first().map_or(1.0, |p| p.0);
+        let last = self.points.last().map_or(1.0, |p| p.0);
+        first < 0.5 || last > 1.5
+    }
+
+    /// The factor at `t`, linearly interpolated between the neighbouring points; outside the
+    /// table's range the end point's factor holds.
+    pub fn factor(&self, t: f64) -> (f64, f64) {
+        let p = &self.points;
+        if t <= p[0].0 {
+            return (p[0].1, p[0].2);
+        }
+        for w in p.windows(2) {
+            let (a, b) = (w[0], w[1]);
+            if t <= b.0 {
+                let s = (t - a.0) / (b.0 - a.0);
+                return (a.1 + s * (b.1 - a.1), a.2 + s * (b.2 - a.2));
+            }
+        }
+        let last = p[p.len() - 1];
+        (last.1, last.2)
+    }
+}
+
+/// Multiplies each corrected winding's series impedance by its table's factor at the winding's
+/// ratio or angle (taps are held, so this is the impedance at the solved tap).
+fn apply_impedance_corrections(net: &mut Network, pending: &[PendingCorrection], tables: &HashMap<i64, CorrectionTable>) -> Result<(), RawError> {
+    for c in pending {
+        let Some(table) = tables.get(&c.table) else {
+            if c.in_service {
+                return Err(RawError::Invalid {
+                    at: c.at.clone(),
+                    record: "transformer",
+                    message: format!("field {}: impedance correction table {} is not in the impedance correction data", c.field, c.table),
+                });
+            }
+            continue;
+        };
+        let t = if table.is_angle_table() { c.angle_deg } else { c.ratio };
+        let (fr, fi) = table.factor(t);
+        let tr = &mut net.transformers[c.transformer];
+        let (r, x) = (tr.r_pu, tr.x_pu);
+        tr.r_pu = r * fr - x * fi;
+        tr.x_pu = r * fi + x * fr;
     }
     Ok(())
 }
@@ -997,9 +1077,91 @@ fn skip_section(reader: &mut RecordReader, section: &'static str) -> Result<(), 
     Ok(())
 }
 
-fn read_impedance_tables(reader: &mut RecordReader) -> Result<(), RawError> {
-    // Read (the tables only matter for transformers that reference them; see `check_table`).
-    skip_section(reader, "impedance correction table")
+/// Impedance correction data. Up to revision 33 one line per table: I, T1, F1, T2, F2, ... T11,
+/// F11 (a pair with F = 0 ends it). In 34 and 35 a table runs over several lines: I, T1, Re(F1),
+/// Im(F1), T2, ... and ends with a point 0, 0, 0.
+fn read_impedance_tables(reader: &mut RecordReader, version: u32) -> Result<HashMap<i64, CorrectionTable>, RawError> {
+    const SECTION: &str = "impedance correction table";
+    let mut tables: HashMap<i64, CorrectionTable> = HashMap::new();
+    let complex = version >= 34;
+    while let Some(first) = reader.next_record(SECTION)? {
+        let number = first.int_req(0, "I")?;
+        if number <= 0 {
+            return Err(first.bad("I", &number.to_string(), "table number (1 or more)"));
+        }
+        if tables.contains_key(&number) {
+            return Err(first.invalid(format!("field I: impedance correction table {number} is defined twice")));
+        }
+        let mut points: Vec<(f64, f64, f64)> = Vec::new();
+        let mut at = first.at();
+        // (record, first field of its points)
+        let mut rec = first;
+        let mut start = 1;
+        loop {
+            let per = if complex { 3 } else { 2 };
+            let mut ended = false;
+            let mut k = start;
+            while rec.text(k).is_some() || (complex && rec.text(k + 1).is_some()) {
+                let n = points.len() + 1;
+                let name = |s: &str| -> &'static str { field_name(s, n) };
+                let t = rec.f64_or(k, name("T"), 0.0)?;
+                let fr = rec.f64_or(k + 1, name(if complex { "ReF" } else { "F" }), 0.0)?;
+                let fi = if complex { rec.f64_or(k + 2, name("ImF"), 0.0)? } else { 0.0 };
+                k += per;
+                if fr == 0.0 && fi == 0.0 {
+                    if t == 0.0 || !complex {
+                        ended = true;
+                        break;
+                    }
+                    return Err(rec.bad(name("ReF"), "0", "non-zero correction factor"));
+                }
+                if !complex && fr < 0.0 {
+                    return Err(rec.bad(name("F"), &fr.to_string(), "positive correction factor"));
+                }
+                if let Some(&(prev, _, _)) = points.last() {
+                    if t <= prev {
+                        return Err(rec.invalid(format!("field {}: T values must be strictly ascending ({t} after {prev})", name("T"))));
+                    }
+                }
+                points.push((t, fr, fi));
+            }
+            if !complex || ended {
+                break;
+            }
+            // Revisions 34 and 35: the table goes on on the next line.
+            let Some((line_no, line)) = reader.next_raw_line() else {
+                return Err(reader.truncated(SECTION));
+            };
+            if section_end_marker(line) {
+                return Err(Record::new(line_no, SECTION, vec![], reader.file).invalid(format!(
+                    "table {number} ends without its closing point 0, 0, 0"
+                )));
+            }
+            rec = Record::new(line_no, SECTION, tokenize(line), reader.file);
+            at = rec.at();
+            start = 0;
+        }
+        if points.len() < 2 {
+            return Err(RawError::Invalid { at, record: SECTION, message: format!("table {number} has {} point(s); at least 2 are needed", points.len()) });
+        }
+        tables.insert(number, CorrectionTable { points });
+    }
+    Ok(tables)
+}
+
+/// `T3`, `F3`, `ReF3`, ... for messages (points beyond 12 share the name of the 12th).
+fn field_name(prefix: &str, n: usize) -> &'static str {
+    const T: [&str; 12] = ["T1", "T2", "T3", "T4", "T5", "T6", "T7", "T8", "T9", "T10", "T11", "T12+"];
+    const F: [&str; 12] = ["F1", "F2", "F3", "F4", "F5", "F6", "F7", "F8", "F9", "F10", "F11", "F12+"];
+    const RE: [&str; 12] = ["Re(F1)", "Re(F2)", "Re(F3)", "Re(F4)", "Re(F5)", "Re(F6)", "Re(F7)", "Re(F8)", "Re(F9)", "Re(F10)", "Re(F11)", "Re(F12+)"];
+    const IM: [&str; 12] = ["Im(F1)", "Im(F2)", "Im(F3)", "Im(F4)", "Im(F5)", "Im(F6)", "Im(F7)", "Im(F8)", "Im(F9)", "Im(F10)", "Im(F11)", "Im(F12+)"];
+    let k = n.clamp(1, 12) - 1;
+    match prefix {
+        "T" => T[k],
+        "F" => F[k],
+        "ReF" => RE[k],
+        _ => IM[k],
+    }
 }
 
 /// Reads a section we do not model. `lines_per_record` = 0 means the record length varies, so
@@ -1119,6 +1281,10 @@ fn check_islands(net: &Network) -> Result<(), RawError> {
 #[cfg(test)]
 #[path = "raw_revision_tests.rs"]
 mod revision_tests;
+
+#[cfg(test)]
+#[path = "raw_feature_tests.rs"]
+mod feature_tests;
 
 #[cfg(test)]
 mod tests {

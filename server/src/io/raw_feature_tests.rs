@@ -1,0 +1,141 @@
+//! Impedance correction tables, zero-impedance lines and islands without a swing bus, on the
+//! 9-bus case (cases/ieee9/ieee9.raw and its revision 35 layout), with hand-computed values.
+
+use super::*;
+use crate::powerflow::{solve, PowerFlowOptions};
+
+fn case_text(rel: &str) -> String {
+    std::fs::read_to_string(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(rel)).unwrap()
+}
+
+fn v33() -> String {
+    case_text("cases/ieee9/ieee9.raw")
+}
+
+fn v35() -> String {
+    case_text("cases/ieee9/revisions/ieee9_v35.raw")
+}
+
+fn parse(text: &str) -> Network {
+    parse_raw(text, "t.raw").unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn err(text: &str) -> String {
+    match parse_raw(text, "t.raw") {
+        Ok(_) => panic!("expected an error"),
+        Err(e) => e.to_string(),
+    }
+}
+
+/// `text` with fields of the first line starting with `start` replaced ((index, value) pairs).
+fn set_fields(text: &str, start: &str, fields: &[(usize, &str)]) -> String {
+    let mut done = false;
+    let mut out: Vec<String> = Vec::new();
+    for l in text.lines() {
+        if !done && l.starts_with(start) {
+            done = true;
+            let mut f: Vec<String> = l.split(',').map(str::to_string).collect();
+            for &(k, v) in fields {
+                f[k] = v.to_string();
+            }
+            out.push(f.join(","));
+        } else {
+            out.push(l.to_string());
+        }
+    }
+    assert!(done, "no line starts with {start:?}");
+    out.join("\n") + "\n"
+}
+
+fn with_tables(text: &str, tables: &str) -> String {
+    text.replacen("0 / END OF IMPEDANCE CORRECTION DATA", &format!("{tables}0 / END OF IMPEDANCE CORRECTION DATA"), 1)
+}
+
+const TOL: f64 = 1e-14;
+
+fn t27(net: &Network) -> &Transformer {
+    net.transformers.iter().find(|t| t.w1.bus == 2 && t.w2.bus == 7).unwrap()
+}
+
+#[test]
+fn ratio_table_is_interpolated_at_the_winding_ratio() {
+    // T2-7: X = 0.0625 pu, WINDV1 = 1.025 (CW = 1), TAB1 = 1. Table 1: (0.9, 1.10), (1.0, 1.00),
+    // (1.1, 0.95). At 1.025: F = 1.00 + (0.95 - 1.00)·(1.025 - 1.0)/(1.1 - 1.0) = 0.9875, so
+    // X = 0.0625·0.9875 = 0.06171875 pu.
+    let text = set_fields(&v33(), "1.000000, 18.000", &[(0, "1.025000"), (13, " 1")]);
+    let net = parse(&with_tables(&text, "1, 0.90, 1.10, 1.00, 1.00, 1.10, 0.95\n"));
+    let t = t27(&net);
+    assert!((t.x_pu - 0.06171875).abs() < TOL, "X {}", t.x_pu);
+    assert_eq!(t.r_pu, 0.0);
+    assert_eq!(t.w1.ratio, 1.025);
+    // The others keep their impedance.
+    assert_eq!(net.transformers.iter().filter(|t| t.x_pu == 0.0576 || t.x_pu == 0.0586).count(), 2);
+
+    // The power flow is that of the same case with X set by hand.
+    let by_hand = set_fields(&v33(), "1.000000, 18.000", &[(0, "1.025000")]);
+    let by_hand = parse(&set_fields(&by_hand, " 0.00000E+0, 6.25000E-2", &[(1, " 0.06171875")]));
+    assert_eq!(t27(&by_hand).x_pu, 0.06171875);
+    let opts = PowerFlowOptions { flat_start: true, ..Default::default() };
+    let (a, b) = (solve(&net, &opts).unwrap(), solve(&by_hand, &opts).unwrap());
+    assert!(a.converged && b.converged);
+    let dv = a.vm.iter().zip(&b.vm).chain(a.va.iter().zip(&b.va)).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+    assert!(dv < 1e-12, "{dv}");
+    // A change of X moves the solution (the test can fail).
+    let plain = parse(&v33().replace("1.000000, 18.000", "1.025000, 18.000"));
+    let c = solve(&plain, &opts).unwrap();
+    assert!(c.va.iter().zip(&a.va).any(|(x, y)| (x - y).abs() > 1e-4));
+}
+
+#[test]
+fn angle_table_and_end_points() {
+    // First T below 0.5: a phase-shift table. (-30, 1.2), (0, 1.0), (30, 1.3); at ANG1 = 15°
+    // F = 1.15; at 45° (beyond the table) the last factor 1.3 holds.
+    let table = "1, -30.0, 1.2, 0.0, 1.0, 30.0, 1.3\n";
+    for (ang, f) in [("  15.000", 1.15), ("  45.000", 1.3), (" -40.000", 1.2)] {
+        let text = set_fields(&v33(), "1.000000, 18.000", &[(2, ang), (13, " 1")]);
+        let t = t27(&parse(&with_tables(&text, table))).clone();
+        assert!((t.x_pu - 0.0625 * f).abs() < TOL, "ANG1 {ang}: X {} vs {}", t.x_pu, 0.0625 * f);
+    }
+    // A ratio table below its first point holds the first factor.
+    let text = set_fields(&v33(), "1.000000, 18.000", &[(0, "0.800000"), (13, " 2")]);
+    let t = t27(&parse(&with_tables(&text, "2, 0.9, 1.1, 1.1, 0.9\n"))).clone();
+    assert!((t.x_pu - 0.0625 * 1.1).abs() < TOL);
+}
+
+#[test]
+fn revision_35_complex_factors_over_several_lines() {
+    // R1-2 = 0.001, X1-2 = 0.0625, WINDV1 = 1.025. Table 1: (0.9, 1.1 + j0), (1.0, 1.0 + j0),
+    // (1.1, 0.95 + j0.02), closed by 0, 0, 0 on the second line. At 1.025: F = 0.9875 + j0.005;
+    // Z = (0.001 + j0.0625)(0.9875 + j0.005) = 0.000675 + j0.06172375.
+    let text = set_fields(&v35(), "1.000000, 18.000", &[(0, "1.025000"), (23, " 1")]);
+    let text = set_fields(&text, " 0.00000E+0, 6.25000E-02", &[(0, " 0.001")]);
+    let net = parse(&with_tables(&text, "1, 0.90, 1.10, 0.00, 1.00, 1.00, 0.00\n   1.10, 0.95, 0.02, 0.0, 0.0, 0.0\n"));
+    let t = t27(&net);
+    assert!((t.r_pu - 0.000675).abs() < TOL, "R {}", t.r_pu);
+    assert!((t.x_pu - 0.06172375).abs() < TOL, "X {}", t.x_pu);
+}
+
+#[test]
+fn impedance_table_errors_name_the_line_and_field() {
+    // A winding naming a table that is not there.
+    let text = set_fields(&v33(), "1.000000, 18.000", &[(13, " 7")]);
+    let line = text.lines().position(|l| l.starts_with("1.000000, 18.000")).unwrap() + 1;
+    let e = err(&text);
+    assert!(e.contains(&format!("t.raw:{line}:")) && e.contains("transformer record") && e.contains("field TAB1") && e.contains("table 7"), "{e}");
+    // T not ascending, a bad number, a single point.
+    let t = with_tables(&v33(), "1, 1.0, 1.0, 0.9, 1.1\n");
+    let line = t.lines().position(|l| l.starts_with("1, 1.0, 1.0")).unwrap() + 1;
+    let e = err(&t);
+    assert!(e.contains(&format!("t.raw:{line}:")) && e.contains("impedance correction table record") && e.contains("field T2") && e.contains("ascending"), "{e}");
+    let e = err(&with_tables(&v33(), "1, 0.9, 1.1, 1.0, x\n"));
+    assert!(e.contains("field F2") && e.contains("'x'"), "{e}");
+    let e = err(&with_tables(&v33(), "1, 0.9, 1.1\n"));
+    assert!(e.contains("at least 2"), "{e}");
+    // Revision 35: a table that never closes, and a bad imaginary part on its second line.
+    let e = err(&with_tables(&v35(), "1, 0.90, 1.10, 0.00, 1.00, 1.00, 0.00\n"));
+    assert!(e.contains("closing point 0, 0, 0"), "{e}");
+    let t = with_tables(&v35(), "1, 0.90, 1.10, 0.00, 1.00, 1.00, 0.00\n 1.10, 0.95, i, 0, 0, 0\n");
+    let line = t.lines().position(|l| l.starts_with(" 1.10, 0.95, i")).unwrap() + 1;
+    let e = err(&t);
+    assert!(e.contains(&format!("t.raw:{line}:")) && e.contains("field Im(F3)"), "{e}");
+}
