@@ -152,6 +152,7 @@ pub fn parse_raw(text: &str, file: &str) -> Result<Network, RawError> {
         skip_substations(&mut reader, &mut net);
     }
 
+    merge_jumpers(&mut net);
     check_islands(&net)?;
     for w in &net.warnings {
         tracing::warn!("{w}");
@@ -658,9 +659,6 @@ fn read_lines(reader: &mut RecordReader, net: &mut Network) -> Result<(), RawErr
         }
         let x = r.f64_req(4, "X")?;
         let rr = r.f64_req(3, "R")?;
-        if rr == 0.0 && x == 0.0 {
-            return Err(r.invalid("fields R, X: zero impedance branches are not supported".into()));
-        }
         net.lines.push(Line {
             line: r.line,
             from_bus,
@@ -692,9 +690,6 @@ fn read_switching_devices(reader: &mut RecordReader, net: &mut Network) -> Resul
             return Err(r.invalid(format!("fields I, J: switching device from bus {from_bus} to itself")));
         }
         let x = r.f64_or(3, "X", DEFAULT_THRSHZ)?;
-        if x == 0.0 {
-            return Err(r.invalid("field X: zero impedance switching devices are not supported".into()));
-        }
         net.lines.push(Line {
             line: r.line,
             from_bus,
@@ -1256,6 +1251,100 @@ fn read_switched_shunts(reader: &mut RecordReader, net: &mut Network) -> Result<
         });
     }
     Ok(())
+}
+
+/// Zero-impedance lines, as PSS/E treats them: a non-transformer branch with |R + jX| at or below
+/// THRSHZ (GENERAL record, 0.0001 pu by default; 0 turns this off) is a jumper. Jumpers move from
+/// `Network::lines` to `Network::jumpers`, and the buses that in-service jumpers join become one
+/// bus for the solution: every bus of a group looks up (`Network::bus_index`) the group's
+/// representative (its swing bus, else a generator bus, else its first bus), so the equipment of
+/// all of them connects there and all of them report its voltage. Charging and line shunts of a
+/// jumper are left out (named in the warning).
+fn merge_jumpers(net: &mut Network) {
+    let thr = net.zero_impedance_threshold_pu;
+    if thr <= 0.0 {
+        return;
+    }
+    let (jumpers, lines): (Vec<Line>, Vec<Line>) = std::mem::take(&mut net.lines).into_iter().partition(|l| l.r_pu.hypot(l.x_pu) <= thr);
+    net.lines = lines;
+    if jumpers.is_empty() {
+        return;
+    }
+    let n = net.buses.len();
+    let mut parent: Vec<usize> = (0..n).collect();
+    fn find(parent: &mut [usize], mut x: usize) -> usize {
+        while parent[x] != x {
+            parent[x] = parent[parent[x]];
+            x = parent[x];
+        }
+        x
+    }
+    let mut joined = 0;
+    let mut dropped_shunts = 0;
+    for j in jumpers.iter().filter(|j| j.in_service) {
+        let (a, b) = (net.bus_index(j.from_bus).unwrap(), net.bus_index(j.to_bus).unwrap());
+        if net.buses[a].kind == BusType::Isolated || net.buses[b].kind == BusType::Isolated {
+            continue;
+        }
+        joined += 1;
+        if j.b_pu != 0.0 || j.gi_pu != 0.0 || j.bi_pu != 0.0 || j.gj_pu != 0.0 || j.bj_pu != 0.0 {
+            dropped_shunts += 1;
+        }
+        let (ra, rb) = (find(&mut parent, a), find(&mut parent, b));
+        if ra != rb {
+            parent[ra.max(rb)] = ra.min(rb);
+        }
+    }
+    let mut groups: std::collections::BTreeMap<usize, Vec<usize>> = Default::default();
+    for i in 0..n {
+        let r = find(&mut parent, i);
+        groups.entry(r).or_default().push(i);
+    }
+    let rank = |k: BusType| match k {
+        BusType::Swing => 0,
+        BusType::Generator => 1,
+        _ => 2,
+    };
+    let mut merged_text = Vec::new();
+    let mut solution_buses = 0;
+    for members in groups.values().filter(|m| m.len() > 1) {
+        solution_buses += 1;
+        let rep = *members.iter().min_by_key(|&&i| (rank(net.buses[i].kind), i)).unwrap();
+        // A load bus representative of a group with a generator bus takes the generator role.
+        let best = members.iter().map(|&i| rank(net.buses[i].kind)).min().unwrap();
+        if best == 1 && net.buses[rep].kind == BusType::Load {
+            net.buses[rep].kind = BusType::Generator;
+        }
+        let rep_number = net.buses[rep].number;
+        let swings = members.iter().filter(|&&i| net.buses[i].kind == BusType::Swing).count();
+        let mut names: Vec<String> = Vec::new();
+        for &i in members.iter().filter(|&&i| i != rep) {
+            net.merged_buses.push((net.buses[i].number, rep_number));
+            names.push(net.buses[i].number.to_string());
+        }
+        let mut text = format!("{} into {rep_number}", names.join(", "));
+        if swings > 1 {
+            text.push_str(&format!(" ({swings} swing buses: bus {rep_number} keeps the angle reference)"));
+        }
+        merged_text.push(text);
+    }
+    net.index_buses();
+    let shown: Vec<&String> = merged_text.iter().take(20).collect();
+    let more = if merged_text.len() > 20 { format!(" and {} more group(s)", merged_text.len() - 20) } else { String::new() };
+    let mut w = format!(
+        "{}: {} zero-impedance line(s) (|Z| <= THRSHZ = {} pu; {joined} in service) taken as jumpers",
+        net.source,
+        jumpers.len(),
+        thr
+    );
+    if solution_buses > 0 {
+        w.push_str(&format!("; buses merged for the solution: {}{more}", shown.iter().map(|s| s.as_str()).collect::<Vec<_>>().join("; ")));
+    }
+    if dropped_shunts > 0 {
+        w.push_str(&format!("; the charging and line shunts of {dropped_shunts} of them are left out"));
+    }
+    net.warnings.push(w);
+    net.jumpers = jumpers;
 }
 
 // ---------------------------------------------------------------------------------------------

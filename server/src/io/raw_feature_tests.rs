@@ -139,3 +139,100 @@ fn impedance_table_errors_name_the_line_and_field() {
     let e = err(&t);
     assert!(e.contains(&format!("t.raw:{line}:")) && e.contains("field Im(F3)"), "{e}");
 }
+
+/// The 9-bus case with a bus 10 that holds bus 5's load, joined to bus 5 by `jumper` (a branch
+/// record from bus 5 to bus 10).
+fn with_bus_10(jumper: &str) -> String {
+    v33()
+        .replacen(
+            "0 / END OF BUS DATA",
+            "    10,'BUS 10', 230.0000,1,   1,   1,   1,1.00000,   0.0000,1.10000,0.90000,1.10000,0.90000\n0 / END OF BUS DATA",
+            1,
+        )
+        .replacen("     5,'1 ',1,   1,   1,   125.000", "    10,'1 ',1,   1,   1,   125.000", 1)
+        .replacen("0 / END OF BRANCH DATA", &format!("{jumper}\n0 / END OF BRANCH DATA"), 1)
+}
+
+fn max_dev(a: &crate::powerflow::PowerFlowSolution, b: &crate::powerflow::PowerFlowSolution, n: usize) -> f64 {
+    (0..n).map(|i| (a.vm[i] - b.vm[i]).abs().max((a.va[i] - b.va[i]).abs())).fold(0.0, f64::max)
+}
+
+#[test]
+fn zero_impedance_lines_merge_their_buses() {
+    let opts = PowerFlowOptions { flat_start: true, ..Default::default() };
+    let reference = solve(&parse(&v33()), &opts).unwrap();
+    // R = X = 0, and X = THRSHZ = 0.0001 (at the threshold: also a jumper), with charging.
+    for (jumper, charging) in [
+        ("     5,    10,'1 ', 0.0, 0.0, 0.0, 0,0,0, 0,0,0,0, 1,1, 0.0, 1,1.0", false),
+        ("     5,    10,'Z ', 0.0, 1.0E-4, 0.002, 0,0,0, 0,0,0,0, 1,1, 0.0, 1,1.0", true),
+    ] {
+        let net = parse(&with_bus_10(jumper));
+        assert_eq!((net.lines.len(), net.jumpers.len()), (6, 1));
+        assert_eq!(net.merged_buses, vec![(10, 5)]);
+        let (p5, p10) = (net.buses.iter().position(|b| b.number == 5).unwrap(), net.buses.iter().position(|b| b.number == 10).unwrap());
+        assert_eq!(net.bus_index(10), Some(p5), "bus 10 looks up bus 5");
+        assert!(net.is_merged(p10) && !net.is_merged(p5));
+        assert_eq!(net.warnings.len(), 1);
+        let w = &net.warnings[0];
+        assert!(w.contains("1 zero-impedance line(s)") && w.contains("10 into 5"), "{w}");
+        assert_eq!(w.contains("charging and line shunts of 1"), charging, "{w}");
+        // The load at bus 10 is served at bus 5: the solution is the 9-bus one, and bus 10
+        // reports bus 5's voltage.
+        let s = solve(&net, &opts).unwrap();
+        assert!(s.converged, "{:?}", s.message);
+        let d = max_dev(&s, &reference, 9);
+        assert!(d < 1e-10, "{d}");
+        assert_eq!((s.vm[p10], s.va[p10]), (s.vm[p5], s.va[p5]));
+    }
+    // Above THRSHZ a branch stays a branch (a 0.00011 pu line solves nearly the same way).
+    let net = parse(&with_bus_10("     5,    10,'1 ', 0.0, 1.1E-4, 0.0, 0,0,0, 0,0,0,0, 1,1, 0.0, 1,1.0"));
+    assert_eq!((net.lines.len(), net.jumpers.len(), net.merged_buses.len()), (7, 0, 0));
+    assert!(net.warnings.is_empty());
+    let s = solve(&net, &opts).unwrap();
+    assert!(s.converged && max_dev(&s, &reference, 9) < 1e-3 && max_dev(&s, &reference, 9) > 1e-12);
+    // Out of service, a jumper joins nothing: bus 10 is an island without a swing bus.
+    let e = err(&with_bus_10("     5,    10,'1 ', 0.0, 0.0, 0.0, 0,0,0, 0,0,0,0, 0,1, 0.0, 1,1.0"));
+    assert!(e.contains("bus 10") && e.contains("no swing bus"), "{e}");
+}
+
+#[test]
+fn jumpers_follow_thrshz_and_switching_devices() {
+    // Revision 35: THRSHZ = 0 turns jumpers off; a switching device (X = 0.0001 by default) is a
+    // jumper under the default threshold.
+    let base = v35()
+        .replacen(
+            "0 / END OF BUS DATA",
+            "    10,'BUS 10', 230.0000,1,   1,   1,   1,1.00000,   0.0000,1.10000,0.90000,1.10000,0.90000\n0 / END OF BUS DATA",
+            1,
+        )
+        .replacen("0 / END OF SYSTEM SWITCHING DEVICE DATA", "     5,    10,'1 ',,,,,,,,,,,,,,1,1,1,2,'BRK 5-10'\n0 / END OF SYSTEM SWITCHING DEVICE DATA", 1);
+    let net = parse(&base);
+    assert_eq!(net.merged_buses, vec![(10, 5)]);
+    assert_eq!(net.jumpers[0].name, "BRK 5-10");
+    assert_eq!(net.jumpers[0].x_pu, DEFAULT_THRSHZ);
+    let net = parse(&base.replacen("THRSHZ=0.0001", "THRSHZ=0.0", 1));
+    assert!(net.merged_buses.is_empty() && net.jumpers.is_empty());
+    assert!(net.lines.iter().any(|l| l.name == "BRK 5-10"));
+}
+
+#[test]
+fn a_swing_bus_is_the_representative_and_a_generator_bus_keeps_its_role() {
+    // Bus 11 (load) joined to bus 1 (swing) and bus 12 (load bus with a 10 MW unit) joined to bus 2.
+    let text = v33()
+        .replacen(
+            "0 / END OF BUS DATA",
+            "    11,'BUS 11', 16.5000,1,   1,   1,   1,1.00000,   0.0000\n    12,'BUS 12', 18.0000,2,   1,   1,   1,1.00000,   0.0000\n0 / END OF BUS DATA",
+            1,
+        )
+        .replacen("0 / END OF GENERATOR DATA", "    12,'1 ',10.0,0.0,50.0,-50.0,1.025,0,100.0\n0 / END OF GENERATOR DATA", 1)
+        .replacen("0 / END OF BRANCH DATA", "    11,     1,'1 ', 0.0, 0.0, 0.0\n    12,     2,'1 ', 0.0, 0.0, 0.0\n0 / END OF BRANCH DATA", 1);
+    let net = parse(&text);
+    assert_eq!(net.merged_buses, vec![(11, 1), (12, 2)]);
+    let s = solve(&net, &PowerFlowOptions { flat_start: true, ..Default::default() }).unwrap();
+    assert!(s.converged, "{:?}", s.message);
+    let i12 = net.buses.iter().position(|b| b.number == 12).unwrap();
+    assert_eq!(s.vm[i12], 1.025);
+    // The 10 MW unit at bus 12 now injects at bus 2: bus 2's plant serves 173 MW in all.
+    let g12 = net.generators.iter().position(|g| g.bus == 12).unwrap();
+    assert_eq!(s.gen_p_mw[g12], 10.0);
+}

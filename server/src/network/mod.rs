@@ -244,6 +244,11 @@ pub struct Network {
     pub zero_impedance_threshold_pu: f64,
     /// What the reader changed or left out, in words (also logged as warnings).
     pub warnings: Vec<String>,
+    /// Zero-impedance lines (|Z| <= `zero_impedance_threshold_pu`), kept apart from `lines`.
+    pub jumpers: Vec<Line>,
+    /// Buses joined to another by in-service jumpers: (bus, representative). `bus_index` of such a
+    /// bus is its representative's position; its own entry in `buses` takes no part.
+    pub merged_buses: Vec<(u32, u32)>,
     bus_index: HashMap<u32, usize>,
 }
 
@@ -251,6 +256,16 @@ impl Network {
     /// Rebuilds the bus-number lookup; call after changing `buses`.
     pub fn index_buses(&mut self) {
         self.bus_index = self.buses.iter().enumerate().map(|(k, b)| (b.number, k)).collect();
+        for &(bus, rep) in &self.merged_buses {
+            if let Some(&k) = self.bus_index.get(&rep) {
+                self.bus_index.insert(bus, k);
+            }
+        }
+    }
+
+    /// True for a bus merged into another one by zero-impedance lines (see `merged_buses`).
+    pub fn is_merged(&self, idx: usize) -> bool {
+        self.bus_index.get(&self.buses[idx].number) != Some(&idx)
     }
 
     /// Position of a bus in `buses`.
@@ -280,6 +295,8 @@ impl Network {
             + vec_bytes_with(&self.zones, |z| z.1.capacity())
             + vec_bytes_with(&self.owners, |o| o.1.capacity())
             + vec_bytes(&self.unsupported_counts)
+            + vec_bytes_with(&self.jumpers, |l| l.circuit.capacity() + l.name.capacity())
+            + vec_bytes(&self.merged_buses)
             + vec_bytes_with(&self.warnings, String::capacity)
             + map_bytes(&self.bus_index)
     }

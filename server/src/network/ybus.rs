@@ -1,7 +1,7 @@
 //! The bus admittance matrix and the topology queries built on the same branch list.
 //!
-//! Buses are numbered by their position in [`Network::buses`]. Isolated buses (IDE = 4) and
-//! out-of-service equipment take no part.
+//! Buses are numbered by their position in [`Network::buses`]. Isolated buses (IDE = 4), buses
+//! merged into another by zero-impedance lines and out-of-service equipment take no part.
 
 use faer::c64;
 
@@ -50,7 +50,7 @@ impl Ybus {
 
 /// True if the bus takes part in the network solution.
 pub fn bus_active(net: &Network, idx: usize) -> bool {
-    net.buses[idx].kind != BusType::Isolated
+    net.buses[idx].kind != BusType::Isolated && (net.merged_buses.is_empty() || !net.is_merged(idx))
 }
 
 /// The in-service lines and transformer windings between active buses as admittance blocks.

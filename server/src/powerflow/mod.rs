@@ -659,6 +659,16 @@ impl<'a> PowerFlow<'a> {
                 }
             }
         }
+        // Buses merged by zero-impedance lines report their representative's voltage.
+        let (mut vm, mut va) = (vm, va);
+        if !net.merged_buses.is_empty() {
+            for (own, b) in net.buses.iter().enumerate() {
+                if let Some(rep) = net.bus_index(b.number).filter(|&rep| rep != own) {
+                    vm[own] = vm[rep];
+                    va[own] = va[rep];
+                }
+            }
+        }
         PowerFlowSolution {
             converged,
             iterations,
