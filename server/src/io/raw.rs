@@ -55,10 +55,8 @@ pub enum RawError {
     Invalid { at: Location, record: &'static str, message: String },
     #[error("{at}: {count} {section} record(s) in service: {section} is not supported yet")]
     Unsupported { at: Location, section: &'static str, count: usize },
-    #[error("{file}:{line}: bus record: field IDE: island of {size} bus(es) containing bus {bus} has no swing bus (IDE = 3)")]
+    #[error("{file}:{line}: bus record: field IDE: island of {size} bus(es) containing bus {bus} has no swing bus (IDE = 3), nor has any other island: nothing to solve")]
     NoSwingBus { file: String, bus: u32, line: usize, size: usize },
-    #[error("{file}:{line}: bus record: field IDE: island containing bus {bus} has {count} swing buses (IDE = 3); only one per island is allowed")]
-    SeveralSwingBuses { file: String, bus: u32, line: usize, count: usize },
 }
 
 /// Reads a RAW file.
@@ -153,7 +151,7 @@ pub fn parse_raw(text: &str, file: &str) -> Result<Network, RawError> {
     }
 
     merge_jumpers(&mut net);
-    check_islands(&net)?;
+    check_islands(&mut net)?;
     for w in &net.warnings {
         tracing::warn!("{w}");
     }
@@ -1350,20 +1348,46 @@ fn merge_jumpers(net: &mut Network) {
 // ---------------------------------------------------------------------------------------------
 // Topology check
 
-/// Every island of in-service buses needs exactly one swing bus.
-fn check_islands(net: &Network) -> Result<(), RawError> {
+/// Islands of in-service buses without a swing bus are de-energised (their buses become isolated,
+/// IDE = 4) with a warning that lists them, as PSS/E does; an island may hold several swing buses.
+/// Only a case where no island has a swing bus is refused.
+fn check_islands(net: &mut Network) -> Result<(), RawError> {
     let islands = crate::network::ybus::islands(net);
-    for island in islands {
-        let swings: Vec<usize> = island.iter().copied().filter(|&b| net.buses[b].kind == BusType::Swing).collect();
-        let first = &net.buses[island[0]];
-        if swings.is_empty() {
+    let has_swing = |island: &Vec<usize>| island.iter().any(|&b| net.buses[b].kind == BusType::Swing);
+    let (live, dead): (Vec<&Vec<usize>>, Vec<&Vec<usize>>) = islands.iter().partition(|i| has_swing(i));
+    if live.is_empty() {
+        if let Some(island) = dead.first() {
+            let first = &net.buses[island[0]];
             return Err(RawError::NoSwingBus { file: net.source.clone(), bus: first.number, line: first.line, size: island.len() });
         }
-        if swings.len() > 1 {
-            let s = &net.buses[swings[1]];
-            return Err(RawError::SeveralSwingBuses { file: net.source.clone(), bus: s.number, line: s.line, count: swings.len() });
+        return Ok(());
+    }
+    if dead.is_empty() {
+        return Ok(());
+    }
+    let mut listed = Vec::new();
+    let mut count = 0;
+    for island in &dead {
+        let numbers: Vec<String> = island.iter().filter(|&&b| !net.buses[b].is_star_point).map(|&b| net.buses[b].number.to_string()).collect();
+        count += island.len();
+        if listed.len() < 20 {
+            let stars = island.len() - numbers.len();
+            let star_note = if stars > 0 { format!(" and {stars} three-winding star point(s)") } else { String::new() };
+            listed.push(format!("buses {}{star_note}", numbers.join(", ")));
         }
     }
+    for island in &dead {
+        for &b in island.iter() {
+            net.buses[b].kind = BusType::Isolated;
+        }
+    }
+    let more = if dead.len() > 20 { format!("; and {} more island(s)", dead.len() - 20) } else { String::new() };
+    net.warnings.push(format!(
+        "{}: {} island(s) without a swing bus (IDE = 3) de-energised ({count} bus(es), taken as isolated): {}{more}",
+        net.source,
+        dead.len(),
+        listed.join("; ")
+    ));
     Ok(())
 }
 

@@ -191,8 +191,9 @@ fn zero_impedance_lines_merge_their_buses() {
     let s = solve(&net, &opts).unwrap();
     assert!(s.converged && max_dev(&s, &reference, 9) < 1e-3 && max_dev(&s, &reference, 9) > 1e-12);
     // Out of service, a jumper joins nothing: bus 10 is an island without a swing bus.
-    let e = err(&with_bus_10("     5,    10,'1 ', 0.0, 0.0, 0.0, 0,0,0, 0,0,0,0, 0,1, 0.0, 1,1.0"));
-    assert!(e.contains("bus 10") && e.contains("no swing bus"), "{e}");
+    let net = parse(&with_bus_10("     5,    10,'1 ', 0.0, 0.0, 0.0, 0,0,0, 0,0,0,0, 0,1, 0.0, 1,1.0"));
+    assert!(net.merged_buses.is_empty() && net.jumpers.len() == 1);
+    assert_eq!(net.buses[net.bus_index(10).unwrap()].kind, BusType::Isolated);
 }
 
 #[test]
@@ -231,8 +232,58 @@ fn a_swing_bus_is_the_representative_and_a_generator_bus_keeps_its_role() {
     let s = solve(&net, &PowerFlowOptions { flat_start: true, ..Default::default() }).unwrap();
     assert!(s.converged, "{:?}", s.message);
     let i12 = net.buses.iter().position(|b| b.number == 12).unwrap();
-    assert_eq!(s.vm[i12], 1.025);
+    assert!((s.vm[i12] - 1.025).abs() < 1e-12, "{}", s.vm[i12]);
     // The 10 MW unit at bus 12 now injects at bus 2: bus 2's plant serves 173 MW in all.
     let g12 = net.generators.iter().position(|g| g.bus == 12).unwrap();
     assert_eq!(s.gen_p_mw[g12], 10.0);
+}
+
+#[test]
+fn islands_without_a_swing_bus_are_de_energised_with_a_warning() {
+    let opts = PowerFlowOptions { flat_start: true, ..Default::default() };
+    let reference = solve(&parse(&v33()), &opts).unwrap();
+    // Buses 20 and 21 (a generator bus with its unit and a load) joined by a line, no swing bus.
+    let text = v33()
+        .replacen(
+            "0 / END OF BUS DATA",
+            "    20,'BUS 20', 230.0000,2,   1,   1,   1,1.00000,   0.0000\n    21,'BUS 21', 230.0000,1,   1,   1,   1,1.00000,   0.0000\n0 / END OF BUS DATA",
+            1,
+        )
+        .replacen("0 / END OF LOAD DATA", "    21,'1 ',1,1,1,20.0,5.0\n0 / END OF LOAD DATA", 1)
+        .replacen("0 / END OF GENERATOR DATA", "    20,'1 ',20.0,0.0,50.0,-50.0,1.0,0,100.0\n0 / END OF GENERATOR DATA", 1)
+        .replacen("0 / END OF BRANCH DATA", "    20,    21,'1 ', 0.01, 0.1, 0.0\n0 / END OF BRANCH DATA", 1);
+    let net = parse(&text);
+    for b in [20, 21] {
+        assert_eq!(net.buses[net.bus_index(b).unwrap()].kind, BusType::Isolated, "bus {b}");
+    }
+    assert_eq!(net.warnings.len(), 1, "{:?}", net.warnings);
+    let w = &net.warnings[0];
+    assert!(w.contains("1 island(s) without a swing bus") && w.contains("de-energised") && w.contains("20, 21"), "{w}");
+    let s = solve(&net, &opts).unwrap();
+    assert!(s.converged, "{:?}", s.message);
+    assert!(max_dev(&s, &reference, 9) < 1e-10);
+    let g20 = net.generators.iter().position(|g| g.bus == 20).unwrap();
+    assert_eq!(s.gen_p_mw[g20], 0.0, "a unit of a de-energised island produces nothing");
+
+    // A transformer out of service leaves its generator bus alone; a table it names need not exist.
+    let text = set_fields(&v33(), "1.000000, 18.000", &[(13, " 7")]);
+    let net = parse(&set_fields(&text, "     2,     7,     0,", &[(11, "0")]));
+    assert_eq!(net.buses[net.bus_index(2).unwrap()].kind, BusType::Isolated);
+    assert!(net.warnings[0].contains("buses 2"), "{:?}", net.warnings);
+
+    // With no swing bus anywhere there is nothing to solve: still an error at the bus record.
+    let e = err(&v33().replacen("     1,'BUS 1',  16.5000,3,", "     1,'BUS 1',  16.5000,2,", 1));
+    assert!(e.contains("t.raw:4:") && e.contains("bus record") && e.contains("no swing bus"), "{e}");
+}
+
+#[test]
+fn several_swing_buses_in_one_island_are_allowed() {
+    // Bus 2 becomes a second swing bus: it holds its stored angle (9.28°) and voltage.
+    let net = parse(&v33().replacen("     2,'BUS 2',  18.0000,2,", "     2,'BUS 2',  18.0000,3,", 1));
+    assert!(net.warnings.is_empty(), "{:?}", net.warnings);
+    let s = solve(&net, &PowerFlowOptions { flat_start: true, ..Default::default() }).unwrap();
+    assert!(s.converged, "{:?}", s.message);
+    let i2 = net.bus_index(2).unwrap();
+    assert!((s.va[i2].to_degrees() - 9.28).abs() < 1e-12 && (s.vm[i2] - 1.025).abs() < 1e-12);
+    assert!(s.va[net.bus_index(1).unwrap()].abs() < 1e-12);
 }
