@@ -1859,4 +1859,20 @@ Q
         let e = parse_raw(&text, "t.raw").unwrap_err().to_string();
         assert!(e.contains("induction machine") && e.contains("not supported"), "{e}");
     }
+
+    #[test]
+    fn three_winding_impedance_correction_scales_the_winding_star_impedance() {
+        // Winding 2 (WINDV2 = 1.05) names table 3: (0.9, 1.2), (1.1, 1.0), so F(1.05) = 1.2 -
+        // 0.2·0.75 = 1.05 and its star impedance 0.0075 + j0.09 becomes 0.007875 + j0.0945;
+        // windings 1 and 3 keep 0.0025 + j0.01 and 0.0125 + j0.11.
+        let w = plain_windings();
+        let w2 = "1.05,0.0,0.0,100,100,100,0,0,1.1,0.9,1.1,0.9,33,3,0.0,0.0,0.0\n";
+        let text = case(&three_winding(1, 1, 1, "0,0", 1, Z_PAIRS, [&w[0], w2, &w[2]]))
+            .replace("0 / END OF IMPEDANCE CORRECTION DATA", "3, 0.9, 1.2, 1.1, 1.0\n0 / END OF IMPEDANCE CORRECTION DATA");
+        let net = parse(&text);
+        close(net.transformers[1].r_pu, 0.007875, "R2");
+        close(net.transformers[1].x_pu, 0.0945, "X2");
+        close(net.transformers[0].x_pu, 0.01, "X1");
+        close(net.transformers[2].x_pu, 0.11, "X3");
+    }
 }

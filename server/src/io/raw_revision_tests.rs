@@ -244,3 +244,50 @@ fn revision_from_the_header_comment_when_rev_is_left_out() {
         assert!(e.contains(&format!("revision {rev} is not supported (supported: 30 to 35)")) && e.contains("t.raw:2"), "{e}");
     }
 }
+
+#[test]
+fn a_short_revision_35_file_takes_the_defaults() {
+    // Records cut short after their first fields, blank fields between commas, an empty
+    // system-wide section and a blank second title line.
+    let text = "0, 100.0, 35, 0, 0, 60.0 / short records
+ two buses
+
+0 / END OF SYSTEM-WIDE DATA, BEGIN BUS DATA
+ 10,'SOURCE', 138.0,3
+ 20,'SINK', 138.0,1
+0 / END OF BUS DATA, BEGIN LOAD DATA
+ 20,'1 ',1,,,  30.0, 10.0
+0 / END OF LOAD DATA, BEGIN FIXED SHUNT DATA
+0 / END OF FIXED SHUNT DATA, BEGIN GENERATOR DATA
+ 10,'1 ', 30.0, 10.0
+0 / END OF GENERATOR DATA, BEGIN BRANCH DATA
+ 10, 20,'1 ', 0.01, 0.05, 0.02
+0 / END OF BRANCH DATA, BEGIN SYSTEM SWITCHING DEVICE DATA
+0 / END OF SYSTEM SWITCHING DEVICE DATA, BEGIN TRANSFORMER DATA
+0 / END OF TRANSFORMER DATA, BEGIN AREA DATA
+0 / END OF AREA DATA, BEGIN TWO-TERMINAL DC DATA
+0 / END OF TWO-TERMINAL DC DATA, BEGIN VOLTAGE SOURCE CONVERTER DATA
+0 / END OF VOLTAGE SOURCE CONVERTER DATA, BEGIN IMPEDANCE CORRECTION DATA
+0 / END OF IMPEDANCE CORRECTION DATA, BEGIN MULTI-TERMINAL DC DATA
+0 / END OF MULTI-TERMINAL DC DATA, BEGIN MULTI-SECTION LINE DATA
+0 / END OF MULTI-SECTION LINE DATA, BEGIN ZONE DATA
+0 / END OF ZONE DATA, BEGIN INTER-AREA TRANSFER DATA
+0 / END OF INTER-AREA TRANSFER DATA, BEGIN OWNER DATA
+0 / END OF OWNER DATA, BEGIN FACTS CONTROL DEVICE DATA
+0 / END OF FACTS CONTROL DEVICE DATA, BEGIN SWITCHED SHUNT DATA
+0 / END OF SWITCHED SHUNT DATA, BEGIN GNE DEVICE DATA
+0 / END OF GNE DEVICE DATA, BEGIN INDUCTION MACHINE DATA
+0 / END OF INDUCTION MACHINE DATA, BEGIN SUBSTATION DATA
+0 / END OF SUBSTATION DATA
+Q
+";
+    let net = parse(text);
+    assert_eq!((net.version, net.title[0].as_str(), net.title[1].as_str()), (35, "two buses", ""));
+    let (l, g) = (&net.loads[0], &net.generators[0]);
+    assert_eq!((l.area, l.zone, l.pl_mw, l.ql_mvar, l.in_service), (1, 1, 30.0, 10.0, true));
+    assert_eq!((g.mbase_mva, g.vs_pu, g.qmax_mvar, g.in_service, g.rmpct), (100.0, 1.0, 9999.0, true, 100.0));
+    assert_eq!((net.lines[0].b_pu, net.lines[0].in_service, net.lines[0].name.as_str()), (0.02, true, ""));
+    let s = solve(&net, &PowerFlowOptions { flat_start: true, ..Default::default() }).unwrap();
+    assert!(s.converged, "{:?}", s.message);
+    assert!((s.gen_p_mw[0] - 30.0).abs() < 2.0 && s.vm[1] < 1.0);
+}
