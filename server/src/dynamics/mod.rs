@@ -804,7 +804,13 @@ impl Simulation {
         self.compute_norton(&x);
         self.x = x;
         self.solver.solve(&self.norton, &mut v)?;
-        self.init_report.network_mismatch_pu = v.iter().zip(v0).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max);
+        // Over the buses in the solution (isolated buses and buses merged by zero-impedance lines
+        // have no voltage of their own in it).
+        let net = &self.net;
+        self.init_report.network_mismatch_pu = (0..v.len())
+            .filter(|&i| crate::network::ybus::bus_active(net, i))
+            .map(|i| (v[i] - v0[i]).norm())
+            .fold(0.0, f64::max);
         self.v = v;
         Ok(())
     }

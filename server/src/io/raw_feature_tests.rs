@@ -287,3 +287,22 @@ fn several_swing_buses_in_one_island_are_allowed() {
     assert!((s.va[i2].to_degrees() - 9.28).abs() < 1e-12 && (s.vm[i2] - 1.025).abs() < 1e-12);
     assert!(s.va[net.bus_index(1).unwrap()].abs() < 1e-12);
 }
+
+#[test]
+fn a_dynamic_simulation_starts_from_merged_and_de_energised_buses() {
+    // Bus 10 (with bus 5's load) on a jumper to bus 5, and a swing-less island 20-21 with a unit.
+    let text = with_bus_10("     5,    10,'1 ', 0.0, 0.0, 0.0")
+        .replacen(
+            "0 / END OF BUS DATA",
+            "    20,'BUS 20', 230.0000,2,   1,   1,   1,1.00000,   0.0000\n    21,'BUS 21', 230.0000,1,   1,   1,   1,1.00000,   0.0000\n0 / END OF BUS DATA",
+            1,
+        )
+        .replacen("0 / END OF GENERATOR DATA", "    20,'1 ',20.0,0.0,50.0,-50.0,1.0,0,100.0\n0 / END OF GENERATOR DATA", 1)
+        .replacen("0 / END OF BRANCH DATA", "    20,    21,'1 ', 0.01, 0.1, 0.0\n0 / END OF BRANCH DATA", 1);
+    let net = parse(&text);
+    let pf = solve(&net, &PowerFlowOptions::default()).unwrap();
+    let dyr_path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../cases/ieee9/ieee9.dyr");
+    let dyr = crate::io::dyr::read_dyr(&dyr_path, &crate::io::dyr::DyrOptions::default()).unwrap();
+    let sim = crate::dynamics::Simulation::new(&net, &dyr, &pf, crate::dynamics::SimOptions::default()).unwrap();
+    assert!(sim.init_report.network_mismatch_pu < 1e-8, "t = 0 mismatch {}", sim.init_report.network_mismatch_pu);
+}
