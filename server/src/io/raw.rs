@@ -688,12 +688,16 @@ fn read_switching_devices(reader: &mut RecordReader, net: &mut Network) -> Resul
             return Err(r.invalid(format!("fields I, J: switching device from bus {from_bus} to itself")));
         }
         let x = r.f64_or(3, "X", DEFAULT_THRSHZ)?;
+        // Some writers give three ratings (RATE1..RATE3, then STAT ... 'NAME'): the quoted NAME
+        // as the 12th and last field tells.
+        let three_ratings = r.fields.len() == 12 && r.fields[11].quoted;
+        let (stat_at, name_at) = if three_ratings { (7, 11) } else { (16, 20) };
         net.lines.push(Line {
             line: r.line,
             from_bus,
             to_bus,
             circuit: normalize_id(&r.string_or(2, "1")),
-            name: r.string_or(20, "").trim().to_string(),
+            name: r.string_or(name_at, "").trim().to_string(),
             r_pu: 0.0,
             x_pu: x,
             b_pu: 0.0,
@@ -702,7 +706,7 @@ fn read_switching_devices(reader: &mut RecordReader, net: &mut Network) -> Resul
             bi_pu: 0.0,
             gj_pu: 0.0,
             bj_pu: 0.0,
-            in_service: r.status(16, "STAT", 1)?,
+            in_service: r.status(stat_at, "STAT", 1)?,
         });
     }
     Ok(())

@@ -208,6 +208,13 @@ fn revision_35_switching_devices_are_branches_and_thrshz_is_read() {
         .replace("GENERAL, THRSHZ=0.0001,", "GENERAL, THRSHZ = 0.0005,");
     let net = parse(&t);
     assert_eq!(net.zero_impedance_threshold_pu, 0.0005);
+    // The three-rating form some writers use: STAT after RATE3.
+    let t3 = t.replace(
+        "     4,     5,'1 ', 0.00200,   100.00, 110.00, 120.00,   0.00,   0.00,   0.00,   0.00,   0.00,   0.00,   0.00,   0.00,   0.00,     0,     1,     1,     2,'BRK 4-5'",
+        "     4,     5,'1 ', 0.00200,   100.00, 110.00, 120.00,     0,     1,     1,     2,'BRK 4-5'",
+    );
+    let l = parse(&t3).lines.into_iter().find(|l| l.name == "BRK 4-5").expect("switching device");
+    assert_eq!((l.x_pu, l.rate_a_mva, l.in_service), (0.002, 100.0, false));
     let l = net.lines.iter().find(|l| l.name == "BRK 4-5").expect("switching device");
     assert_eq!((l.from_bus, l.to_bus, l.r_pu, l.x_pu, l.rate_a_mva, l.in_service), (4, 5, 0.0, 0.002, 100.0, false));
     assert_eq!(net.lines[0].name, "LINE 4-5");
