@@ -1,4 +1,10 @@
-//! PSS/E RAW power-flow data reader (revisions 32 and 33).
+//! PSS/E RAW power-flow data reader (revisions 30 to 35).
+//!
+//! The record layouts of each revision are listed in the README ("Case files"): revision 30 keeps
+//! the bus shunt (GL, BL) on the bus record and has no fixed shunt section; 30 and 31 put the
+//! switched shunts in other places and without ADJM/STAT; 34 and 35 add the system-wide data, the
+//! system switching devices, branch and winding names and twelve ratings, and (35) the node
+//! fields NREG/NOD and the per-block status of switched shunts.
 //!
 //! The file is read section by section in PSS/E's fixed order. Every record is tokenised with the
 //! same rules: fields are separated by commas and/or blanks, strings are quoted with `'` (or `"`)
@@ -39,7 +45,7 @@ pub enum RawError {
     MissingField { at: Location, record: &'static str, field: &'static str, found: usize },
     #[error("{at}: file ends inside the {section} section (no '0 /' end-of-section record and no 'Q')")]
     Truncated { at: Location, section: &'static str },
-    #[error("{at}: RAW revision {version} is not supported (supported: 32, 33)")]
+    #[error("{at}: RAW revision {version} is not supported (supported: 30 to 35)")]
     UnsupportedVersion { at: Location, version: i64 },
     #[error("{at}: bus record: field I: bus {bus} is defined twice (first at line {first_line})")]
     DuplicateBus { at: Location, bus: u32, first_line: usize },
@@ -49,10 +55,8 @@ pub enum RawError {
     Invalid { at: Location, record: &'static str, message: String },
     #[error("{at}: {count} {section} record(s) in service: {section} is not supported yet")]
     Unsupported { at: Location, section: &'static str, count: usize },
-    #[error("{file}:{line}: bus record: field IDE: island of {size} bus(es) containing bus {bus} has no swing bus (IDE = 3)")]
+    #[error("{file}:{line}: bus record: field IDE: island of {size} bus(es) containing bus {bus} has no swing bus (IDE = 3), nor has any other island: nothing to solve")]
     NoSwingBus { file: String, bus: u32, line: usize, size: usize },
-    #[error("{file}:{line}: bus record: field IDE: island containing bus {bus} has {count} swing buses (IDE = 3); only one per island is allowed")]
-    SeveralSwingBuses { file: String, bus: u32, line: usize, count: usize },
 }
 
 /// Reads a RAW file.
@@ -81,8 +85,13 @@ pub fn parse_raw(text: &str, file: &str) -> Result<Network, RawError> {
         return Err(rec.invalid(format!("IC = {ic}: only a base case (IC = 0) can be read")));
     }
     net.sbase_mva = rec.f64_or(1, "SBASE", 100.0)?;
-    let version = rec.int_or(2, "REV", 33)?;
-    if !(32..=33).contains(&version) {
+    // REV may be left out (older writers): then the revision named in the header comment
+    // ("/ PSS/E-30.3", "/ PSS(R)E-31 RAW"), else 33.
+    let version = match rec.text(2) {
+        Some(_) => rec.int_or(2, "REV", 33)?,
+        None => revision_from_comment(header.1).unwrap_or(33),
+    };
+    if !(30..=35).contains(&version) {
         return Err(RawError::UnsupportedVersion { at: rec.at(), version });
     }
     net.version = version as u32;
@@ -90,35 +99,62 @@ pub fn parse_raw(text: &str, file: &str) -> Result<Network, RawError> {
     if net.sbase_mva <= 0.0 {
         return Err(rec.invalid(format!("field SBASE: {} MVA must be positive", net.sbase_mva)));
     }
+    net.zero_impedance_threshold_pu = DEFAULT_THRSHZ;
     for k in 0..2 {
         let title = reader.next_raw_line().ok_or_else(|| reader.truncated("case identification"))?;
         net.title[k] = title.1.trim().to_string();
+    }
+    let v = net.version;
+    if v >= 34 {
+        read_system_wide(&mut reader, &mut net)?;
     }
 
     read_buses(&mut reader, &mut net)?;
     net.index_buses();
     read_loads(&mut reader, &mut net)?;
-    read_fixed_shunts(&mut reader, &mut net)?;
+    if v >= 31 {
+        // Revision 30 has no fixed shunt section: the bus records carry GL and BL.
+        read_fixed_shunts(&mut reader, &mut net)?;
+    }
     read_generators(&mut reader, &mut net)?;
     read_lines(&mut reader, &mut net)?;
-    read_transformers(&mut reader, &mut net)?;
+    if v >= 34 {
+        read_switching_devices(&mut reader, &mut net)?;
+    }
+    let corrections = read_transformers(&mut reader, &mut net)?;
     read_areas(&mut reader, &mut net)?;
     skip_unsupported(&mut reader, &mut net, "two-terminal DC line", 3, |r| r.int_or(1, "MDC", 0).map(|m| m != 0))?;
     skip_unsupported(&mut reader, &mut net, "VSC DC line", 3, |r| r.int_or(1, "MDC", 0).map(|m| m != 0))?;
-    read_impedance_tables(&mut reader)?;
+    if v == 30 {
+        // Revision 30: switched shunts follow the VSC DC lines.
+        read_switched_shunts(&mut reader, &mut net)?;
+    }
+    let tables = read_impedance_tables(&mut reader, net.version)?;
+    apply_impedance_corrections(&mut net, &corrections, &tables)?;
     skip_unsupported(&mut reader, &mut net, "multi-terminal DC line", 0, |_| Ok(true))?;
     skip_unsupported(&mut reader, &mut net, "multi-section line", 1, |_| Ok(true))?;
     read_named_list(&mut reader, "zone", "ZONAME", &mut net.zones)?;
     skip_section(&mut reader, "inter-area transfer")?;
     read_named_list(&mut reader, "owner", "OWNAME", &mut net.owners)?;
     skip_unsupported(&mut reader, &mut net, "FACTS device", 1, |r| r.int_or(3, "MODE", 1).map(|m| m != 0))?;
-    read_switched_shunts(&mut reader, &mut net)?;
-    skip_unsupported(&mut reader, &mut net, "GNE device", 0, |_| Ok(true))?;
-    if net.version >= 33 {
+    if v >= 31 {
+        read_switched_shunts(&mut reader, &mut net)?;
+    }
+    if v >= 32 {
+        skip_unsupported(&mut reader, &mut net, "GNE device", 0, |_| Ok(true))?;
+    }
+    if v >= 33 {
         skip_unsupported(&mut reader, &mut net, "induction machine", 1, |r| r.int_or(2, "STAT", 1).map(|s| s != 0))?;
     }
+    if v >= 34 {
+        skip_substations(&mut reader, &mut net);
+    }
 
-    check_islands(&net)?;
+    merge_jumpers(&mut net);
+    check_islands(&mut net)?;
+    for w in &net.warnings {
+        tracing::warn!("{w}");
+    }
     Ok(net)
 }
 
@@ -208,6 +244,20 @@ impl<'a> RecordReader<'a> {
             return Some((n + 1, line));
         }
         None
+    }
+
+    /// The next non-blank physical line, without consuming it.
+    fn peek_nonblank(&mut self) -> Option<&'a str> {
+        let save = self.next;
+        let mut found = None;
+        while let Some((_, line)) = self.next_raw_line() {
+            if !line.trim().is_empty() {
+                found = Some(line);
+                break;
+            }
+        }
+        self.next = save;
+        found
     }
 
     fn truncated(&self, section: &'static str) -> RawError {
@@ -383,11 +433,67 @@ fn parse_int(text: &str) -> Option<i64> {
     })
 }
 
+/// PSS/E's default zero-impedance line threshold THRSHZ, pu.
+pub const DEFAULT_THRSHZ: f64 = 0.0001;
+
+/// The revision named in a header comment such as `/ PSS/E-30.3` or `/ PSS(R)E-31 RAW`.
+fn revision_from_comment(line: &str) -> Option<i64> {
+    let comment = line.split_once('/')?.1.to_ascii_uppercase();
+    let at = comment.find("PSS")?;
+    let rest = &comment[at..];
+    let dash = rest.find("E-")?;
+    let digits: String = rest[dash + 2..].chars().take_while(|c| c.is_ascii_digit()).collect();
+    let rev: i64 = digits.parse().ok()?;
+    (20..=40).contains(&rev).then_some(rev)
+}
+
 // ---------------------------------------------------------------------------------------------
 // Sections
 
+/// The system-wide data of revisions 34 and 35 (GENERAL, GAUSS, NEWTON, ADJUST, TYSL, SOLVER and
+/// RATING records): THRSHZ of the GENERAL record is kept, the rest are solution settings of
+/// PSS/E's own solvers and are read over. A file that goes straight to the bus data is accepted.
+fn read_system_wide(reader: &mut RecordReader, net: &mut Network) -> Result<(), RawError> {
+    let present = reader.peek_nonblank().is_some_and(|line| {
+        let first = tokenize(line).into_iter().next().and_then(|f| f.text).unwrap_or_default();
+        line.to_ascii_uppercase().contains("SYSTEM-WIDE") || parse_int(&first).is_none()
+    });
+    if !present {
+        return Ok(());
+    }
+    while let Some(r) = reader.next_record("system-wide")? {
+        if !r.text(0).is_some_and(|t| t.eq_ignore_ascii_case("GENERAL")) {
+            continue;
+        }
+        // Settings are KEY=VALUE pairs; "THRSHZ = 0.0001" may be split over three fields.
+        let texts: Vec<&str> = (1..r.fields.len()).filter_map(|k| r.text(k)).collect();
+        for (k, t) in texts.iter().enumerate() {
+            let upper = t.to_ascii_uppercase();
+            if !upper.starts_with("THRSHZ") {
+                continue;
+            }
+            let after = t[6..].trim_start().trim_start_matches('=').trim();
+            let value = if !after.is_empty() {
+                after
+            } else {
+                texts[k + 1..].iter().copied().find(|x| *x != "=").map(|x| x.trim_start_matches('=').trim()).unwrap_or("")
+            };
+            let thr = parse_real(value).ok_or_else(|| r.bad("THRSHZ", value, "number"))?;
+            if thr < 0.0 {
+                return Err(r.bad("THRSHZ", value, "non-negative threshold"));
+            }
+            net.zero_impedance_threshold_pu = thr;
+        }
+    }
+    Ok(())
+}
+
 fn read_buses(reader: &mut RecordReader, net: &mut Network) -> Result<(), RawError> {
     let mut first_line: HashMap<u32, usize> = HashMap::new();
+    // Revision 30: I, NAME, BASKV, IDE, GL, BL, AREA, ZONE, VM, VA, OWNER.
+    // Later: I, NAME, BASKV, IDE, AREA, ZONE, OWNER, VM, VA (, NVHI, NVLO, EVHI, EVLO).
+    let v30 = net.version == 30;
+    let (area, zone, owner, vm_at, va_at) = if v30 { (6, 7, 10, 8, 9) } else { (4, 5, 6, 7, 8) };
     while let Some(r) = reader.next_record("bus")? {
         let raw_number = r.int_req(0, "I")?;
         if raw_number <= 0 || raw_number > 999_999 {
@@ -400,9 +506,15 @@ fn read_buses(reader: &mut RecordReader, net: &mut Network) -> Result<(), RawErr
         first_line.insert(number, r.line);
         let ide = r.int_or(3, "IDE", 1)?;
         let kind = BusType::from_ide(ide).ok_or_else(|| r.bad("IDE", &ide.to_string(), "bus type (1, 2, 3 or 4)"))?;
-        let vm = r.f64_or(7, "VM", 1.0)?;
+        let vm = r.f64_or(vm_at, "VM", 1.0)?;
         if vm <= 0.0 {
             return Err(r.bad("VM", &vm.to_string(), "positive voltage magnitude"));
+        }
+        if v30 {
+            let (gl, bl) = (r.f64_or(4, "GL", 0.0)?, r.f64_or(5, "BL", 0.0)?);
+            if gl != 0.0 || bl != 0.0 {
+                net.fixed_shunts.push(FixedShunt { line: r.line, bus: number, id: "1".into(), in_service: true, gl_mw: gl, bl_mvar: bl });
+            }
         }
         net.buses.push(Bus {
             line: r.line,
@@ -410,11 +522,11 @@ fn read_buses(reader: &mut RecordReader, net: &mut Network) -> Result<(), RawErr
             name: r.string_or(1, "").trim().to_string(),
             base_kv: r.f64_or(2, "BASKV", 0.0)?,
             kind,
-            area: r.u32_or(4, "AREA", 1)?,
-            zone: r.u32_or(5, "ZONE", 1)?,
-            owner: r.u32_or(6, "OWNER", 1)?,
+            area: r.u32_or(area, "AREA", 1)?,
+            zone: r.u32_or(zone, "ZONE", 1)?,
+            owner: r.u32_or(owner, "OWNER", 1)?,
             vm,
-            va_deg: r.f64_or(8, "VA", 0.0)?,
+            va_deg: r.f64_or(va_at, "VA", 0.0)?,
             is_star_point: false,
         });
     }
@@ -424,6 +536,22 @@ fn read_buses(reader: &mut RecordReader, net: &mut Network) -> Result<(), RawErr
 fn read_loads(reader: &mut RecordReader, net: &mut Network) -> Result<(), RawError> {
     while let Some(r) = reader.next_record("load")? {
         let bus = r.bus(0, "I", net)?;
+        let mut pl = r.f64_or(5, "PL", 0.0)?;
+        let mut ql = r.f64_or(6, "QL", 0.0)?;
+        if net.version >= 34 {
+            // I, ..., SCALE, INTRPT, DGENP, DGENQ, DGENF (, LOADTYPE in 35): distributed generation
+            // in service (DGENF = 1) nets against the constant-power part.
+            let dgenp = r.f64_or(14, "DGENP", 0.0)?;
+            let dgenq = r.f64_or(15, "DGENQ", 0.0)?;
+            let dgenf = r.int_or(16, "DGENF", 0)?;
+            if !(0..=1).contains(&dgenf) {
+                return Err(r.bad("DGENF", &dgenf.to_string(), "flag (0 or 1)"));
+            }
+            if dgenf == 1 {
+                pl -= dgenp;
+                ql -= dgenq;
+            }
+        }
         net.loads.push(Load {
             line: r.line,
             bus,
@@ -431,8 +559,8 @@ fn read_loads(reader: &mut RecordReader, net: &mut Network) -> Result<(), RawErr
             in_service: r.status(2, "STATUS", 1)?,
             area: r.u32_or(3, "AREA", 1)?,
             zone: r.u32_or(4, "ZONE", 1)?,
-            pl_mw: r.f64_or(5, "PL", 0.0)?,
-            ql_mvar: r.f64_or(6, "QL", 0.0)?,
+            pl_mw: pl,
+            ql_mvar: ql,
             ip_mw: r.f64_or(7, "IP", 0.0)?,
             iq_mvar: r.f64_or(8, "IQ", 0.0)?,
             yp_mw: r.f64_or(9, "YP", 0.0)?,
@@ -463,13 +591,25 @@ fn read_fixed_shunts(reader: &mut RecordReader, net: &mut Network) -> Result<(),
 
 fn read_generators(reader: &mut RecordReader, net: &mut Network) -> Result<(), RawError> {
     let mut seen: HashSet<(u32, String)> = HashSet::new();
+    // Revision 35 puts NREG after IREG and BASLOD after PB: every later field moves by one, WMOD
+    // and WPF by two. (Revision 34 appends NREG after WPF; 30 has no WMOD and WPF.)
+    let v35 = net.version >= 35;
+    let s = usize::from(v35);
+    let (wmod_at, wpf_at) = if v35 { (28, 29) } else { (26, 27) };
     while let Some(r) = reader.next_record("generator")? {
         let bus = r.bus(0, "I", net)?;
         let id = normalize_id(&r.string_or(1, "1"));
         if !seen.insert((bus, id.clone())) {
             return Err(r.invalid(format!("field ID: generator '{id}' at bus {bus} is defined twice")));
         }
-        let mbase = r.f64_or(8, "MBASE", net.sbase_mva)?;
+        if v35 {
+            r.int_or(8, "NREG", 0)?;
+            let baslod = r.int_or(19, "BASLOD", 0)?;
+            if !(0..=3).contains(&baslod) {
+                return Err(r.bad("BASLOD", &baslod.to_string(), "base-load flag (0 to 3)"));
+            }
+        }
+        let mbase = r.f64_or(8 + s, "MBASE", net.sbase_mva)?;
         if mbase <= 0.0 {
             return Err(r.bad("MBASE", &mbase.to_string(), "positive MVA base"));
         }
@@ -488,23 +628,27 @@ fn read_generators(reader: &mut RecordReader, net: &mut Network) -> Result<(), R
             vs_pu: vs,
             ireg: r.bus_or_none(7, "IREG", net)?,
             mbase_mva: mbase,
-            zr_pu: r.f64_or(9, "ZR", 0.0)?,
-            zx_pu: r.f64_or(10, "ZX", 1.0)?,
-            rt_pu: r.f64_or(11, "RT", 0.0)?,
-            xt_pu: r.f64_or(12, "XT", 0.0)?,
-            gtap: r.f64_or(13, "GTAP", 1.0)?,
-            in_service: r.status(14, "STAT", 1)?,
-            rmpct: r.f64_or(15, "RMPCT", 100.0)?,
-            pmax_mw: r.f64_or(16, "PT", 9999.0)?,
-            pmin_mw: r.f64_or(17, "PB", -9999.0)?,
-            wmod: r.int_or(26, "WMOD", 0)?,
-            wpf: r.f64_or(27, "WPF", 1.0)?,
+            zr_pu: r.f64_or(9 + s, "ZR", 0.0)?,
+            zx_pu: r.f64_or(10 + s, "ZX", 1.0)?,
+            rt_pu: r.f64_or(11 + s, "RT", 0.0)?,
+            xt_pu: r.f64_or(12 + s, "XT", 0.0)?,
+            gtap: r.f64_or(13 + s, "GTAP", 1.0)?,
+            in_service: r.status(14 + s, "STAT", 1)?,
+            rmpct: r.f64_or(15 + s, "RMPCT", 100.0)?,
+            pmax_mw: r.f64_or(16 + s, "PT", 9999.0)?,
+            pmin_mw: r.f64_or(17 + s, "PB", -9999.0)?,
+            wmod: r.int_or(wmod_at, "WMOD", 0)?,
+            wpf: r.f64_or(wpf_at, "WPF", 1.0)?,
         });
     }
     Ok(())
 }
 
 fn read_lines(reader: &mut RecordReader, net: &mut Network) -> Result<(), RawError> {
+    // Revisions 34 and 35: I, J, CKT, R, X, B, 'NAME', RATE1..RATE12, GI, BI, GJ, BJ, ST, ...
+    // Earlier: I, J, CKT, R, X, B, RATEA, RATEB, RATEC, GI, BI, GJ, BJ, ST, ...
+    let v34 = net.version >= 34;
+    let (rate_at, shunt_at, st_at) = if v34 { (7, 19, 23) } else { (6, 9, 13) };
     while let Some(r) = reader.next_record("branch")? {
         let from_bus = r.bus(0, "I", net)?;
         let to_bus = r.bus(1, "J", net)?;
@@ -513,26 +657,84 @@ fn read_lines(reader: &mut RecordReader, net: &mut Network) -> Result<(), RawErr
         }
         let x = r.f64_req(4, "X")?;
         let rr = r.f64_req(3, "R")?;
-        if rr == 0.0 && x == 0.0 {
-            return Err(r.invalid("fields R, X: zero impedance branches are not supported".into()));
-        }
         net.lines.push(Line {
             line: r.line,
             from_bus,
             to_bus,
             circuit: normalize_id(&r.string_or(2, "1")),
+            name: if v34 { r.string_or(6, "").trim().to_string() } else { String::new() },
             r_pu: rr,
             x_pu: x,
             b_pu: r.f64_or(5, "B", 0.0)?,
-            rate_a_mva: r.f64_or(6, "RATEA", 0.0)?,
-            gi_pu: r.f64_or(9, "GI", 0.0)?,
-            bi_pu: r.f64_or(10, "BI", 0.0)?,
-            gj_pu: r.f64_or(11, "GJ", 0.0)?,
-            bj_pu: r.f64_or(12, "BJ", 0.0)?,
-            in_service: r.status(13, "ST", 1)?,
+            rate_a_mva: r.f64_or(rate_at, if v34 { "RATE1" } else { "RATEA" }, 0.0)?,
+            gi_pu: r.f64_or(shunt_at, "GI", 0.0)?,
+            bi_pu: r.f64_or(shunt_at + 1, "BI", 0.0)?,
+            gj_pu: r.f64_or(shunt_at + 2, "GJ", 0.0)?,
+            bj_pu: r.f64_or(shunt_at + 3, "BJ", 0.0)?,
+            in_service: r.status(st_at, "ST", 1)?,
         });
     }
     Ok(())
+}
+
+/// System switching devices (revisions 34 and 35: I, J, CKT, X, RATE1..RATE12, STAT, NSTAT, MET,
+/// STYPE, 'NAME'): breakers and switches, taken as branches of reactance X (no resistance; X is
+/// 0.0001 pu by default, PSS/E's zero-impedance threshold).
+fn read_switching_devices(reader: &mut RecordReader, net: &mut Network) -> Result<(), RawError> {
+    while let Some(r) = reader.next_record("system switching device")? {
+        let from_bus = r.bus(0, "I", net)?;
+        let to_bus = r.bus(1, "J", net)?;
+        if from_bus == to_bus {
+            return Err(r.invalid(format!("fields I, J: switching device from bus {from_bus} to itself")));
+        }
+        let x = r.f64_or(3, "X", DEFAULT_THRSHZ)?;
+        // Some writers give three ratings (RATE1..RATE3, then STAT ... 'NAME'): the quoted NAME
+        // as the 12th and last field tells.
+        let three_ratings = r.fields.len() == 12 && r.fields[11].quoted;
+        let (stat_at, name_at) = if three_ratings { (7, 11) } else { (16, 20) };
+        net.lines.push(Line {
+            line: r.line,
+            from_bus,
+            to_bus,
+            circuit: normalize_id(&r.string_or(2, "1")),
+            name: r.string_or(name_at, "").trim().to_string(),
+            r_pu: 0.0,
+            x_pu: x,
+            b_pu: 0.0,
+            rate_a_mva: r.f64_or(4, "RATE1", 0.0)?,
+            gi_pu: 0.0,
+            bi_pu: 0.0,
+            gj_pu: 0.0,
+            bj_pu: 0.0,
+            in_service: r.status(stat_at, "STAT", 1)?,
+        });
+    }
+    Ok(())
+}
+
+/// The substation data of revisions 34 and 35 (node-breaker detail of buses that the bus and
+/// branch data already describe) is read over to the end of the file, with a warning.
+fn skip_substations(reader: &mut RecordReader, net: &mut Network) {
+    if reader.finished {
+        return;
+    }
+    let mut records = 0;
+    while let Some((_, line)) = reader.next_raw_line() {
+        let t = line.trim();
+        if t.eq_ignore_ascii_case("Q") {
+            reader.finished = true;
+            break;
+        }
+        if !t.is_empty() && !section_end_marker(line) {
+            records += 1;
+        }
+    }
+    if records > 0 {
+        net.warnings.push(format!(
+            "{}: substation data ({records} records) skipped: the bus and branch data describe the network",
+            net.source
+        ));
+    }
 }
 
 /// Raw winding data from lines 3–5 of a transformer record.
@@ -547,13 +749,30 @@ struct WindingData {
 }
 
 /// `windv_default`: WINDV when the field is blank (1.0, or the bus base kV when CW = 2).
-fn read_winding(r: &Record, full: bool, prefix: u8, windv_default: f64) -> Result<WindingData, RawError> {
+///
+/// Winding lines: WINDV, NOMV, ANG, then up to revision 33 RATA, RATB, RATC, COD, CONT, RMA, RMI,
+/// VMA, VMI, NTP, TAB, CR, CX (, CNXA); in 34 RATE1..RATE12, COD, CONT, RMA, ..., TAB, CR, CX,
+/// CNXA (, NOD); in 35 RATE1..RATE12, COD, CONT, NOD, RMA, ..., TAB, CR, CX, CNXA.
+fn read_winding(r: &Record, full: bool, prefix: u8, windv_default: f64, version: u32) -> Result<WindingData, RawError> {
     // Field names carry the winding number (WINDV1, NOMV1, ...) for messages.
-    let names: [[&'static str; 7]; 3] = [
-        ["WINDV1", "NOMV1", "ANG1", "RATA1", "COD1", "CONT1", "TAB1"],
-        ["WINDV2", "NOMV2", "ANG2", "RATA2", "COD2", "CONT2", "TAB2"],
-        ["WINDV3", "NOMV3", "ANG3", "RATA3", "COD3", "CONT3", "TAB3"],
-    ];
+    let names: [[&'static str; 7]; 3] = if version >= 34 {
+        [
+            ["WINDV1", "NOMV1", "ANG1", "RATE1-1", "COD1", "CONT1", "TAB1"],
+            ["WINDV2", "NOMV2", "ANG2", "RATE2-1", "COD2", "CONT2", "TAB2"],
+            ["WINDV3", "NOMV3", "ANG3", "RATE3-1", "COD3", "CONT3", "TAB3"],
+        ]
+    } else {
+        [
+            ["WINDV1", "NOMV1", "ANG1", "RATA1", "COD1", "CONT1", "TAB1"],
+            ["WINDV2", "NOMV2", "ANG2", "RATA2", "COD2", "CONT2", "TAB2"],
+            ["WINDV3", "NOMV3", "ANG3", "RATA3", "COD3", "CONT3", "TAB3"],
+        ]
+    };
+    let (cod_at, tab_at) = match version {
+        35.. => (15, 23),
+        34 => (15, 22),
+        _ => (6, 13),
+    };
     let n = names[(prefix - 1) as usize];
     let windv = r.f64_or(0, n[0], windv_default)?;
     let nomv = r.f64_or(1, n[1], 0.0)?;
@@ -565,16 +784,18 @@ fn read_winding(r: &Record, full: bool, prefix: u8, windv_default: f64) -> Resul
         nomv,
         angle_deg: r.f64_or(2, n[2], 0.0)?,
         rate_a: r.f64_or(3, n[3], 0.0)?,
-        cod: r.int_or(6, n[4], 0)?,
-        cont: r.int_or(7, n[5], 0)?,
-        table: r.int_or(13, n[6], 0)?,
+        cod: r.int_or(cod_at, n[4], 0)?,
+        cont: r.int_or(cod_at + 1, n[5], 0)?,
+        table: r.int_or(tab_at, n[6], 0)?,
     })
 }
 
-fn read_transformers(reader: &mut RecordReader, net: &mut Network) -> Result<(), RawError> {
+fn read_transformers(reader: &mut RecordReader, net: &mut Network) -> Result<Vec<PendingCorrection>, RawError> {
+    let mut corrections = Vec::new();
     const SECTION: &str = "transformer";
     let mut next_star = net.buses.iter().map(|b| b.number).max().unwrap_or(0).max(999_999) + 1;
     let kv_of: HashMap<u32, f64> = net.buses.iter().map(|b| (b.number, b.base_kv)).collect();
+    let version = net.version;
     while let Some(r1) = reader.next_record(SECTION)? {
         let i = r1.bus(0, "I", net)?;
         let j = r1.bus(1, "J", net)?;
@@ -649,14 +870,17 @@ fn read_transformers(reader: &mut RecordReader, net: &mut Network) -> Result<(),
         if k == 0 {
             let r3 = reader.continuation(SECTION)?;
             let r4 = reader.continuation(SECTION)?;
-            let w1 = read_winding(&r3, true, 1, windv_default(i))?;
-            let w2 = read_winding(&r4, false, 2, windv_default(j))?;
+            let w1 = read_winding(&r3, true, 1, windv_default(i), version)?;
+            let w2 = read_winding(&r4, false, 2, windv_default(j), version)?;
             let (g_mag, b_mag) = magnetizing(w1.nomv);
             let (rs, xs) = impedance(&r2, 0, 1, 2, ["R1-2", "X1-2", "SBASE1-2"])?;
             if rs == 0.0 && xs == 0.0 {
                 return Err(r2.invalid("fields R1-2, X1-2: zero impedance transformers are not supported".into()));
             }
-            check_table(&r3, w1.table, stat != 0)?;
+            if w1.table != 0 {
+                let ratio1 = ratio(&w1, i);
+                corrections.push(PendingCorrection::new(&r3, "TAB1", w1.table, net.transformers.len(), ratio1, w1.angle_deg, stat != 0));
+            }
             net.transformers.push(Transformer {
                 line: record_line,
                 w1: Winding { bus: i, ratio: ratio(&w1, i), angle_deg: w1.angle_deg, control_mode: w1.cod, controlled_bus: w1.cont, rate_a_mva: w1.rate_a },
@@ -675,9 +899,9 @@ fn read_transformers(reader: &mut RecordReader, net: &mut Network) -> Result<(),
             let r4 = reader.continuation(SECTION)?;
             let r5 = reader.continuation(SECTION)?;
             let wd = [
-                read_winding(&r3, true, 1, windv_default(i))?,
-                read_winding(&r4, true, 2, windv_default(j))?,
-                read_winding(&r5, true, 3, windv_default(k))?,
+                read_winding(&r3, true, 1, windv_default(i), version)?,
+                read_winding(&r4, true, 2, windv_default(j), version)?,
+                read_winding(&r5, true, 3, windv_default(k), version)?,
             ];
             let (g_mag, b_mag) = magnetizing(wd[0].nomv);
             let z12 = impedance(&r2, 0, 1, 2, ["R1-2", "X1-2", "SBASE1-2"])?;
@@ -717,7 +941,11 @@ fn read_transformers(reader: &mut RecordReader, net: &mut Network) -> Result<(),
             };
             for w in 0..3 {
                 let rec = [&r3, &r4, &r5][w];
-                check_table(rec, wd[w].table, winding_in(w))?;
+                if wd[w].table != 0 {
+                    const TAB: [&str; 3] = ["TAB1", "TAB2", "TAB3"];
+                    let t = net.transformers.len();
+                    corrections.push(PendingCorrection::new(rec, TAB[w], wd[w].table, t, ratio(&wd[w], buses[w]), wd[w].angle_deg, winding_in(w)));
+                }
                 let (rw, xw) = zw[w];
                 if rw == 0.0 && xw == 0.0 {
                     return Err(r2.invalid(format!("winding {} has zero star-equivalent impedance; not supported", w + 1)));
@@ -738,13 +966,84 @@ fn read_transformers(reader: &mut RecordReader, net: &mut Network) -> Result<(),
             }
         }
     }
-    Ok(())
+    Ok(corrections)
 }
 
-/// Impedance correction tables are not applied yet: refuse a transformer in service that uses one.
-fn check_table(rec: &Record, table: i64, in_service: bool) -> Result<(), RawError> {
-    if table != 0 && in_service {
-        return Err(RawError::Unsupported { at: rec.at(), section: "transformer impedance correction table (TAB)", count: 1 });
+/// A transformer winding that names an impedance correction table (TAB); the tables follow the
+/// transformer data, so the correction is applied once they are read.
+pub(crate) struct PendingCorrection {
+    at: Location,
+    field: &'static str,
+    table: i64,
+    /// Position of the winding in `Network::transformers`.
+    transformer: usize,
+    /// The winding's off-nominal ratio (pu of its bus base voltage) and phase shift (degrees).
+    ratio: f64,
+    angle_deg: f64,
+    in_service: bool,
+}
+
+impl PendingCorrection {
+    fn new(rec: &Record, field: &'static str, table: i64, transformer: usize, ratio: f64, angle_deg: f64, in_service: bool) -> Self {
+        Self { at: rec.at(), field, table, transformer, ratio, angle_deg, in_service }
+    }
+}
+
+/// One impedance correction table: points (T, F) in ascending T, with F complex (revisions 34
+/// and 35; the imaginary part is zero before).
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct CorrectionTable {
+    pub points: Vec<(f64, f64, f64)>,
+}
+
+impl CorrectionTable {
+    /// PSS/E's rule: the T values are phase-shift angles (degrees) when the first is below 0.5 or
+    /// the last above 1.5, otherwise off-nominal turns ratios.
+    pub fn is_angle_table(&self) -> bool {
+        let first = self.points.first().map_or(1.0, |p| p.0);
+        let last = self.points.last().map_or(1.0, |p| p.0);
+        first < 0.5 || last > 1.5
+    }
+
+    /// The factor at `t`, linearly interpolated between the neighbouring points; outside the
+    /// table's range the end point's factor holds.
+    pub fn factor(&self, t: f64) -> (f64, f64) {
+        let p = &self.points;
+        if t <= p[0].0 {
+            return (p[0].1, p[0].2);
+        }
+        for w in p.windows(2) {
+            let (a, b) = (w[0], w[1]);
+            if t <= b.0 {
+                let s = (t - a.0) / (b.0 - a.0);
+                return (a.1 + s * (b.1 - a.1), a.2 + s * (b.2 - a.2));
+            }
+        }
+        let last = p[p.len() - 1];
+        (last.1, last.2)
+    }
+}
+
+/// Multiplies each corrected winding's series impedance by its table's factor at the winding's
+/// ratio or angle (taps are held, so this is the impedance at the solved tap).
+fn apply_impedance_corrections(net: &mut Network, pending: &[PendingCorrection], tables: &HashMap<i64, CorrectionTable>) -> Result<(), RawError> {
+    for c in pending {
+        let Some(table) = tables.get(&c.table) else {
+            if c.in_service {
+                return Err(RawError::Invalid {
+                    at: c.at.clone(),
+                    record: "transformer",
+                    message: format!("field {}: impedance correction table {} is not in the impedance correction data", c.field, c.table),
+                });
+            }
+            continue;
+        };
+        let t = if table.is_angle_table() { c.angle_deg } else { c.ratio };
+        let (fr, fi) = table.factor(t);
+        let tr = &mut net.transformers[c.transformer];
+        let (r, x) = (tr.r_pu, tr.x_pu);
+        tr.r_pu = r * fr - x * fi;
+        tr.x_pu = r * fi + x * fr;
     }
     Ok(())
 }
@@ -775,9 +1074,91 @@ fn skip_section(reader: &mut RecordReader, section: &'static str) -> Result<(), 
     Ok(())
 }
 
-fn read_impedance_tables(reader: &mut RecordReader) -> Result<(), RawError> {
-    // Read (the tables only matter for transformers that reference them; see `check_table`).
-    skip_section(reader, "impedance correction table")
+/// Impedance correction data. Up to revision 33 one line per table: I, T1, F1, T2, F2, ... T11,
+/// F11 (a pair with F = 0 ends it). In 34 and 35 a table runs over several lines: I, T1, Re(F1),
+/// Im(F1), T2, ... and ends with a point 0, 0, 0.
+fn read_impedance_tables(reader: &mut RecordReader, version: u32) -> Result<HashMap<i64, CorrectionTable>, RawError> {
+    const SECTION: &str = "impedance correction table";
+    let mut tables: HashMap<i64, CorrectionTable> = HashMap::new();
+    let complex = version >= 34;
+    while let Some(first) = reader.next_record(SECTION)? {
+        let number = first.int_req(0, "I")?;
+        if number <= 0 {
+            return Err(first.bad("I", &number.to_string(), "table number (1 or more)"));
+        }
+        if tables.contains_key(&number) {
+            return Err(first.invalid(format!("field I: impedance correction table {number} is defined twice")));
+        }
+        let mut points: Vec<(f64, f64, f64)> = Vec::new();
+        let mut at = first.at();
+        // (record, first field of its points)
+        let mut rec = first;
+        let mut start = 1;
+        loop {
+            let per = if complex { 3 } else { 2 };
+            let mut ended = false;
+            let mut k = start;
+            while rec.text(k).is_some() || (complex && rec.text(k + 1).is_some()) {
+                let n = points.len() + 1;
+                let name = |s: &str| -> &'static str { field_name(s, n) };
+                let t = rec.f64_or(k, name("T"), 0.0)?;
+                let fr = rec.f64_or(k + 1, name(if complex { "ReF" } else { "F" }), 0.0)?;
+                let fi = if complex { rec.f64_or(k + 2, name("ImF"), 0.0)? } else { 0.0 };
+                k += per;
+                if fr == 0.0 && fi == 0.0 {
+                    if t == 0.0 || !complex {
+                        ended = true;
+                        break;
+                    }
+                    return Err(rec.bad(name("ReF"), "0", "non-zero correction factor"));
+                }
+                if !complex && fr < 0.0 {
+                    return Err(rec.bad(name("F"), &fr.to_string(), "positive correction factor"));
+                }
+                if let Some(&(prev, _, _)) = points.last() {
+                    if t <= prev {
+                        return Err(rec.invalid(format!("field {}: T values must be strictly ascending ({t} after {prev})", name("T"))));
+                    }
+                }
+                points.push((t, fr, fi));
+            }
+            if !complex || ended {
+                break;
+            }
+            // Revisions 34 and 35: the table goes on on the next line.
+            let Some((line_no, line)) = reader.next_raw_line() else {
+                return Err(reader.truncated(SECTION));
+            };
+            if section_end_marker(line) {
+                return Err(Record::new(line_no, SECTION, vec![], reader.file).invalid(format!(
+                    "table {number} ends without its closing point 0, 0, 0"
+                )));
+            }
+            rec = Record::new(line_no, SECTION, tokenize(line), reader.file);
+            at = rec.at();
+            start = 0;
+        }
+        if points.len() < 2 {
+            return Err(RawError::Invalid { at, record: SECTION, message: format!("table {number} has {} point(s); at least 2 are needed", points.len()) });
+        }
+        tables.insert(number, CorrectionTable { points });
+    }
+    Ok(tables)
+}
+
+/// `T3`, `F3`, `ReF3`, ... for messages (points beyond 12 share the name of the 12th).
+fn field_name(prefix: &str, n: usize) -> &'static str {
+    const T: [&str; 12] = ["T1", "T2", "T3", "T4", "T5", "T6", "T7", "T8", "T9", "T10", "T11", "T12+"];
+    const F: [&str; 12] = ["F1", "F2", "F3", "F4", "F5", "F6", "F7", "F8", "F9", "F10", "F11", "F12+"];
+    const RE: [&str; 12] = ["Re(F1)", "Re(F2)", "Re(F3)", "Re(F4)", "Re(F5)", "Re(F6)", "Re(F7)", "Re(F8)", "Re(F9)", "Re(F10)", "Re(F11)", "Re(F12+)"];
+    const IM: [&str; 12] = ["Im(F1)", "Im(F2)", "Im(F3)", "Im(F4)", "Im(F5)", "Im(F6)", "Im(F7)", "Im(F8)", "Im(F9)", "Im(F10)", "Im(F11)", "Im(F12+)"];
+    let k = n.clamp(1, 12) - 1;
+    match prefix {
+        "T" => T[k],
+        "F" => F[k],
+        "ReF" => RE[k],
+        _ => IM[k],
+    }
 }
 
 /// Reads a section we do not model. `lines_per_record` = 0 means the record length varies, so
@@ -818,58 +1199,209 @@ fn skip_unsupported(
 }
 
 fn read_switched_shunts(reader: &mut RecordReader, net: &mut Network) -> Result<(), RawError> {
+    const N_NAMES: [&str; 8] = ["N1", "N2", "N3", "N4", "N5", "N6", "N7", "N8"];
+    const B_NAMES: [&str; 8] = ["B1", "B2", "B3", "B4", "B5", "B6", "B7", "B8"];
+    const S_NAMES: [&str; 8] = ["S1", "S2", "S3", "S4", "S5", "S6", "S7", "S8"];
+    let v = net.version;
     while let Some(r) = reader.next_record("switched shunt")? {
         let bus = r.bus(0, "I", net)?;
-        // v32/v33: I, MODSW, ADJM, STAT, VSWHI, VSWLO, SWREM, RMPCT, 'RMIDNT', BINIT, N1, B1, ... N8, B8
+        // 30, 31:    I, MODSW, VSWHI, VSWLO, SWREM, RMPCT, 'RMIDNT', BINIT, N1, B1, ... N8, B8
+        // 32 to 34:  I, MODSW, ADJM, STAT, VSWHI, VSWLO, SWREM, RMPCT, 'RMIDNT', BINIT, N1, B1, ...
+        //            (34 appends NREG)
+        // 35:        I, 'ID', MODSW, ADJM, STAT, VSWHI, VSWLO, SWREG, NREG, RMPCT, 'RMIDNT', BINIT,
+        //            S1, N1, B1, ... S8, N8, B8 (a block with S = 0 is out of service)
+        let (id, mode_at, stat_at, vhi_at, rem_at, rmpct_at, binit_at, first_block, per_block) = match v {
+            30 | 31 => ("1".to_string(), 1, None, 2, 4, 5, 7, 8, 2),
+            35.. => (normalize_id(&r.string_or(1, "1")), 2, Some(4), 5, 7, 9, 11, 12, 3),
+            _ => ("1".to_string(), 1, Some(3), 4, 6, 7, 9, 10, 2),
+        };
+        if v >= 35 {
+            r.int_or(8, "NREG", 0)?;
+        }
         let mut blocks = Vec::new();
-        const N_NAMES: [&str; 8] = ["N1", "N2", "N3", "N4", "N5", "N6", "N7", "N8"];
-        const B_NAMES: [&str; 8] = ["B1", "B2", "B3", "B4", "B5", "B6", "B7", "B8"];
         for b in 0..8 {
-            let idx = 10 + 2 * b;
-            if r.text(idx).is_none() {
+            let at = first_block + per_block * b;
+            let (s_at, n_at) = if per_block == 3 { (Some(at), at + 1) } else { (None, at) };
+            if r.text(n_at).is_none() && s_at.is_none_or(|k| r.text(k).is_none()) {
                 break;
             }
-            let n = r.int_or(idx, N_NAMES[b], 0)?;
-            let step = r.f64_or(idx + 1, B_NAMES[b], 0.0)?;
-            if n != 0 {
+            let on = match s_at {
+                Some(k) => r.int_or(k, S_NAMES[b], 1)? != 0,
+                None => true,
+            };
+            let n = r.int_or(n_at, N_NAMES[b], 0)?;
+            let step = r.f64_or(n_at + 1, B_NAMES[b], 0.0)?;
+            if n != 0 && on {
                 blocks.push((n, step));
             }
         }
         net.switched_shunts.push(SwitchedShunt {
             line: r.line,
             bus,
-            mode: r.int_or(1, "MODSW", 1)?,
-            in_service: r.status(3, "STAT", 1)?,
-            v_high_pu: r.f64_or(4, "VSWHI", 1.0)?,
-            v_low_pu: r.f64_or(5, "VSWLO", 1.0)?,
-            remote_bus: r.bus_or_none(6, "SWREM", net)?,
-            rmpct: r.f64_or(7, "RMPCT", 100.0)?,
-            binit_mvar: r.f64_or(9, "BINIT", 0.0)?,
+            id,
+            mode: r.int_or(mode_at, "MODSW", 1)?,
+            in_service: match stat_at {
+                Some(k) => r.status(k, "STAT", 1)?,
+                None => true,
+            },
+            v_high_pu: r.f64_or(vhi_at, "VSWHI", 1.0)?,
+            v_low_pu: r.f64_or(vhi_at + 1, "VSWLO", 1.0)?,
+            remote_bus: r.bus_or_none(rem_at, if v >= 35 { "SWREG" } else { "SWREM" }, net)?,
+            rmpct: r.f64_or(rmpct_at, "RMPCT", 100.0)?,
+            binit_mvar: r.f64_or(binit_at, "BINIT", 0.0)?,
             blocks,
         });
     }
     Ok(())
 }
 
+/// Zero-impedance lines, as PSS/E treats them: a non-transformer branch with |R + jX| at or below
+/// THRSHZ (GENERAL record, 0.0001 pu by default; 0 turns this off) is a jumper. Jumpers move from
+/// `Network::lines` to `Network::jumpers`, and the buses that in-service jumpers join become one
+/// bus for the solution: every bus of a group looks up (`Network::bus_index`) the group's
+/// representative (its swing bus, else a generator bus, else its first bus), so the equipment of
+/// all of them connects there and all of them report its voltage. Charging and line shunts of a
+/// jumper are left out (named in the warning).
+fn merge_jumpers(net: &mut Network) {
+    let thr = net.zero_impedance_threshold_pu;
+    if thr <= 0.0 {
+        return;
+    }
+    let (jumpers, lines): (Vec<Line>, Vec<Line>) = std::mem::take(&mut net.lines).into_iter().partition(|l| l.r_pu.hypot(l.x_pu) <= thr);
+    net.lines = lines;
+    if jumpers.is_empty() {
+        return;
+    }
+    let n = net.buses.len();
+    let mut parent: Vec<usize> = (0..n).collect();
+    fn find(parent: &mut [usize], mut x: usize) -> usize {
+        while parent[x] != x {
+            parent[x] = parent[parent[x]];
+            x = parent[x];
+        }
+        x
+    }
+    let mut joined = 0;
+    let mut dropped_shunts = 0;
+    for j in jumpers.iter().filter(|j| j.in_service) {
+        let (a, b) = (net.bus_index(j.from_bus).unwrap(), net.bus_index(j.to_bus).unwrap());
+        if net.buses[a].kind == BusType::Isolated || net.buses[b].kind == BusType::Isolated {
+            continue;
+        }
+        joined += 1;
+        if j.b_pu != 0.0 || j.gi_pu != 0.0 || j.bi_pu != 0.0 || j.gj_pu != 0.0 || j.bj_pu != 0.0 {
+            dropped_shunts += 1;
+        }
+        let (ra, rb) = (find(&mut parent, a), find(&mut parent, b));
+        if ra != rb {
+            parent[ra.max(rb)] = ra.min(rb);
+        }
+    }
+    let mut groups: std::collections::BTreeMap<usize, Vec<usize>> = Default::default();
+    for i in 0..n {
+        let r = find(&mut parent, i);
+        groups.entry(r).or_default().push(i);
+    }
+    let rank = |k: BusType| match k {
+        BusType::Swing => 0,
+        BusType::Generator => 1,
+        _ => 2,
+    };
+    let mut merged_text = Vec::new();
+    let mut solution_buses = 0;
+    for members in groups.values().filter(|m| m.len() > 1) {
+        solution_buses += 1;
+        let rep = *members.iter().min_by_key(|&&i| (rank(net.buses[i].kind), i)).unwrap();
+        // A load bus representative of a group with a generator bus takes the generator role.
+        let best = members.iter().map(|&i| rank(net.buses[i].kind)).min().unwrap();
+        if best == 1 && net.buses[rep].kind == BusType::Load {
+            net.buses[rep].kind = BusType::Generator;
+        }
+        let rep_number = net.buses[rep].number;
+        let swings = members.iter().filter(|&&i| net.buses[i].kind == BusType::Swing).count();
+        let mut names: Vec<String> = Vec::new();
+        for &i in members.iter().filter(|&&i| i != rep) {
+            net.merged_buses.push((net.buses[i].number, rep_number));
+            names.push(net.buses[i].number.to_string());
+        }
+        let mut text = format!("{} into {rep_number}", names.join(", "));
+        if swings > 1 {
+            text.push_str(&format!(" ({swings} swing buses: bus {rep_number} keeps the angle reference)"));
+        }
+        merged_text.push(text);
+    }
+    net.index_buses();
+    let shown: Vec<&String> = merged_text.iter().take(20).collect();
+    let more = if merged_text.len() > 20 { format!(" and {} more group(s)", merged_text.len() - 20) } else { String::new() };
+    let mut w = format!(
+        "{}: {} zero-impedance line(s) (|Z| <= THRSHZ = {} pu; {joined} in service) taken as jumpers",
+        net.source,
+        jumpers.len(),
+        thr
+    );
+    if solution_buses > 0 {
+        w.push_str(&format!("; buses merged for the solution: {}{more}", shown.iter().map(|s| s.as_str()).collect::<Vec<_>>().join("; ")));
+    }
+    if dropped_shunts > 0 {
+        w.push_str(&format!("; the charging and line shunts of {dropped_shunts} of them are left out"));
+    }
+    net.warnings.push(w);
+    net.jumpers = jumpers;
+}
+
 // ---------------------------------------------------------------------------------------------
 // Topology check
 
-/// Every island of in-service buses needs exactly one swing bus.
-fn check_islands(net: &Network) -> Result<(), RawError> {
+/// Islands of in-service buses without a swing bus are de-energised (their buses become isolated,
+/// IDE = 4) with a warning that lists them, as PSS/E does; an island may hold several swing buses.
+/// Only a case where no island has a swing bus is refused.
+fn check_islands(net: &mut Network) -> Result<(), RawError> {
     let islands = crate::network::ybus::islands(net);
-    for island in islands {
-        let swings: Vec<usize> = island.iter().copied().filter(|&b| net.buses[b].kind == BusType::Swing).collect();
-        let first = &net.buses[island[0]];
-        if swings.is_empty() {
+    let has_swing = |island: &Vec<usize>| island.iter().any(|&b| net.buses[b].kind == BusType::Swing);
+    let (live, dead): (Vec<&Vec<usize>>, Vec<&Vec<usize>>) = islands.iter().partition(|i| has_swing(i));
+    if live.is_empty() {
+        if let Some(island) = dead.first() {
+            let first = &net.buses[island[0]];
             return Err(RawError::NoSwingBus { file: net.source.clone(), bus: first.number, line: first.line, size: island.len() });
         }
-        if swings.len() > 1 {
-            let s = &net.buses[swings[1]];
-            return Err(RawError::SeveralSwingBuses { file: net.source.clone(), bus: s.number, line: s.line, count: swings.len() });
+        return Ok(());
+    }
+    if dead.is_empty() {
+        return Ok(());
+    }
+    let mut listed = Vec::new();
+    let mut count = 0;
+    for island in &dead {
+        let numbers: Vec<String> = island.iter().filter(|&&b| !net.buses[b].is_star_point).map(|&b| net.buses[b].number.to_string()).collect();
+        count += island.len();
+        if listed.len() < 20 {
+            let stars = island.len() - numbers.len();
+            let star_note = if stars > 0 { format!(" and {stars} three-winding star point(s)") } else { String::new() };
+            listed.push(format!("buses {}{star_note}", numbers.join(", ")));
         }
     }
+    for island in &dead {
+        for &b in island.iter() {
+            net.buses[b].kind = BusType::Isolated;
+        }
+    }
+    let more = if dead.len() > 20 { format!("; and {} more island(s)", dead.len() - 20) } else { String::new() };
+    net.warnings.push(format!(
+        "{}: {} island(s) without a swing bus (IDE = 3) de-energised ({count} bus(es), taken as isolated): {}{more}",
+        net.source,
+        dead.len(),
+        listed.join("; ")
+    ));
     Ok(())
 }
+
+#[cfg(test)]
+#[path = "raw_revision_tests.rs"]
+mod revision_tests;
+
+#[cfg(test)]
+#[path = "raw_feature_tests.rs"]
+mod feature_tests;
 
 #[cfg(test)]
 mod tests {
@@ -950,8 +1482,8 @@ Q
         assert!(e.contains("file ends inside the load section"), "{e}");
         let e = err(&SMALL.replace("138.0,3,", "138.0,1,"));
         assert!(e.contains("no swing bus"), "{e}");
-        let e = err(&SMALL.replace(" 33, 0", " 31, 0"));
-        assert!(e.contains("revision 31"), "{e}");
+        let e = err(&SMALL.replace(" 33, 0", " 29, 0"));
+        assert!(e.contains("revision 29"), "{e}");
     }
 
     /// AREA, ZONE and OWNER are unsigned: a negative value is an error at its file, line and
@@ -1330,5 +1862,21 @@ Q
         );
         let e = parse_raw(&text, "t.raw").unwrap_err().to_string();
         assert!(e.contains("induction machine") && e.contains("not supported"), "{e}");
+    }
+
+    #[test]
+    fn three_winding_impedance_correction_scales_the_winding_star_impedance() {
+        // Winding 2 (WINDV2 = 1.05) names table 3: (0.9, 1.2), (1.1, 1.0), so F(1.05) = 1.2 -
+        // 0.2·0.75 = 1.05 and its star impedance 0.0075 + j0.09 becomes 0.007875 + j0.0945;
+        // windings 1 and 3 keep 0.0025 + j0.01 and 0.0125 + j0.11.
+        let w = plain_windings();
+        let w2 = "1.05,0.0,0.0,100,100,100,0,0,1.1,0.9,1.1,0.9,33,3,0.0,0.0,0.0\n";
+        let text = case(&three_winding(1, 1, 1, "0,0", 1, Z_PAIRS, [&w[0], w2, &w[2]]))
+            .replace("0 / END OF IMPEDANCE CORRECTION DATA", "3, 0.9, 1.2, 1.1, 1.0\n0 / END OF IMPEDANCE CORRECTION DATA");
+        let net = parse(&text);
+        close(net.transformers[1].r_pu, 0.007875, "R2");
+        close(net.transformers[1].x_pu, 0.0945, "X2");
+        close(net.transformers[0].x_pu, 0.01, "X1");
+        close(net.transformers[2].x_pu, 0.11, "X3");
     }
 }
