@@ -367,6 +367,24 @@ pub struct ScenarioFile {
     pub base: ScenarioOverride,
     #[serde(default)]
     pub presets: BTreeMap<String, ScenarioOverride>,
+    /// The case folder's DYR files, read in this order (a later file's records add to the earlier
+    /// ones', as `gridsim simulate --dyr A --dyr B`); names relative to the case folder. Empty: the
+    /// folder's DYR file (the one named after the folder first).
+    #[serde(default)]
+    pub dyr: Vec<String>,
+    /// Variants of the case, each served as a further case `<case>-<name>` with the same RAW,
+    /// scenario and presets and more DYR files read after the case's own (`[variants.NAME]`).
+    #[serde(default)]
+    pub variants: BTreeMap<String, CaseVariant>,
+}
+
+/// A variant of a case (`[variants.NAME]` of its scenario file): the DYR files it reads after the
+/// case's own, relative to the case folder (or the project's file of that name for the case, e.g.
+/// `renewables.dyr` for ACTIVSg2000).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CaseVariant {
+    pub dyr: Vec<String>,
 }
 
 impl ScenarioFile {

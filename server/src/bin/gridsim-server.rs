@@ -25,9 +25,13 @@ struct Args {
     /// for that name (cases/<name>/scenario.toml, e.g. ACTIVSg2000), or else the default one:
     /// 1 s agent steps after a 5 s warm-up, 50 steps, no disturbance, every load bus monitored and
     /// every generator with an exciter controlled (Vref 0.9 to 1.3 pu); a Reset can override any
-    /// of it. The server does not start when a --case-dir cannot be read or holds no case, or a
-    /// case folder has a RAW file but no DYR file; a subfolder without a RAW file is skipped with
-    /// a warning.
+    /// of it. The scenario file may name several DYR files (`dyr = ["a.dyr", "b.dyr"]`, read in
+    /// order as `gridsim simulate --dyr a.dyr --dyr b.dyr`) and variants served as further cases
+    /// (`[variants.renewables]` with `dyr = ["renewables.dyr"]`: case `<name>-renewables`, the
+    /// case's DYR files then these; ACTIVSg2000's scenario defines that one). The server does not
+    /// start when a --case-dir cannot be read or holds no case, or a case folder has a RAW file but
+    /// no DYR file (or its scenario names one it lacks); a subfolder without a RAW file is skipped
+    /// with a warning.
     #[arg(long = "case-dir")]
     case_dirs: Vec<PathBuf>,
     /// Most sessions held at once; Reset beyond it is RESOURCE_EXHAUSTED.

@@ -21,15 +21,50 @@ const BUILTIN_SCENARIOS: &[(&str, &str, &str)] = &[
     ("ieee9", "cases/ieee9/scenario.toml", include_str!("../../../cases/ieee9/scenario.toml")),
     ("ACTIVSg2000", "cases/ACTIVSg2000/scenario.toml", include_str!("../../../cases/ACTIVSg2000/scenario.toml")),
 ];
+/// The project's own DYR files, by case name and file name: used when a scenario file names one
+/// (`dyr`, `[variants.NAME]`) that the case folder does not hold.
+const BUILTIN_DYR: &[(&str, &str, &str, &str)] = &[(
+    "ACTIVSg2000",
+    "renewables.dyr",
+    "cases/ACTIVSg2000/renewables.dyr",
+    include_str!("../../../cases/ACTIVSg2000/renewables.dyr"),
+)];
 
 enum CaseSource {
     Embedded { raw: &'static str, dyr: &'static str },
-    Files { raw: PathBuf, dyr: PathBuf },
+    /// A case folder's RAW file and its DYR files, read in order (a later file's records add to
+    /// the earlier ones', as `gridsim simulate --dyr A --dyr B`).
+    Files { raw: PathBuf, dyr: Vec<DyrSource> },
+}
+
+#[derive(Clone)]
+enum DyrSource {
+    File(PathBuf),
+    /// The project's file (BUILTIN_DYR): its repository path and text.
+    Builtin { source: &'static str, text: &'static str },
+}
+
+impl DyrSource {
+    fn name(&self) -> String {
+        match self {
+            DyrSource::File(p) => p.display().to_string(),
+            DyrSource::Builtin { source, .. } => source.to_string(),
+        }
+    }
+
+    fn read(&self) -> Result<DyrData, crate::io::dyr::DyrError> {
+        match self {
+            DyrSource::File(p) => crate::io::dyr::read_dyr(p, &DyrOptions::default()),
+            DyrSource::Builtin { source, text } => crate::io::dyr::parse_dyr(text, source, &DyrOptions::default()),
+        }
+    }
 }
 
 /// A case, loaded on first use.
 pub struct CaseEntry {
     pub name: String,
+    /// The case a variant belongs to (its own name for a case itself).
+    pub base: String,
     source: CaseSource,
     scenario_text: String,
     scenario_source: String,
@@ -54,6 +89,8 @@ pub struct LoadedCase {
     pub scenarios: ScenarioFile,
     /// The default scenario.
     pub scenario: ScenarioParams,
+    /// The DYR files read, in order (the project's own by their repository path).
+    pub dyr_files: Vec<String>,
     /// Initial Vref of every generator that has an exciter, by (bus, id).
     pub initial_vref: Vec<((u32, String), f64)>,
     pub n_buses: usize,
@@ -81,15 +118,22 @@ impl CaseSet {
     /// case folder itself (it holds a RAW file) or a parent of case folders (the usual
     /// `--case-dir ../shared/cases`). A case folder holds a RAW file and a DYR file, and
     /// optionally `scenario.toml`; without one the project's scenario for a case of that name is
-    /// used, or else the default scenario ([`default_scenario`]).
+    /// used, or else the default scenario ([`default_scenario`]). The scenario file's `dyr` list
+    /// names the case's DYR files, read in order (a later file's records add to the earlier ones',
+    /// then one [`DyrData::check_against`], as `gridsim simulate --dyr A --dyr B`), and each of its
+    /// `[variants.NAME]` adds a case `<folder>-NAME` reading the case's DYR files and then the
+    /// variant's; a named file the folder lacks is the project's of that name ([`BUILTIN_DYR`]).
+    /// A variant is an entry of its own: its own loaded data and warm-up cache.
     ///
     /// Errors (the server does not start): a `--case-dir` that cannot be read or holds no case
-    /// folder, a case folder with a RAW file but no DYR file, a scenario file that does not parse.
+    /// folder, a case folder with a RAW file but no DYR file, a scenario file that does not parse
+    /// or names a DYR file that is neither in the folder nor the project's.
     /// A subfolder of a parent without a RAW file is not a case: it is skipped with a warning.
     pub fn discover(case_dirs: &[PathBuf]) -> Result<Self, String> {
         let (_, src, text) = BUILTIN_SCENARIOS[0];
         let mut entries = vec![CaseEntry {
             name: "ieee9".into(),
+            base: "ieee9".into(),
             source: CaseSource::Embedded { raw: IEEE9_RAW, dyr: IEEE9_DYR },
             scenario_text: text.into(),
             scenario_source: src.into(),
@@ -123,13 +167,22 @@ impl CaseSet {
                 cases
             };
             for sub in case_folders {
-                let entry = CaseEntry::from_folder(&sub)?;
+                let mut folder_entries = CaseEntry::from_folder(&sub)?.into_iter();
+                let entry = folder_entries.next().expect("a case folder gives its case first");
                 let name = entry.name.clone();
                 if let Some(k) = entries.iter().position(|e| e.name.eq_ignore_ascii_case(&name)) {
                     tracing::info!(case = %name, dir = %sub.display(), "case folder replaces the case of the same name");
                     entries[k] = entry;
+                    // and its variants (the new folder's scenario names its own).
+                    entries.retain(|e| e.name == e.base || !e.base.eq_ignore_ascii_case(&name));
                 } else {
                     entries.push(entry);
+                }
+                for v in folder_entries {
+                    match entries.iter().position(|e| e.name.eq_ignore_ascii_case(&v.name)) {
+                        Some(k) => entries[k] = v,
+                        None => entries.push(v),
+                    }
                 }
             }
         }
@@ -200,8 +253,10 @@ fn default_scenario(scenarios: &mut ScenarioFile, net: &Network, dyr: &DyrData) 
 }
 
 impl CaseEntry {
-    /// A case folder: its RAW and DYR files (those named after the folder first) and scenario.
-    fn from_folder(dir: &Path) -> Result<Self, String> {
+    /// A case folder: its RAW and DYR files (those named after the folder first, or the scenario
+    /// file's `dyr` list) and scenario; then one entry per variant of its scenario file
+    /// (`[variants.NAME]`: case `<folder>-NAME`, the folder's DYR files and the variant's).
+    fn from_folder(dir: &Path) -> Result<Vec<Self>, String> {
         // The folder's name as given (a link keeps its own name); `.` and `..` resolved.
         let name = dir
             .file_name()
@@ -209,9 +264,6 @@ impl CaseEntry {
             .or_else(|| dir.canonicalize().ok().and_then(|p| p.file_name().map(|n| n.to_string_lossy().to_string())))
             .ok_or_else(|| format!("--case-dir {}: the folder has no name to serve it under", dir.display()))?;
         let raw = find_file(dir, &name, "raw")?.ok_or_else(|| format!("case folder {}: no RAW file", dir.display()))?;
-        let dyr = find_file(dir, &name, "dyr")?.ok_or_else(|| {
-            format!("case folder {}: no DYR file (a case needs the dynamic data of its generators beside {})", dir.display(), raw.display())
-        })?;
         let own = dir.join("scenario.toml");
         let (scenario_text, scenario_source, default_scenario) = if own.is_file() {
             (std::fs::read_to_string(&own).map_err(|e| format!("{}: {e}", own.display()))?, own.display().to_string(), false)
@@ -221,7 +273,55 @@ impl CaseEntry {
             tracing::info!(case = %name, dir = %dir.display(), "no scenario.toml: served with the default scenario (load buses monitored, generators with an exciter controlled)");
             (String::new(), format!("the default scenario ({} has no scenario.toml)", dir.display()), true)
         };
-        Ok(CaseEntry { name, source: CaseSource::Files { raw, dyr }, scenario_text, scenario_source, default_scenario, loaded: OnceLock::new() })
+        let file = ScenarioFile::parse(&scenario_text, &scenario_source)?;
+        // A DYR file a scenario file names: in the case folder, else the project's of that name.
+        let named = |f: &str, what: &str| -> Result<DyrSource, String> {
+            let p = dir.join(f);
+            if p.is_file() {
+                return Ok(DyrSource::File(p));
+            }
+            BUILTIN_DYR
+                .iter()
+                .find(|(case, n, _, _)| case.eq_ignore_ascii_case(&name) && n.eq_ignore_ascii_case(f))
+                .map(|(_, _, source, text)| DyrSource::Builtin { source, text })
+                .ok_or_else(|| format!("{scenario_source}: {what} names DYR file '{f}', which is not in case folder {}", dir.display()))
+        };
+        let dyr = if file.dyr.is_empty() {
+            let found = find_file(dir, &name, "dyr")?.ok_or_else(|| {
+                format!("case folder {}: no DYR file (a case needs the dynamic data of its generators beside {})", dir.display(), raw.display())
+            })?;
+            vec![DyrSource::File(found)]
+        } else {
+            file.dyr.iter().map(|f| named(f, "dyr")).collect::<Result<Vec<_>, _>>()?
+        };
+        let mut entries = vec![CaseEntry {
+            name: name.clone(),
+            base: name.clone(),
+            source: CaseSource::Files { raw: raw.clone(), dyr: dyr.clone() },
+            scenario_text: scenario_text.clone(),
+            scenario_source: scenario_source.clone(),
+            default_scenario,
+            loaded: OnceLock::new(),
+        }];
+        for (v, variant) in &file.variants {
+            if variant.dyr.is_empty() {
+                return Err(format!("{scenario_source}: variants.{v}.dyr is empty (a variant names the DYR files it reads after the case's)"));
+            }
+            let mut files = dyr.clone();
+            for f in &variant.dyr {
+                files.push(named(f, &format!("variants.{v}.dyr"))?);
+            }
+            entries.push(CaseEntry {
+                name: format!("{name}-{v}"),
+                base: name.clone(),
+                source: CaseSource::Files { raw: raw.clone(), dyr: files },
+                scenario_text: scenario_text.clone(),
+                scenario_source: scenario_source.clone(),
+                default_scenario,
+                loaded: OnceLock::new(),
+            });
+        }
+        Ok(entries)
     }
 
     /// The loaded case (loads it the first time: blocking, call off the async reactor).
@@ -231,7 +331,7 @@ impl CaseEntry {
             let t = std::time::Instant::now();
             let r = self.load_uncached(t);
             match &r {
-                Ok(c) => tracing::info!(buses = c.n_buses, generators = c.n_generators, ms = c.load_ms, "case loaded"),
+                Ok(c) => tracing::info!(buses = c.n_buses, generators = c.n_generators, dyr = %c.dyr_files.join(", "), ms = c.load_ms, "case loaded"),
                 Err(e) => tracing::warn!(error = ?e, "case cannot be served"),
             }
             r
@@ -250,16 +350,20 @@ impl CaseEntry {
 
     fn load_uncached(&self, t0: std::time::Instant) -> Result<Arc<LoadedCase>, LoadError> {
         let failed = |e: String| LoadError::Failed(e);
-        let (net, dyr, source) = match &self.source {
+        let (net, dyr, source, dyr_files) = match &self.source {
             CaseSource::Embedded { raw, dyr } => {
                 let net = crate::io::raw::parse_raw(raw, "ieee9.raw").map_err(|e| failed(e.to_string()))?;
                 let dyr = crate::io::dyr::parse_dyr(dyr, "ieee9.dyr", &DyrOptions::default()).map_err(|e| failed(e.to_string()))?;
-                (net, dyr, "embedded".to_string())
+                (net, dyr, "embedded".to_string(), vec!["ieee9.dyr".to_string()])
             }
-            CaseSource::Files { raw, dyr } => {
+            CaseSource::Files { raw, dyr: files } => {
                 let net = crate::io::raw::read_raw(raw).map_err(|e| failed(e.to_string()))?;
-                let dyr = crate::io::dyr::read_dyr(dyr, &DyrOptions::default()).map_err(|e| failed(e.to_string()))?;
-                (net, dyr, raw.display().to_string())
+                // As `gridsim simulate --dyr A --dyr B`: later files' records add to the earlier ones'.
+                let mut dyr = files[0].read().map_err(|e| failed(e.to_string()))?;
+                for more in &files[1..] {
+                    dyr.append(more.read().map_err(|e| failed(e.to_string()))?);
+                }
+                (net, dyr, raw.display().to_string(), files.iter().map(DyrSource::name).collect())
             }
         };
         // The same cross-check as the CLI's: a record for a machine the RAW lacks, or two models of
@@ -303,6 +407,7 @@ impl CaseEntry {
             pf,
             scenarios,
             scenario,
+            dyr_files,
             initial_vref,
             load_ms: t0.elapsed().as_secs_f64() * 1e3,
             warmup_cache: Default::default(),
