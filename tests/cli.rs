@@ -365,6 +365,51 @@ fn info_activsg2000_counts() {
     assert_eq!(info_value(&out, "in-service generators without a machine model"), "98");
 }
 
+/// `--dyr` is repeatable as in `simulate`: the 9-bus DYR split in two files gives the counts of
+/// the whole file (per file and in all); a second file that gives a machine a second exciter is
+/// an error naming both files' lines.
+#[test]
+fn info_counts_over_several_dyr_files() {
+    let dir = TempDir::new("info-dyrs");
+    let whole = read(&ieee9_dyr());
+    let exciter_of_gen3 = "     3 'IEEET1' 1    0.0000       20.000       0.20000       5.0000      -5.0000\n     1.0000       0.31400      0.63000E-01  0.35000      0.0000       1.5000\n     0.40180E-01  2.5000       0.19028    /\n";
+    assert!(whole.contains(exciter_of_gen3));
+    let first = dir.write("machines.dyr", &whole.replacen(exciter_of_gen3, "", 1));
+    let second = dir.write("exciter3.dyr", exciter_of_gen3);
+    let o = gridsim(&["info", "--raw", path_str(&ieee9_raw()), "--dyr", path_str(&first), "--dyr", path_str(&second)]);
+    assert_code(&o, 0, "info with two DYR files");
+    let out = stdout(&o);
+    assert!(out.contains(&format!("{}: 8 dynamic records", first.display())), "{out}");
+    assert!(out.contains(&format!("{}: 1 dynamic records", second.display())), "{out}");
+    assert_eq!(info_value(&out, "all 2 DYR files"), "9 dynamic records");
+    assert_eq!(info_value(&out, "IEEET1"), "3");
+    assert_eq!(info_value(&out, "GENROU"), "2");
+    assert_eq!(info_value(&out, "in-service generators without a machine model"), "0");
+    // The whole file and then its gen-3 exciter again: a second exciter for 3 '1'.
+    let line = line_of(&whole, "     3 'IEEET1'");
+    let err = expect_input_error(&["info", "--raw", path_str(&ieee9_raw()), "--dyr", path_str(&ieee9_dyr()), "--dyr", path_str(&second)], "a second exciter");
+    assert_mentions(&err, &[&format!("{}:1:", second.display()), &format!("{}:{line}", ieee9_dyr().display()), "IEEET1"]);
+}
+
+#[test]
+fn info_activsg2000_with_its_renewables() {
+    let dir = common::activsg2000_dir();
+    let Some(raw) = common::require_data(&dir.join("ACTIVSg2000.RAW"), "ACTIVSg2000 RAW") else { return };
+    let Some(dyr) = common::require_data(&dir.join("ACTIVSg2000.dyr"), "ACTIVSg2000 DYR") else { return };
+    let renewables = common::repo_root().join("cases/ACTIVSg2000/renewables.dyr");
+    let o = gridsim(&["info", "--raw", path_str(&raw), "--dyr", path_str(&dyr), "--dyr", path_str(&renewables)]);
+    assert_code(&o, 0, "info ACTIVSg2000 with renewables.dyr");
+    let out = stdout(&o);
+    // 98 units, each REGCA1 + REECA1 (81 wind) or REECB1 (17 solar) + REPCA1: 294 records.
+    assert!(out.contains(&format!("{}: 294 dynamic records", renewables.display())), "{out}");
+    assert_eq!(info_value(&out, "REGCA1"), "98");
+    assert_eq!(info_value(&out, "REECA1"), "81");
+    assert_eq!(info_value(&out, "REECB1"), "17");
+    assert_eq!(info_value(&out, "REPCA1"), "98");
+    assert_eq!(info_value(&out, "GENROU"), "410");
+    assert_eq!(info_value(&out, "in-service generators without a machine model"), "0");
+}
+
 // ---------------------------------------------------------------------------------------------
 // Bad input: exit 2, and stderr names file:line, the record type and the field.
 

@@ -124,8 +124,11 @@ enum Command {
         #[arg(long)]
         raw: PathBuf,
         /// PSS/E DYR file of the case: also count its dynamic models and check them against the RAW.
+        /// Repeatable, as in `simulate`: the files are read in order (a later file's records add to
+        /// the earlier ones'), each file's record count is printed and the model counts and the
+        /// check are over all of them.
         #[arg(long)]
-        dyr: Option<PathBuf>,
+        dyr: Vec<PathBuf>,
         /// Report and skip DYR records of models gridsim does not know, instead of failing.
         #[arg(long)]
         skip_unknown_models: bool,
@@ -183,7 +186,7 @@ fn main() -> ExitCode {
             };
             run_pf(&raw, &opts, json.as_deref(), repeat.max(1))
         }
-        Command::Info { raw, dyr, skip_unknown_models } => run_info(&raw, dyr.as_deref(), skip_unknown_models),
+        Command::Info { raw, dyr, skip_unknown_models } => run_info(&raw, &dyr, skip_unknown_models),
         Command::Simulate { raw, dyr, events, t_end, dt, load_model, channels, out, skip_unknown_models, initial_limits } => {
             run_simulate(&raw, &dyr, events.as_deref(), t_end, dt, &load_model, &initial_limits, &channels, out.as_deref(), skip_unknown_models)
         }
@@ -358,7 +361,7 @@ fn solution_json(net: &Network, s: &PowerFlowSolution) -> serde_json::Value {
     })
 }
 
-fn run_info(raw: &std::path::Path, dyr: Option<&std::path::Path>, skip_unknown: bool) -> Result<ExitCode, String> {
+fn run_info(raw: &std::path::Path, dyr: &[PathBuf], skip_unknown: bool) -> Result<ExitCode, String> {
     let net = read_raw(raw).map_err(|e| e.to_string())?;
     // Collected, then written once: a closed pipe (`gridsim info ... | head`) is not an error.
     let mut out = String::new();
@@ -385,15 +388,30 @@ fn run_info(raw: &std::path::Path, dyr: Option<&std::path::Path>, skip_unknown: 
     for (name, total, active) in &net.unsupported_counts {
         outln!(out, "  {name:<19} {total} ({active} in service; not modelled)");
     }
-    if let Some(dyr) = dyr {
-        let data = read_dyr(dyr, &DyrOptions { skip_unknown_models: skip_unknown }).map_err(dyr_error)?;
+    if let Some((first, more)) = dyr.split_first() {
+        // As `simulate`: later files' records add to the earlier ones', one check over all.
+        let opts = DyrOptions { skip_unknown_models: skip_unknown };
+        let mut data = read_dyr(first, &opts).map_err(dyr_error)?;
+        let mut per_file = vec![(first, data.records.len())];
+        for p in more {
+            let d = read_dyr(p, &opts).map_err(dyr_error)?;
+            per_file.push((p, d.records.len()));
+            data.append(d);
+        }
         data.check_against(&net).map_err(|e| e.to_string())?;
-        outln!(out, "{}: {} dynamic records", dyr.display(), data.records.len());
+        if more.is_empty() {
+            outln!(out, "{}: {} dynamic records", first.display(), data.records.len());
+        } else {
+            for (p, n) in &per_file {
+                outln!(out, "{}: {n} dynamic records", p.display());
+            }
+            outln!(out, "all {} DYR files: {} dynamic records", per_file.len(), data.records.len());
+        }
         for (model, count) in data.model_counts() {
             outln!(out, "  {model:<10} {count}");
         }
         for s in &data.skipped {
-            outln!(out, "  skipped {}:{}: unknown model {} at bus {} machine {}", dyr.display(), s.line, s.model_name, s.bus, s.machine_id);
+            outln!(out, "  skipped {}:{}: unknown model {} at bus {} machine {}", data.file_of(s.file), s.line, s.model_name, s.bus, s.machine_id);
         }
         let with_machine: std::collections::HashSet<(u32, String)> = data
             .records
