@@ -148,7 +148,7 @@ class EnvRunner:
         returns their transitions and per-episode statistics."""
         import torch
 
-        from .agents.ddpg import describe_disturbances, episode_server_seed
+        from .agents.ddpg import _events_of, describe_disturbances, episode_server_seed
 
         n = len(episodes)
         assert 1 <= n <= self.num_envs, (n, self.num_envs)
@@ -169,7 +169,7 @@ class EnvRunner:
         sim_s += time.perf_counter() - t
         server_ms = float(np.sum(infos["server_wall_ms"][:n]))
         server_seeds = [int(s) for s in infos["server_seed"][:n]]
-        disturbances = [describe_disturbances(list(infos["disturbances"][i])) for i in range(n)]
+        disturbances = [describe_disturbances(list(infos["disturbances"][i]), _events_of(infos, i)) for i in range(n)]
         # An episode that diverged in the warm-up has nothing to learn from (as in run_episode).
         terminated = np.asarray(infos["terminated"][:n], dtype=bool).copy()
         done = terminated.copy()

@@ -289,7 +289,8 @@ class EpisodeStats:
     """exploration noise std used in this episode"""
     server_seed: int
     disturbance: str
-    """the disturbances drawn for the episode, e.g. "bus6:+48.2Mvar@5s" """
+    """the disturbances drawn for the episode, e.g. "bus6:+48.2Mvar@5s" or
+    "fault:bus7@5s clear:bus7@5.08333s trip:5-7(1)@5.08333s" (describe_disturbances)"""
     sim_s: float
     """wall time in env.reset/env.step (RPC + server simulation), s"""
     server_s: float
@@ -298,17 +299,50 @@ class EpisodeStats:
     """wall time in action selection and gradient updates, s"""
 
 
-def describe_disturbances(ds: list[dict]) -> str:
-    parts = []
-    for d in ds:
-        q, p = float(d.get("delta_q_mvar", 0.0)), float(d.get("delta_p_mw", 0.0))
-        s = f"bus{d.get('bus')}:"
-        if q:
-            s += f"{q:+.1f}Mvar"
-        if p:
-            s += f"{p:+.1f}MW"
-        parts.append(s + f"@{float(d.get('time_s', 0.0)):g}s")
-    return " ".join(parts) or "none"
+def _describe_load_change(d: dict) -> str:
+    q, p = float(d.get("delta_q_mvar", 0.0)), float(d.get("delta_p_mw", 0.0))
+    s = f"bus{d.get('bus')}:"
+    if q:
+        s += f"{q:+.1f}Mvar"
+    if p:
+        s += f"{p:+.1f}MW"
+    return s
+
+
+def _describe_event(e: dict) -> str:
+    kind = e.get("kind", "")
+    if kind == "change_load":
+        what = _describe_load_change(e)
+    elif kind == "bus_fault":
+        r, x = float(e.get("r_pu", 0.0)), float(e.get("x_pu", 0.0))
+        what = f"fault:bus{e.get('bus')}" + (f"(z={r:g}+j{x:g})" if r or x else "")
+    elif kind == "clear_fault":
+        what = f"clear:bus{e.get('bus')}"
+    elif kind == "trip_branch":
+        what = f"trip:{e.get('from_bus')}-{e.get('to_bus')}({e.get('circuit') or '1'})"
+    elif kind == "trip_generator":
+        what = f"trip:gen{e.get('bus')}({e.get('id') or '1'})"
+    else:  # a kind this client does not know yet
+        what = kind or "event"
+    return what + f"@{float(e.get('time_s', 0.0)):g}s"
+
+
+def describe_disturbances(ds: list[dict], events: list[dict] | None = None) -> str:
+    """An episode's disturbance for the training logs, from its reset info: `events` (the info's
+    "events", every engine event: load changes "bus6:+48.2Mvar@5s", a fault "fault:bus7@5s" (with
+    "(z=R+jX)" when not bolted), its clearing "clear:bus7@5.08333s", branch trips
+    "trip:5-7(1)@5.08333s", generator trips "trip:gen3(1)@5s") when given and not empty, else the
+    load changes `ds` (the info's "disturbances"; a server without the events field). "none" when
+    there is no disturbance."""
+    if events:
+        return " ".join(_describe_event(e) for e in events)
+    return " ".join(_describe_load_change(d) + f"@{float(d.get('time_s', 0.0)):g}s" for d in ds) or "none"
+
+
+def _events_of(infos: dict, i: int) -> list[dict] | None:
+    """Environment i's "events" of a vector reset's infos (None when the infos have none)."""
+    ev = infos.get("events")
+    return None if ev is None or ev[i] is None else list(ev[i])
 
 
 def run_episode(env, agent: DDPG, server_seed: int, explore: bool = True, learn: bool = True) -> tuple[float, int, bool, str, float, float, float]:
@@ -318,7 +352,7 @@ def run_episode(env, agent: DDPG, server_seed: int, explore: bool = True, learn:
     obs, info = env.reset(options={"server_seed": server_seed})
     sim_s += time.perf_counter() - t
     server_s += getattr(env.unwrapped, "last_server_wall_ms", 0.0) / 1e3
-    dist = describe_disturbances(info.get("disturbances", []))
+    dist = describe_disturbances(info.get("disturbances", []), info.get("events"))
     if info.get("terminated"):  # diverged in the warm-up: nothing to learn from
         return 0.0, 0, True, dist, sim_s, server_s, learn_s
     ret, steps, terminated, done = 0.0, 0, False, False
@@ -393,7 +427,7 @@ def train_vector(envs, agent: DDPG, episodes: int, start_episode: int = 0, on_ro
         obs, info = envs.reset(options={"reset_mask": mask, "server_seed": seeds + [0] * (n - m)})
         sim_s += time.perf_counter() - t
         server_s[:m] += envs.last_server_wall_ms[:m] / 1e3
-        dists = [describe_disturbances(info["disturbances"][i]) for i in range(m)]
+        dists = [describe_disturbances(info["disturbances"][i], _events_of(info, i)) for i in range(m)]
         terminated = np.zeros(n, dtype=np.bool_)
         terminated[:m] = info["terminated"][:m]  # diverged in the warm-up: nothing to learn from
         active = mask & ~terminated
