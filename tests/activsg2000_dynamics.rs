@@ -5,7 +5,7 @@
 //! Skipped with a message when the case is absent (`GRIDSIM_ACTIVSG2000_DIR`), a failure under
 //! `CI=true`.
 
-mod common;
+use crate::common;
 
 use gridsim::dynamics::events::{Event, EventKind};
 use gridsim::dynamics::{build, SimOptions, Simulation};

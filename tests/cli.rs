@@ -4,8 +4,8 @@
 //! Exit codes: 0 success, 1 power flow did not converge (a result, not a failure), 2 bad input.
 //! A panic would be 101, which every test here rules out.
 
-mod common;
-mod server_support;
+use crate::common;
+use crate::server_support;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};

@@ -1,7 +1,7 @@
 //! The study's IEEE 9-bus system in the time domain: a flat run stays flat, and the study's
 //! reactive-load step behaves as the study describes.
 
-mod common;
+use crate::common;
 
 use gridsim::dynamics::events::{Event, EventKind};
 use gridsim::dynamics::{build, SimOptions, Simulation};

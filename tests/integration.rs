@@ -7,6 +7,10 @@
 //! the PSS/E comparison table), and `step_allocations` and `dead_time` (each installs a counting
 //! global allocator, which a binary can have only one of).
 
+// The helpers the files share, once for the whole binary (each file `use`s them).
+mod common;
+mod server_support;
+
 #[path = "activsg2000_dynamics.rs"]
 mod activsg2000_dynamics;
 #[path = "cli.rs"]

@@ -1,7 +1,7 @@
 //! Power flow against reference solutions: the IEEE 9-bus textbook solution, the solved voltages
 //! stored in the ACTIVSg2000 RAW, and the PSS/E-solved validation cases.
 
-mod common;
+use crate::common;
 
 use std::collections::HashMap;
 

@@ -7,8 +7,8 @@
 //! Also a snapshot round trip: a session reset from a mid-episode snapshot continues exactly like
 //! the original.
 
-mod common;
-mod server_support;
+use crate::common;
+use crate::server_support;
 
 use server_support::*;
 use tonic::Code;

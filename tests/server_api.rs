@@ -1,7 +1,7 @@
 //! gridsim-server end to end: the whole API on the embedded IEEE 9-bus case, every status code,
 //! health, reflection, the bearer token and graceful shutdown. Starts the real binary.
 
-mod server_support;
+use crate::server_support;
 
 use server_support::*;
 use tonic::Code;

@@ -4,7 +4,7 @@
 //! reset from a snapshot continues exactly like the original; snapshot errors, bounds and
 //! deletion. Starts the real binary.
 
-mod server_support;
+use crate::server_support;
 
 use server_support::*;
 use tonic::transport::Channel;
@@ -274,7 +274,8 @@ async fn snapshot_errors_bounds_and_delete() {
         f(&mut r);
         r
     };
-    let bad: [(&str, fn(&mut pb::ResetRequest)); 5] = [
+    type Change = fn(&mut pb::ResetRequest);
+    let bad: [(&str, Change); 5] = [
         ("seed", |r| r.seed = 3),
         ("preset", |r| r.preset = "case4".into()),
         ("scenario", |r| r.scenario = Some(pb::Scenario::default())),

@@ -1,7 +1,7 @@
 //! gridsim-server under concurrency: 32 sessions stepping at once (one of them diverging), and a
 //! client that disconnects mid-episode while others keep stepping (its session is reaped).
 
-mod server_support;
+use crate::server_support;
 
 use server_support::*;
 use tonic::Code;

@@ -3,8 +3,8 @@
 //! and generator trips, random contingencies drawn with the Reset seed, a fault that makes the
 //! simulation diverge, and the INVALID_ARGUMENT / file:line errors of bad disturbances.
 
-mod common;
-mod server_support;
+use crate::common;
+use crate::server_support;
 
 use std::collections::{BTreeSet, HashMap};
 

@@ -2,7 +2,7 @@
 //! against the calls this test makes), the dashboard's JSON and page, and the bearer token.
 //! Starts the real binary. (The page in a real browser: client-py/tests/test_dashboard.py.)
 
-mod server_support;
+use crate::server_support;
 
 use std::io::{Read, Write};
 use std::net::TcpStream;

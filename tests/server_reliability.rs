@@ -5,8 +5,8 @@
 //! fault hook of debug builds) is INTERNAL for that call, closes that session only, in Step and
 //! StepBatch alike.
 
-mod common;
-mod server_support;
+use crate::common;
+use crate::server_support;
 
 use std::time::{Duration, Instant};
 

@@ -4,7 +4,7 @@
 //! configured, so `../` and absolute names reach no file; ids with path characters are plain
 //! unknown ids; a huge request field echoed in an error is cut so the status still arrives.
 
-mod server_support;
+use crate::server_support;
 
 use std::path::{Path, PathBuf};
 

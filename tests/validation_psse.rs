@@ -1,3 +1,6 @@
+// 1.0472 and its like are Vref set-points of the PSS/E runs, not approximations of pi/3.
+#![allow(clippy::approx_constant)]
+
 //! The dynamic engine against PSS/E result traces (`../shared/validation/psse`, see its
 //! MANIFEST.md): every case is simulated with constant-impedance loads, as the reference runs
 //! were, and each compared column's error (largest absolute error, or the Euclidean norm of the

@@ -14,7 +14,10 @@ use crate::scenario::{Episode, ScenarioFile};
 
 /// The fuzz targets by name (the names of `fuzz/fuzz_targets/*.rs` and of the folders of
 /// `fuzz/regressions/`).
-pub const TARGETS: &[(&str, fn(&[u8]))] = &[("raw", raw), ("dyr", dyr), ("events", events), ("scenario", scenario), ("request", request)];
+pub type Target = fn(&[u8]);
+
+/// (name, body) of each target.
+pub const TARGETS: &[(&str, Target)] = &[("raw", raw), ("dyr", dyr), ("events", events), ("scenario", scenario), ("request", request)];
 
 /// A PSS/E RAW file: the reader.
 pub fn raw(data: &[u8]) {

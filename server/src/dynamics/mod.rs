@@ -1239,6 +1239,7 @@ impl Simulation {
         Ok(())
     }
 
+    #[allow(clippy::eq_op)] // `s − s` is the finite test, on purpose
     fn check_divergence(&self) -> Option<String> {
         // Branch-free scans first (they run every step; the processor does them eight lanes at
         // a time): `s − s` is 0 for a finite state and NaN otherwise, and the largest squared

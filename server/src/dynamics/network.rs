@@ -232,6 +232,7 @@ impl NetworkSolver {
 
     /// Solves `Y V = I_norton − I_load(V)` for `v` (in: initial guess, out: solution), with the
     /// loads of the last refactorisation.
+    #[allow(clippy::eq_op)] // `x − x` is the finite test, on purpose
     pub fn solve(&mut self, norton: &[c64], v: &mut [c64]) -> Result<usize, NetworkError> {
         self.solves += 1;
         let mut change = f64::INFINITY;

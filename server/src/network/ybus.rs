@@ -184,8 +184,7 @@ mod tests {
     #[test]
     fn off_nominal_transformer_block_is_consistent() {
         // With no phase shift, the block must be symmetric and reduce to y at unit ratios.
-        let mut net = Network::default();
-        net.sbase_mva = 100.0;
+        let mut net = Network { sbase_mva: 100.0, ..Network::default() };
         for n in [1, 2] {
             net.buses.push(crate::network::Bus {
                 line: n as usize, number: n, name: String::new(), base_kv: 100.0, kind: BusType::Load,

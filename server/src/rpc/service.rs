@@ -33,6 +33,9 @@ use super::snapshot::SnapshotStore;
 use crate::scenario::{Episode, EpisodeError, EpisodeStatus};
 use crate::sync::lock;
 
+/// How a Reset builds its episode (from the case, or from a snapshot), run off the reactor.
+type EpisodeBuild = Box<dyn FnOnce() -> Result<Episode, SessionError> + Send>;
+
 /// The service: the cases, the live sessions, the snapshots and the simulation threads.
 pub struct GridSimService {
     pub cases: Arc<CaseSet>,
@@ -195,7 +198,7 @@ impl GridSimService {
         let t0 = Instant::now();
         let deadline = deadline.as_ref();
         let existing = if req.session_id.trim().is_empty() { None } else { Some(self.sessions.get(&req.session_id)?) };
-        let (case, build): (Arc<LoadedCase>, Box<dyn FnOnce() -> Result<Episode, SessionError> + Send>) = if req.snapshot_id.trim().is_empty() {
+        let (case, build): (Arc<LoadedCase>, EpisodeBuild) = if req.snapshot_id.trim().is_empty() {
             let case = match (&existing, req.case.trim()) {
                 (Some(s), "") => lock(&s.case).clone(),
                 (None, "") => return Err(SessionError::InvalidArgument(format!("case is empty (cases: {})", self.cases.names()))),
@@ -247,7 +250,7 @@ impl GridSimService {
             EpisodeStatus::Terminated(r) => (true, r.clone()),
             _ => (false, String::new()),
         };
-        self.metrics.reset_done(&session, &ep, t0.elapsed());
+        self.metrics.reset_done(&session, ep, t0.elapsed());
         let wall_ms = ms_since(t0);
         tracing::debug!(wall_ms, seed = req.seed, snapshot = %req.snapshot_id, "reset");
         Ok(pb::ResetResponse {
@@ -344,9 +347,9 @@ impl pb::grid_sim_server::GridSim for GridSimService {
             .collect();
         let machines = sim
             .unit_ids()
-            .filter_map(|(unit, bus, id)| {
+            .map(|(unit, bus, id)| {
                 let s = sim.signals(unit);
-                Some(pb::MachineState {
+                pb::MachineState {
                     bus,
                     id: id.to_string(),
                     p_mw: s.p_mw,
@@ -357,7 +360,7 @@ impl pb::grid_sim_server::GridSim for GridSimService {
                     pmech_mw: s.pmech_mw,
                     vref_pu: s.vref,
                     pref_pu: s.pref,
-                })
+                }
             })
             .collect();
         let status = ep.status();

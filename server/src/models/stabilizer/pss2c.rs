@@ -300,7 +300,7 @@ mod tests {
         let step = |pelec: f64, x: &mut Vec<f64>| (p.update_discrete(x, &inputs(0.0, pelec)), p.output(x, &inputs(0.0, pelec)));
         // Inside the band nothing changes; at PSSOFF it switches off, back inside it stays off,
         // at PSSON it comes back on.
-        assert_eq!(step(0.89, &mut x).0, false);
+        assert!(!step(0.89, &mut x).0);
         assert_eq!(step(0.885, &mut x), (true, 0.0));
         assert_eq!(step(0.89, &mut x), (false, 0.0));
         let (changed, y) = step(0.895, &mut x);
