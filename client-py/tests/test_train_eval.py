@@ -69,20 +69,22 @@ def test_eval_writes_its_files(server, trained, tmp_path):
         assert (out / f).is_file(), f
     assert (out / "voltages.png").read_bytes()[:8] == PNG
     s = json.loads((out / "summary.json").read_text())
-    assert list(s) == ["case", "eval_args", "monitored_buses", "agent", "baseline"]
+    assert list(s)[:5] == ["case", "eval_args", "monitored_buses", "agent", "baseline"]
+    assert s["baseline_kind"] == "hold" and s["baseline"] == s["baselines"]["hold"] and set(s["baselines"]) == {"hold", "integral"}
     assert s["case"] == "ieee9" and s["monitored_buses"] == [5, 6, 8]
     assert s["eval_args"][:4] == ["--case", "ieee9", "--disturbance", "case4"]
     assert all(isinstance(x, str) for x in s["eval_args"])
-    for run in ("agent", "baseline"):
-        assert list(s[run]) == ["5", "6", "8"]
-        for m in s[run].values():
-            assert set(m) == {"final_vm", "min_vm", "time_to_band_s", "total_variation_pu"}
+    for run in (s["agent"], s["baseline"], s["baselines"]["integral"]):
+        assert list(run) == ["5", "6", "8"]
+        for m in run.values():
+            assert set(m) == {"final_vm", "min_vm", "time_to_band_s", "total_variation_pu", "peak_rate_pu_per_s"}
+            assert 0 <= m["peak_rate_pu_per_s"] <= m["total_variation_pu"] + 1e-12
             assert 0.5 < m["min_vm"] <= m["final_vm"] + 1e-12
             assert m["time_to_band_s"] is None or m["time_to_band_s"] >= 0
     # The study's case 4 leaves bus 5 below the band without control.
     assert s["baseline"]["5"]["time_to_band_s"] is None
     rows = list(csv.DictReader((out / "eval.csv").read_text().splitlines()))
-    assert {r["run"] for r in rows} == {"agent", "baseline"} and len(rows) == 2 * 51
+    assert {r["run"] for r in rows} == {"agent", "baseline", "integral"} and len(rows) == 3 * 51
     assert set(rows[0]) >= {"t_s", "vm_bus5", "vm_bus6", "vm_bus8", "vref_bus2_1", "vref_bus3_1", "reward"}
     base = [r for r in rows if r["run"] == "baseline"]
     assert len({(r["vref_bus2_1"], r["vref_bus3_1"]) for r in base}) == 1, "the baseline holds Vref"

@@ -1,16 +1,31 @@
-"""`gridsim-eval`: runs a test disturbance twice, with the trained agent and without it (every
-controlled generator's Vref held at its initial value), and writes to --out:
+"""`gridsim-eval`: runs a test disturbance three times, with the trained agent and with the two
+baselines, and writes to --out:
 
-* `eval.csv`: one row per agent step and run ("agent", "baseline"): the time t_s, the monitored
-  voltages at t_s, the Vref commands applied during the step that ends at t_s (as clipped by the
-  server) and that step's reward (row 0: the first observation, the initial Vrefs, reward 0);
-* `voltages.png`: the monitored voltages without and with the agent, with the voltage band;
-* `vref.png`: the agent's Vref commands (dashed: the held values);
+* the baselines: "hold" (every controlled generator's Vref held at its initial value) and
+  "integral" (a classical integral law on the watched voltages: after each agent step of dt
+  seconds every controlled Vref moves by Ki * dt * (V_target - y), y the mean of the monitored
+  voltages or, with --integral-signal min, their minimum; V_target is the reward's vref_pu, 1 pu;
+  the Vrefs are clipped to their bounds, which also stops the integral winding up). --baseline picks
+  the one reported as "baseline" (default hold, the outputs of before); both are always run.
+  Ki and the signal default to the case's, tuned on its training disturbances (INTEGRAL_KI,
+  INTEGRAL_SIGNAL;
+  results/tune_integral.py, results/ieee9/integral_sweep.json);
+* `eval.csv`: one row per agent step and run ("agent", "baseline", and the other baseline under
+  its name, "integral" or "hold"): the time t_s, the monitored voltages at t_s, the Vref commands
+  applied during the step that ends at t_s (as clipped by the server) and that step's reward
+  (row 0: the first observation, the initial Vrefs, reward 0);
+* `voltages.png`: the monitored voltages with the held Vrefs, with the agent and with the
+  integral law, with the voltage band;
+* `vref.png`: the agent's Vref commands (dashed: the held values; dotted: the integral law's);
 * `summary.json`: {"case", "eval_args", "monitored_buses", "agent": {"<bus>": {"final_vm",
-  "min_vm", "time_to_band_s", "total_variation_pu"}}, "baseline": {...}}. `eval_args` are the arguments that reproduce
-  the evaluation besides --target, --checkpoint and --out. `time_to_band_s` is the time from the
-  first disturbance until the voltage is inside the band for good (0 if it never leaves it; null
-  if it is outside at the end);
+  "min_vm", "time_to_band_s", "total_variation_pu", "peak_rate_pu_per_s"}}, "baseline": {...},
+  "baseline_kind", "baselines": {"hold": {...}, "integral": {...}}, "integral": {"ki",
+  "signal", "target_pu"}, "returns": {"agent", "hold", "integral"}}. `eval_args` are the
+  arguments that reproduce the evaluation besides --target, --checkpoint and --out.
+  `time_to_band_s` is the time from the first disturbance until the voltage is inside the band
+  for good (0 if it never leaves it; null if it is outside at the end); `total_variation_pu` and
+  `peak_rate_pu_per_s` measure smoothness from the first disturbance on: the sum of |dv| over the
+  per-step samples, and the largest |dv/dt| between two of them;
 * `details.json`: the returns, the disturbances applied and the reward in force.
 
 --disturbance takes a preset of the case's scenario file (ieee9: "test90", +90 Mvar at bus 8 at 5 s; "case4", the study's time-varying test:
@@ -87,16 +102,60 @@ def time_to_band(t: np.ndarray, v: np.ndarray, band: tuple[float, float], t_star
     return round(float(max(0.0, t[outside[-1] + 1] - t_start)), 6)
 
 
-def run_once(env: GridSimEnv, seed: int, actor=None) -> dict[str, Any]:
-    """One episode, with the actor or with Vref held at its initial value."""
-    import torch
+#: Integral gains Ki (1/s) and signals tuned once on each case's training disturbances (its
+#: random load steps, not the test presets) by results/tune_integral.py; the sweep is in
+#: results/<case>/integral_sweep.json. Other cases (untuned) get DEFAULT_KI and DEFAULT_SIGNAL.
+INTEGRAL_KI = {"ieee9": 0.5}
+INTEGRAL_SIGNAL = {"ieee9": "mean"}
+DEFAULT_KI = 0.5
+DEFAULT_SIGNAL = "mean"
+BASELINES = ("hold", "integral")
 
+
+class IntegralController:
+    """The classical baseline: after each agent step of `dt` s, every controlled Vref moves by
+    ki * dt * (target - y), y the minimum (signal "min") or mean ("mean") of the monitored
+    voltages just measured; the Vrefs are clipped to [vmin, vmax] (the clipped value is the
+    integrator's state, so it does not wind up). A non-finite measurement holds the Vrefs."""
+
+    def __init__(self, ki: float, vmin, vmax, dt: float, target: float = 1.0, signal: str = "min"):
+        if signal not in ("min", "mean"):
+            raise ValueError(f"integral signal {signal!r}: choose min or mean")
+        self.ki, self.dt, self.target, self.signal = float(ki), float(dt), float(target), signal
+        self.vmin, self.vmax = np.asarray(vmin, dtype=np.float64), np.asarray(vmax, dtype=np.float64)
+        self.vref = np.clip(np.zeros_like(self.vmin), self.vmin, self.vmax)
+
+    def reset(self, initial_vref) -> None:
+        self.vref = np.clip(np.asarray(initial_vref, dtype=np.float64).copy(), self.vmin, self.vmax)
+
+    def __call__(self, vm) -> np.ndarray:
+        v = np.asarray(vm, dtype=np.float64)
+        y = float(v.min() if self.signal == "min" else v.mean()) if v.size else float("nan")
+        if np.isfinite(y):
+            self.vref = np.clip(self.vref + self.ki * self.dt * (self.target - y), self.vmin, self.vmax)
+        return self.vref.copy()
+
+
+def integral_controller(env: GridSimEnv, ki: float, signal: str = "min") -> IntegralController:
+    target = float(env.reward_in_force.vref_pu) or 1.0
+    return IntegralController(ki, env.vref_min, env.vref_max, env.agent_step_s, target, signal)
+
+
+def run_once(env: GridSimEnv, seed: int, actor=None, controller: IntegralController | None = None) -> dict[str, Any]:
+    """One episode, with the actor, with `controller` (the integral law) or, with neither, with
+    Vref held at its initial value."""
     obs, info = env.reset(options={"server_seed": seed})
     n = len(env.monitored_buses)
     t, vm, vref, rew = [info["t"]], [obs[:n].astype(np.float64)], [env.initial_vref.copy()], [0.0]
     terminated = done = bool(info["terminated"])
+    if controller is not None:
+        controller.reset(env.initial_vref)
+    if actor is not None:
+        import torch
     while not done:
-        if actor is None:
+        if controller is not None:
+            obs, r, term, trunc, step_info = env.step_vref(controller(vm[-1]))
+        elif actor is None:
             obs, r, term, trunc, step_info = env.step_vref(env.initial_vref)
         else:
             with torch.no_grad():
@@ -119,9 +178,12 @@ def run_once(env: GridSimEnv, seed: int, actor=None) -> dict[str, Any]:
 
 def metrics(run: dict[str, Any], buses: list[int], band: tuple[float, float], t_start: float) -> dict[str, dict[str, Any]]:
     out = {}
+    sel = run["t"] >= t_start - 1e-9
+    t_after = run["t"][sel]
     for k, b in enumerate(buses):
         v = run["vm"][:, k]
-        after = v[run["t"] >= t_start - 1e-9]
+        after = v[sel]
+        rate = np.abs(np.diff(after)) / np.maximum(np.diff(t_after), 1e-12) if after.size > 1 else np.zeros(0)
         out[str(b)] = {
             "final_vm": float(v[-1]),
             "min_vm": float(v.min()),
@@ -130,18 +192,23 @@ def metrics(run: dict[str, Any], buses: list[int], band: tuple[float, float], t_
             # first disturbance on (a monotone recovery has TV = its net change; overshoot and
             # oscillation add to it).
             "total_variation_pu": float(np.abs(np.diff(after)).sum()) if after.size > 1 else 0.0,
+            # The largest |dv/dt| between two samples from the first disturbance on, pu/s.
+            "peak_rate_pu_per_s": float(rate.max()) if rate.size else 0.0,
         }
     return out
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="gridsim-eval", description="Evaluate a trained agent on a test disturbance, against Vrefs held at their initial values.")
+    p = argparse.ArgumentParser(prog="gridsim-eval", description="Evaluate a trained agent on a test disturbance, against Vrefs held at their initial values and against an integral law on the watched voltages.")
     p.add_argument("--target", default=None, help=f"HOST:PORT of gridsim-server (e.g. {DEFAULT_TARGET}); without it a local gridsim-server is started")
     p.add_argument("--case", default=None, help="case name (default: the checkpoint's)")
     p.add_argument("--checkpoint", required=True, help="actor.pt (or checkpoint.pt) written by gridsim-train")
     p.add_argument("--disturbance", default=None, help="test disturbance: a preset (ieee9: case4, undisturbed), none, random, random:BUS, or T:BUS:DQ[:DP],... (default: case4 when the case has it, else random)")
     p.add_argument("--seed", type=int, default=0, help="server seed, which draws a random disturbance (default 0)")
     p.add_argument("--steps", type=int, default=None, help="agent steps (default: the case's max_steps)")
+    p.add_argument("--baseline", choices=BASELINES, default="hold", help="the baseline reported as \"baseline\" (both are always run): hold = every Vref at its initial value, integral = Vref += Ki*dt*(V_target - min watched V) after each agent step (default hold)")
+    p.add_argument("--ki", type=float, default=None, help=f"integral gain Ki, 1/s (default: the case's tuned gain, {', '.join(f'{c} {k:g}' for c, k in INTEGRAL_KI.items())}; else {DEFAULT_KI:g})")
+    p.add_argument("--integral-signal", choices=("min", "mean"), default=None, help=f"the integral law acts on the minimum or the mean of the monitored voltages (default: the case's tuned signal, {', '.join(f'{c} {k}' for c, k in INTEGRAL_SIGNAL.items())}; else {DEFAULT_SIGNAL})")
     p.add_argument("--band", type=float, nargs=2, default=(0.98, 1.02), metavar=("LOW", "HIGH"), help="voltage band, pu (default 0.98 1.02)")
     p.add_argument("--out", default=None, help="output folder (default: eval/ beside the checkpoint)")
     p.add_argument("--case-dir", action="append", default=None, metavar="DIR", help="case folder for the local server (repeatable; e.g. ../shared/cases for ACTIVSg2000; default: $GRIDSIM_CASE_DIR; ignored with --target)")
@@ -192,8 +259,13 @@ def run(a: argparse.Namespace, target: str, log=print) -> dict[str, Any]:
                     f"case {case} has {env.observation_space.shape[0]} and {env.action_space.shape[0]}"
                 )
             buses = env.monitored_buses
+            ki = float(a.ki) if a.ki is not None else INTEGRAL_KI.get(case.lower(), DEFAULT_KI)
+            signal = a.integral_signal or INTEGRAL_SIGNAL.get(case.lower(), DEFAULT_SIGNAL)
+            controller = integral_controller(env, ki, signal)
             agent_run = run_once(env, a.seed, actor)
-            base_run = run_once(env, a.seed, None)
+            runs = {"hold": run_once(env, a.seed, None), "integral": run_once(env, a.seed, controller=controller)}
+            base_run = runs[a.baseline]
+            other = "integral" if a.baseline == "hold" else "hold"
             labels = [f"bus{b}_{i}" for b, i in env.controlled]
             reward_in_force = env.reward_in_force
             bounds = (env.vref_min, env.vref_max)
@@ -213,12 +285,17 @@ def run(a: argparse.Namespace, target: str, log=print) -> dict[str, Any]:
         if w in reward:
             eval_args += ["--" + w.replace("_", "-"), repr(float(reward[w]))]
     eval_args += ["--band", repr(band[0]), repr(band[1])]
+    eval_args += ["--baseline", a.baseline, "--ki", repr(ki), "--integral-signal", signal]
     summary = {
         "case": case,
         "eval_args": eval_args,
         "monitored_buses": [int(b) for b in buses],
         "agent": metrics(agent_run, buses, band, t_start),
         "baseline": metrics(base_run, buses, band, t_start),
+        "baseline_kind": a.baseline,
+        "baselines": {k: metrics(r, buses, band, t_start) for k, r in runs.items()},
+        "integral": {"ki": ki, "signal": signal, "target_pu": controller.target},
+        "returns": {"agent": float(agent_run["reward"].sum()), **{k: float(r["reward"].sum()) for k, r in runs.items()}},
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     from google.protobuf import json_format
@@ -228,25 +305,29 @@ def run(a: argparse.Namespace, target: str, log=print) -> dict[str, Any]:
         "band": list(band),
         "disturbances": dist,
         "reward": json_format.MessageToDict(reward_in_force, preserving_proto_field_name=True),
-        "return": {"agent": float(agent_run["reward"].sum()), "baseline": float(base_run["reward"].sum())},
-        "terminated": {"agent": agent_run["terminated"], "baseline": base_run["terminated"]},
+        "return": {"agent": float(agent_run["reward"].sum()), "baseline": float(base_run["reward"].sum()), **{k: float(r["reward"].sum()) for k, r in runs.items()}},
+        "terminated": {"agent": agent_run["terminated"], "baseline": base_run["terminated"], **{k: r["terminated"] for k, r in runs.items()}},
     }
     (out / "details.json").write_text(json.dumps(details, indent=2) + "\n")
 
     with open(out / "eval.csv", "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["run", "t_s", "step"] + [f"vm_bus{b}" for b in buses] + [f"vref_{l}" for l in labels] + ["reward"])
-        for name, r in (("agent", agent_run), ("baseline", base_run)):
+        for name, r in (("agent", agent_run), ("baseline", base_run), (other, runs[other])):
             for k in range(len(r["t"])):
                 w.writerow([name, f"{r['t'][k]:.4f}", k] + [f"{x:.6f}" for x in r["vm"][k]] + [f"{x:.6f}" for x in r["vref"][k]] + [f"{r['reward'][k]:.6f}"])
     title = f"{case}, disturbance {spec}"
-    plot_voltages(agent_run["t"], agent_run["vm"], base_run["t"], base_run["vm"], buses, out / "voltages.png", band, title=title)
-    plot_vref(agent_run["t"], agent_run["vref"], base_run["t"], base_run["vref"], labels, out / "vref.png", bounds=bounds, title=f"Vref commands, {title}")
-    log(f"gridsim-eval: return with agent {details['return']['agent']:.4f}, without {details['return']['baseline']:.4f}")
+    hold, integ = runs["hold"], runs["integral"]
+    plot_voltages(agent_run["t"], agent_run["vm"], hold["t"], hold["vm"], buses, out / "voltages.png", band, title=title, integral=(integ["t"], integ["vm"], f"integral law (Ki {ki:g}/s)"))
+    plot_vref(agent_run["t"], agent_run["vref"], hold["t"], hold["vref"], labels, out / "vref.png", bounds=bounds, title=f"Vref commands, {title}", integral=(integ["t"], integ["vref"]))
+    log(f"gridsim-eval: return with agent {details['return']['agent']:.4f}, held Vrefs {details['return']['hold']:.4f}, integral law (Ki {ki:g}/s) {details['return']['integral']:.4f}")
+    fmt = lambda x: "never" if x is None else f"{x:.0f} s"  # noqa: E731
     for b in buses:
-        ag, ba = summary["agent"][str(b)], summary["baseline"][str(b)]
-        fmt = lambda x: "never" if x is None else f"{x:.0f} s"  # noqa: E731
-        log(f"  bus {b}: final {ag['final_vm']:.4f} pu (without {ba['final_vm']:.4f}), min {ag['min_vm']:.4f} (without {ba['min_vm']:.4f}), in band after {fmt(ag['time_to_band_s'])} (without {fmt(ba['time_to_band_s'])})")
+        ag, ho, it = summary["agent"][str(b)], summary["baselines"]["hold"][str(b)], summary["baselines"]["integral"][str(b)]
+        log(
+            f"  bus {b}: final {ag['final_vm']:.4f} pu (held {ho['final_vm']:.4f}, integral {it['final_vm']:.4f}), min {ag['min_vm']:.4f} ({ho['min_vm']:.4f}, {it['min_vm']:.4f}), "
+            f"in band after {fmt(ag['time_to_band_s'])} ({fmt(ho['time_to_band_s'])}, {fmt(it['time_to_band_s'])})"
+        )
     log(f"gridsim-eval: wrote {out}/summary.json, details.json, eval.csv, voltages.png, vref.png")
     return summary
 
