@@ -144,6 +144,10 @@ def test_ray_run_with_two_workers(local_ray, server_bin, tmp_path):
     # --eval-every 3: two evaluations of the 2 held-out episodes (the plain run's), in the summary
     # and in TensorBoard, with the training scalars.
     assert [e["after_episodes"] for e in s["evaluations"]] == [3, 6] and all(len(e["returns"]) == 2 for e in s["evaluations"])
+    # The best of them is kept (issue 18): actor_best.pt, taken after that evaluation's episodes.
+    best = max(s["evaluations"], key=lambda e: e["mean_return"])
+    assert s["best_eval"] == best and best["mean_return"] == pytest.approx(np.mean(best["returns"]))
+    assert "actor_best.pt" in s["files"] and load_actor(out / "actor_best.pt")[1]["episodes"] == best["after_episodes"]
     from tensorboard.backend.event_processing import event_accumulator
 
     acc = event_accumulator.EventAccumulator(str(tb))

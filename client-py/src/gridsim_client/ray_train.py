@@ -267,7 +267,8 @@ def run_on_ray(a: argparse.Namespace, log: Callable[[str], None] = print, on_res
     from tqdm.auto import tqdm
 
     from .agents.ddpg import DDPG, EpisodeStats, seed_everything
-    from .train import eval_server_seeds, reward_from_args, reward_name, run_summary, save_run
+    from .agents.ddpg import save_actor
+    from .train import best_evaluation, eval_server_seeds, reward_from_args, reward_name, run_summary, save_run
 
     if a.resume:
         raise ValueError("--resume is not supported with --ray (resume a plain run, or start a new one)")
@@ -426,8 +427,13 @@ def run_on_ray(a: argparse.Namespace, log: Callable[[str], None] = print, on_res
                         except (RayActorError, ActorUnavailableError) as e:
                             log(f"gridsim-train: evaluation after episode {len(history)} on worker {w.index} failed ({type(e).__name__}); skipped")
                         else:
-                            evaluations.append({"after_episodes": len(history), "worker": w.index, "returns": returns})
-                            log(f"evaluation after episode {len(history)}: mean return {np.mean(returns):.4f} over {len(returns)} held-out episodes (worker {w.index})")
+                            ev = {"after_episodes": len(history), "worker": w.index, "mean_return": float(np.mean(returns)), "returns": returns}
+                            best = best_evaluation(evaluations)
+                            evaluations.append(ev)
+                            if best is None or ev["mean_return"] > best["mean_return"]:
+                                # The weights just evaluated (the learner's, as current_weights put them).
+                                save_actor(out / "actor_best.pt", agent.actor, {**meta, "episodes": len(history), "train_args": asdict(agent.args), "selected_by": {"eval_mean_return": ev["mean_return"], "eval_server_seeds": eval_seeds}})
+                            log(f"evaluation after episode {len(history)}: mean return {ev['mean_return']:.4f} over {len(returns)} held-out episodes (worker {w.index})")
                             if tb is not None:
                                 tb.evaluation(len(history), returns)
                         eval_s += time.perf_counter() - t
@@ -437,14 +443,14 @@ def run_on_ray(a: argparse.Namespace, log: Callable[[str], None] = print, on_res
                 if on_result is not None:
                     on_result({"worker": w.index, "pid": w.pid, "episodes_done": len(history), "workers": [(x.index, x.pid, x.alive) for x in workers]})
         except KeyboardInterrupt:
-            save_run(out, agent, history, meta, a.ma_window, final=True)
+            save_run(out, agent, history, meta, a.ma_window, final=True, evaluations=evaluations)
             log(f"\ninterrupted after {len(history)} episodes (a --ray run cannot be resumed)")
             raise
         finally:
             if bar is not None:
                 bar.close()
         wall = time.perf_counter() - t0
-        save_run(out, agent, history, meta, a.ma_window, final=True)
+        save_run(out, agent, history, meta, a.ma_window, final=True, evaluations=evaluations)
         # Stop the runners' servers before their processes go (they would exit with them anyway:
         # die_with_parent), so that a runner that cannot answer does not fail a finished run.
         try:
@@ -468,7 +474,12 @@ def run_on_ray(a: argparse.Namespace, log: Callable[[str], None] = print, on_res
     t["other"] = wall - updates_s - wait_s - eval_s  # on the learner: bookkeeping, checkpoints
     summary["worker_restarts"] = restarts
     if a.eval_every > 0:
+        summary["eval_every"] = a.eval_every
+        summary["eval_server_seeds"] = eval_seeds
         summary["evaluations"] = evaluations
+        summary["best_eval"] = best_evaluation(evaluations)
+        if evaluations:
+            summary["files"] = summary["files"] + ["actor_best.pt"]
     summary["workers_lost"] = lost
     summary["ray"] = {
         "address": a.ray,

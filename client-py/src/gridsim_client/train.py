@@ -1,14 +1,22 @@
 """`gridsim-train`: trains the DDPG agent on a gridsim case and writes the run to --out:
 
 * `actor.pt`: the final actor (state dict + what evaluation needs: case, reward, bounds);
+* with `--eval-every K`: `actor_best.pt`, the actor of the best held-out evaluation so far
+  (every K episodes the deterministic actor plays --eval-episodes episodes of the training
+  distribution with fixed server seeds of their own, `eval_server_seeds`, none of them a training
+  episode's; the best is the highest mean return, the earliest on a tie); its meta records
+  `episodes` (when it was taken) and `selected_by`;
 * `checkpoint.pt`: the full training state (networks, targets, optimisers, replay memory, noise,
   random states, per-episode history), written every --checkpoint-every episodes, at the end and
   on Ctrl-C; `--resume out/checkpoint.pt --episodes N` continues to N episodes in all, with the
   same result as an uninterrupted run;
 * `returns.csv`: one row per episode (return, moving average, noise, disturbance, timings);
-* `reward.png`: the moving-average reward;
+* `reward.png`: the moving-average reward (with --eval-every, also the held-out evaluations'
+  mean returns and the selected one);
 * `train_summary.json`: the totals, with the time split between simulation and learning, and
-  `num_envs`, the environments stepped together (`--num-envs N`, see `train_vector`);
+  `num_envs`, the environments stepped together (`--num-envs N`, see `train_vector`); with
+  --eval-every, `evaluations` (after_episodes, mean_return, returns of each) and `best_eval`
+  (the evaluation actor_best.pt comes from);
 * with `--tensorboard DIR`: TensorBoard event files in DIR (see gridsim_client.tensorboard).
 """
 
@@ -130,7 +138,7 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--workers", type=int, default=2, metavar="K", help="Ray actors stepping environments, each with its own local gridsim-server unless --target is given (default 2)")
     g.add_argument("--max-restarts", type=int, default=3, help="times Ray restarts a worker that dies (default 3; -1: always)")
     p.add_argument("--tensorboard", default=None, metavar="DIR", help="also write TensorBoard event files to DIR: episode return and its moving average, exploration noise, losses, evaluations (view with `tensorboard --logdir DIR`)")
-    p.add_argument("--eval-every", type=int, default=0, metavar="K", help="every K episodes, run the deterministic actor on --eval-episodes held-out episodes and log their returns (default 0: never)")
+    p.add_argument("--eval-every", type=int, default=0, metavar="K", help="every K episodes, run the deterministic actor on --eval-episodes held-out episodes of the training distribution (fixed server seeds, none a training episode's), log their returns and keep the best actor as actor_best.pt (default 0: never)")
     p.add_argument("--eval-episodes", type=int, default=5, metavar="N", help="held-out episodes per evaluation (default 5)")
     add_reward_arguments(p)
     docs = field_docs(Args)
@@ -186,9 +194,9 @@ def run_meta(env, case: str, preset: str, scenario_override: dict[str, Any], rew
     }
 
 
-def save_run(out: Path, agent: DDPG, history: list[dict[str, Any]], meta: dict[str, Any], ma_window: int, final: bool = False) -> None:
+def save_run(out: Path, agent: DDPG, history: list[dict[str, Any]], meta: dict[str, Any], ma_window: int, final: bool = False, evaluations: list[dict[str, Any]] | None = None) -> None:
     """Writes checkpoint.pt, actor.pt and returns.csv of the episodes so far (and, when `final`,
-    reward.png)."""
+    reward.png, with the held-out `evaluations` when given)."""
     from .agents.ddpg import save_actor
     from .plots import plot_training
 
@@ -196,7 +204,11 @@ def save_run(out: Path, agent: DDPG, history: list[dict[str, Any]], meta: dict[s
     save_actor(out / "actor.pt", agent.actor, {**meta, "episodes": len(history), "train_args": asdict(agent.args)})
     _write_csv(out / "returns.csv", history, ma_window)
     if final:
-        plot_training([h["ret"] for h in history], out / "reward.png", ma_window, title=f"DDPG on {meta['case']}, reward {reward_name(meta['reward'].get('kind'))}")
+        evs = evaluations or []
+        plot_training(
+            [h["ret"] for h in history], out / "reward.png", ma_window, title=f"DDPG on {meta['case']}, reward {reward_name(meta['reward'].get('kind'))}",
+            evals=[(e["after_episodes"], e["mean_return"]) for e in evs], best=best_evaluation(evs),
+        )
 
 
 def run_summary(history: list[dict[str, Any]], start: int, wall: float, agent: DDPG, meta: dict[str, Any], ma_window: int) -> dict[str, Any]:
@@ -236,6 +248,15 @@ def eval_server_seeds(seed: int, n: int) -> list[int]:
     return [int(np.random.SeedSequence([seed, 2**31 + i]).generate_state(1, np.uint64)[0] >> np.uint64(1)) for i in range(max(0, n))]
 
 
+def best_evaluation(evaluations: list[dict[str, Any]]) -> dict[str, Any] | None:
+    """The held-out evaluation with the highest mean return (the earliest on a tie), or None."""
+    best = None
+    for e in evaluations:
+        if best is None or e["mean_return"] > best["mean_return"]:
+            best = e
+    return best
+
+
 def run(a: argparse.Namespace, target: str, log=print, extra_summary: dict[str, Any] | None = None) -> dict[str, Any]:
     """Trains as the parsed arguments say, against the server at `target`. A server that goes
     away during the training raises ServerLostError (after the last checkpoint's episodes).
@@ -267,6 +288,7 @@ def run(a: argparse.Namespace, target: str, log=print, extra_summary: dict[str, 
         num_envs = a.num_envs or int(meta.get("num_envs", 1))
         args = Args.from_dict({**resume_state["agent"]["args"], **{f.name: getattr(a, f.name) for f in fields(Args) if getattr(a, f.name) is not None}})
         history: list[dict[str, Any]] = list(resume_state["history"])
+        evaluations: list[dict[str, Any]] = list(resume_state.get("evaluations") or [])
     else:
         case, preset = a.case or "ieee9", a.preset or ""
         scenario_override = {} if a.obs_history_s is None else {"observation_history_s": float(a.obs_history_s)}
@@ -274,6 +296,7 @@ def run(a: argparse.Namespace, target: str, log=print, extra_summary: dict[str, 
         num_envs = a.num_envs or 1
         args = Args(**{f.name: getattr(a, f.name) for f in fields(Args) if getattr(a, f.name) is not None})
         history = []
+        evaluations = []
     if a.episodes < 1:
         raise ValueError("--episodes must be at least 1")
     if num_envs < 1:
@@ -334,11 +357,16 @@ def run(a: argparse.Namespace, target: str, log=print, extra_summary: dict[str, 
         def save(final: bool = False) -> None:
             hist = history
             saved["episodes"] = len(hist)
-            _atomic_save({"format": CKPT_FORMAT, "agent": agent.state_dict(), "history": hist, "meta": {**meta, "episodes": len(hist)}}, out / "checkpoint.pt")
+            # The evaluations of these episodes (on Ctrl-C or a lost server, none made later).
+            evs = [e for e in evaluations if e["after_episodes"] <= len(hist)]
+            _atomic_save({"format": CKPT_FORMAT, "agent": agent.state_dict(), "history": hist, "evaluations": evs, "meta": {**meta, "episodes": len(hist)}}, out / "checkpoint.pt")
             save_actor(out / "actor.pt", agent.actor, {**meta, "episodes": len(hist), "train_args": asdict(agent.args)})
             _write_csv(out / "returns.csv", hist, a.ma_window)
             if final:
-                plot_training([h["ret"] for h in hist], out / "reward.png", a.ma_window, title=f"DDPG on {case}, reward {reward_name(meta['reward'].get('kind'))}")
+                plot_training(
+                    [h["ret"] for h in hist], out / "reward.png", a.ma_window, title=f"DDPG on {case}, reward {reward_name(meta['reward'].get('kind'))}",
+                    evals=[(e["after_episodes"], e["mean_return"]) for e in evs], best=best_evaluation(evs),
+                )
 
         bar = None
         if not a.no_progress and start < a.episodes:
@@ -360,8 +388,13 @@ def run(a: argparse.Namespace, target: str, log=print, extra_summary: dict[str, 
                 if a.eval_every > 0 and eval_seeds and (st.episode + 1) % a.eval_every == 0:
                     if not eval_env:
                         eval_env.append(GridSimEnv(target, case=case, reward=reward or None, preset=preset, scenario=scenario_override or None, token=a.token or os.environ.get("GRIDSIM_AUTH_TOKEN") or None, wait_for_server=wait, connect_timeout=a.wait_for_server if wait else 10.0))
-                    returns = evaluate(eval_env[0], agent.actor, eval_seeds)
-                    log(f"evaluation after episode {st.episode + 1}: mean return {np.mean(returns):.4f} over {len(returns)} held-out episodes")
+                    returns = [float(r) for r in evaluate(eval_env[0], agent.actor, eval_seeds)]
+                    ev = {"after_episodes": st.episode + 1, "mean_return": float(np.mean(returns)), "returns": returns}
+                    best = best_evaluation(evaluations)
+                    evaluations.append(ev)
+                    if best is None or ev["mean_return"] > best["mean_return"]:
+                        save_actor(out / "actor_best.pt", agent.actor, {**meta, "episodes": st.episode + 1, "train_args": asdict(agent.args), "selected_by": {"eval_mean_return": ev["mean_return"], "eval_server_seeds": eval_seeds}})
+                    log(f"evaluation after episode {st.episode + 1}: mean return {ev['mean_return']:.4f} over {len(returns)} held-out episodes{' (best so far: actor_best.pt)' if best is None or ev['mean_return'] > best['mean_return'] else ''}")
                     if tb is not None:
                         tb.evaluation(st.episode + 1, returns)
             # Checkpoints hold whole rounds (the agent has learnt from all of the round's episodes).
@@ -423,9 +456,14 @@ def run(a: argparse.Namespace, target: str, log=print, extra_summary: dict[str, 
             "learning": learn_s,
             "other": wall - sim_s - learn_s,
         },
-        "files": ["actor.pt", "checkpoint.pt", "returns.csv", "reward.png", "train_summary.json"],
+        "files": ["actor.pt", "checkpoint.pt", "returns.csv", "reward.png", "train_summary.json"] + (["actor_best.pt"] if evaluations else []),
         **(extra_summary or {}),
     }
+    if a.eval_every > 0 or evaluations:
+        summary["eval_every"] = a.eval_every
+        summary["eval_server_seeds"] = eval_seeds
+        summary["evaluations"] = evaluations
+        summary["best_eval"] = best_evaluation(evaluations)
     if num_envs > 1:
         # The sessions simulate side by side: their simulation times add up to more than the
         # wall time spent waiting for them, so no "of which" split; the ratio of the two is the
