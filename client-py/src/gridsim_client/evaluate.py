@@ -105,8 +105,8 @@ def time_to_band(t: np.ndarray, v: np.ndarray, band: tuple[float, float], t_star
 #: Integral gains Ki (1/s) and signals tuned once on each case's training disturbances (its
 #: random load steps, not the test presets) by results/tune_integral.py; the sweep is in
 #: results/<case>/integral_sweep.json. Other cases (untuned) get DEFAULT_KI and DEFAULT_SIGNAL.
-INTEGRAL_KI = {"ieee9": 0.5}
-INTEGRAL_SIGNAL = {"ieee9": "mean"}
+INTEGRAL_KI = {"ieee9": 0.5, "activsg2000": 5.0}
+INTEGRAL_SIGNAL = {"ieee9": "mean", "activsg2000": "min"}
 DEFAULT_KI = 0.5
 DEFAULT_SIGNAL = "mean"
 BASELINES = ("hold", "integral")
