@@ -7,6 +7,11 @@
 #   results/reproduce.sh activsg2000  # the 2000-bus runs only (needs the ACTIVSg2000 data)
 #   results/reproduce.sh eval         # only re-run gridsim-eval on the committed actors (the
 #                                     # 2000-bus ones only when the data is there)
+#   results/reproduce.sh seeds        # the multi-seed groups (issue 18; results/run_seeds.py)
+#   results/reproduce.sh tune         # the integral baseline's gain sweep (results/tune_integral.py)
+#
+# Every gridsim-eval runs the agent, the held Vrefs and the integral law (its gain tuned by
+# results/tune_integral.py on the training disturbances: results/ieee9/integral_sweep.json).
 #   KEEP_TRAINED=1 results/reproduce.sh   # train only the runs not finished yet (no train_summary.json)
 #
 # Needs the release build and the client (scripts/run.sh sets both up, or: cargo build --release;
@@ -15,8 +20,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 what=${1:-all}
-case $what in all | ieee9 | activsg2000 | eval) ;; *)
-  echo "usage: results/reproduce.sh [all|ieee9|activsg2000|eval]" >&2
+case $what in all | ieee9 | activsg2000 | eval | seeds | tune) ;; *)
+  echo "usage: results/reproduce.sh [all|ieee9|activsg2000|eval|seeds|tune]" >&2
   exit 2
   ;;
 esac
@@ -34,6 +39,9 @@ run() { # CASE RUN EPISODES EVAL_DISTURBANCE TRAIN_ARGS...
   "$evaluate" --checkpoint "$out/actor.pt" --disturbance "$dist" --out "$out/eval"
 }
 
+if [[ $what == all || $what == tune ]]; then
+  .venv/bin/python results/tune_integral.py --case ieee9 --episodes 30
+fi
 if [[ $what == all || $what == ieee9 || $what == eval ]]; then
   # Training: the case's random reactive-load steps (3-5 % dips at bus 5, 6 or 8); test: +90 Mvar
   # at bus 8 at 5 s (preset test90); case 4 trains and tests on the time-varying schedule.
@@ -53,6 +61,19 @@ if [[ $what == all || $what == activsg2000 ]] || [[ $what == eval && -d $case_di
   run ACTIVSg2000 case1-deviation 300 test230 --reward deviation
   run ACTIVSg2000 case2-history 300 test230 --reward history --obs-history-s 5
   run ACTIVSg2000 case2-rate 300 test230 --reward rate --obs-history-s 5
+fi
+if [[ $what == all || $what == seeds || $what == eval ]]; then
+  # Five seeds of 9-bus cases 1-3 with evaluation-based selection (issue 18): the best actor of a
+  # test on 10 held-out training disturbances every 25 episodes. With `eval`: the tests only.
+  seeds_eval=()
+  [[ $what == eval ]] && seeds_eval=(--eval-only)
+  sel=(--eval-every 25 --eval-episodes 10)
+  .venv/bin/python results/run_seeds.py "${seeds_eval[@]}" --case ieee9 --name case1-deviation-sel --seeds 1 2 3 4 5 --episodes 500 \
+    --disturbance test90 -- --reward deviation "${sel[@]}"
+  .venv/bin/python results/run_seeds.py "${seeds_eval[@]}" --case ieee9 --name case2-history-sel --seeds 1 2 3 4 5 --episodes 500 \
+    --disturbance test90 -- --reward history --obs-history-s 5 "${sel[@]}"
+  .venv/bin/python results/run_seeds.py "${seeds_eval[@]}" --case ieee9 --name case3-rate-sel --seeds 1 2 3 4 5 --episodes 500 \
+    --disturbance test90 -- --reward rate --obs-history-s 5 "${sel[@]}"
 fi
 .venv/bin/python results/summarize.py > results/summary.md.tmp
 mv results/summary.md.tmp results/summary.md

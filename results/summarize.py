@@ -1,16 +1,23 @@
 #!/usr/bin/env python3
 """Tables and comparison figures of results/README.md from the committed runs
-(results/<case>/<run>/train_summary.json, eval/summary.json, eval/details.json, eval/eval.csv).
+(results/<case>/<run>/train_summary.json, eval/summary.json, eval/details.json, eval/eval.csv)
+and the multi-seed groups of results/run_seeds.py (results/<case>/seeds/<name>/s<seed>/).
 
     .venv/bin/python results/summarize.py > results/summary.md
 
 writes the comparison figures results/ieee9/smoothness.png and results/ACTIVSg2000/fig16.png
-(when those runs exist) and prints the tables."""
+(when those runs exist), for each seed group results/<case>/seeds/<name>/reward.png (training
+and held-out evaluation returns, mean and ± sd band over the seeds) and voltages.png (the watched
+buses of every seed's agent, with the held Vrefs and the integral law), and prints the tables.
+Each test is reported for the agent, the held Vrefs ("hold") and the integral law ("integral",
+where the evaluation ran it); a seed group also as mean ± sd over the seeds (sd: sample, n - 1)."""
 
 from __future__ import annotations
 
 import csv
 import json
+import math
+import statistics
 import sys
 from pathlib import Path
 
@@ -46,22 +53,204 @@ def training_table(rs: list[Path]) -> None:
         )
 
 
+def _runs_of(s: dict) -> list[tuple[str, dict]]:
+    """(name, metrics) of the agent and the baselines of an eval summary: agent, hold, integral
+    (summaries from before the integral baseline: agent and "baseline", the held Vrefs)."""
+    if "baselines" in s:
+        return [("agent", s["agent"])] + [(k, s["baselines"][k]) for k in ("hold", "integral") if k in s["baselines"]]
+    return [("agent", s["agent"]), ("hold", s["baseline"])]
+
+
+def _returns_of(s: dict, d: dict) -> list[float]:
+    if "returns" in s:
+        return [s["returns"][k] for k in ("agent", "hold", "integral") if k in s["returns"]]
+    return [d["return"]["agent"], d["return"]["baseline"]]
+
+
 def test_table(rs: list[Path]) -> None:
-    print("| run | test | bus | final V, pu | min V, pu | back in 0.98-1.02 after | total variation after the step, pu | return |")
-    print("|---|---|---:|---:|---:|---:|---:|---:|")
+    print("| run | test | bus | final V, pu | min V, pu | back in 0.98-1.02 after | total variation after the step, pu | peak rate, pu/s | return |")
+    print("|---|---|---:|---:|---:|---:|---:|---:|---:|")
     for r in rs:
         s = json.loads((r / "eval" / "summary.json").read_text())
         d = json.loads((r / "eval" / "details.json").read_text())
         dist = s["eval_args"][s["eval_args"].index("--disturbance") + 1]
-        ret = d["return"]
+        runs = [m for _, m in _runs_of(s)]
         for k, b in enumerate(s["monitored_buses"]):
-            a, n = s["agent"][str(b)], s["baseline"][str(b)]
-            rt = f"{ret['agent']:.3f} / {ret['baseline']:.3f}" if k == 0 else ""
+            ms = [m[str(b)] for m in runs]
+            cell = lambda key, f: " / ".join(f(m.get(key)) for m in ms)  # noqa: E731
+            rt = " / ".join(f"{x:.3f}" for x in _returns_of(s, d)) if k == 0 else ""
             print(
-                f"| {r.name if k == 0 else ''} | {dist if k == 0 else ''} | {b} | {a['final_vm']:.4f} / {n['final_vm']:.4f} "
-                f"| {a['min_vm']:.4f} / {n['min_vm']:.4f} | {fmt_t(a['time_to_band_s'])} / {fmt_t(n['time_to_band_s'])} "
-                f"| {a['total_variation_pu']:.4f} / {n['total_variation_pu']:.4f} | {rt} |"
+                f"| {r.name if k == 0 else ''} | {dist if k == 0 else ''} | {b} | {cell('final_vm', lambda x: f'{x:.4f}')} "
+                f"| {cell('min_vm', lambda x: f'{x:.4f}')} | {cell('time_to_band_s', fmt_t)} "
+                f"| {cell('total_variation_pu', lambda x: f'{x:.4f}')} | {cell('peak_rate_pu_per_s', lambda x: '-' if x is None else f'{x:.4f}')} | {rt} |"
             )
+
+
+def mean_sd(xs: list[float], f: str = ".4f") -> str:
+    xs = [x for x in xs if x is not None and math.isfinite(x)]
+    if not xs:
+        return "-"
+    if len(xs) == 1:
+        return format(xs[0], f)
+    return f"{statistics.mean(xs):{f}} ± {statistics.stdev(xs):{f}}"
+
+
+def seed_groups() -> list[Path]:
+    return sorted(p.parent for p in ROOT.glob("*/seeds/*/seeds.json"))
+
+
+def seed_runs(g: Path) -> list[Path]:
+    return sorted((p.parent.parent for p in g.glob("s*/eval/summary.json")), key=lambda p: int(p.name[1:]))
+
+
+def _in_band_at_end(m: dict, buses) -> bool:
+    return all(m[str(b)]["time_to_band_s"] is not None for b in buses)
+
+
+def seed_group_tables(g: Path) -> None:
+    rs = seed_runs(g)
+    if not rs:
+        return
+    meta = json.loads((g / "seeds.json").read_text())
+    first = json.loads((rs[0] / "eval" / "summary.json").read_text())
+    buses = first["monitored_buses"]
+    dist = first["eval_args"][first["eval_args"].index("--disturbance") + 1]
+    t0 = json.loads((rs[0] / "train_summary.json").read_text())
+    kind = {"REWARD_KIND_EQ9": "(9)", "REWARD_KIND_EQ12": "(12)", "REWARD_KIND_EQ14": "(14)"}.get(t0["reward"].get("kind", ""), "?")
+    print(f"### {g.parent.parent.name} seeds: {g.name} (reward {kind}, {meta['episodes']} episodes, test {dist}, {len(rs)} seeds)\n")
+    print(f"`{meta['command']}`\n")
+    print("| seed | actor | selected after episode | held-out eval return | bus | final V, pu | min V, pu | back in band after | total variation, pu | peak rate, pu/s | all buses in band at the end | test return |")
+    print("|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|")
+    per: dict[str, list[dict]] = {"eval": [], "eval-last": []}
+    for r in rs:
+        t = json.loads((r / "train_summary.json").read_text())
+        best = t.get("best_eval")
+        for sub in ("eval", "eval-last"):
+            if not (r / sub / "summary.json").is_file():
+                continue
+            s = json.loads((r / sub / "summary.json").read_text())
+            per[sub].append(s)
+            sel = (str(best["after_episodes"]) if best else "-") if sub == "eval" and (r / "actor_best.pt").is_file() else str(t["episodes"])
+            ev = f"{best['mean_return']:.3f}" if best and sub == "eval" and (r / "actor_best.pt").is_file() else "-"
+            name = "best" if sub == "eval" and (r / "actor_best.pt").is_file() else "last"
+            for k, b in enumerate(buses):
+                m = s["agent"][str(b)]
+                head = f"| {r.name[1:]} | {name} | {sel} | {ev}" if k == 0 else "| | | |"
+                tail = f"{'yes' if _in_band_at_end(s['agent'], buses) else 'no'} | {s['returns']['agent']:.3f}" if k == 0 else " | "
+                print(f"{head} | {b} | {m['final_vm']:.4f} | {m['min_vm']:.4f} | {fmt_t(m['time_to_band_s'])} | {m['total_variation_pu']:.4f} | {m['peak_rate_pu_per_s']:.4f} | {tail} |")
+    print(f"\nMean ± sd over the seeds, beside the baselines (the test is deterministic: one value each):\n")
+    print("| controller | bus | final V, pu | min V, pu | back in band after (seeds in band) | total variation, pu | peak rate, pu/s | all buses in band at the end | test return |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|")
+    rows = [(f"agent, {'selected (actor_best.pt)' if sub == 'eval' and per['eval-last'] else 'last actor'}", per[sub]) for sub in ("eval", "eval-last") if per[sub]]
+    rows += [(f"integral law (Ki {first['integral']['ki']:g}/s)", [{"agent": first["baselines"]["integral"], "returns": {"agent": first["returns"]["integral"]}}]),
+             ("held Vrefs", [{"agent": first["baselines"]["hold"], "returns": {"agent": first["returns"]["hold"]}}])]
+    for name, ss in rows:
+        for k, b in enumerate(buses):
+            ms = [s["agent"][str(b)] for s in ss]
+            ttb = [m["time_to_band_s"] for m in ms]
+            n_in = sum(x is not None for x in ttb)
+            ttb_txt = mean_sd([x for x in ttb if x is not None], ".1f")
+            ttb_txt = (ttb_txt + " s" if n_in else "never") + (f" ({n_in}/{len(ms)})" if len(ms) > 1 else "")
+            allin = f"{sum(_in_band_at_end(s['agent'], buses) for s in ss)}/{len(ss)}" if k == 0 else ""
+            ret = mean_sd([s["returns"]["agent"] for s in ss], ".3f") if k == 0 else ""
+            print(
+                f"| {name if k == 0 else ''} | {b} | {mean_sd([m['final_vm'] for m in ms])} | {mean_sd([m['min_vm'] for m in ms])} | {ttb_txt} "
+                f"| {mean_sd([m['total_variation_pu'] for m in ms])} | {mean_sd([m['peak_rate_pu_per_s'] for m in ms])} | {allin} | {ret} |"
+            )
+    print()
+
+
+def groups_table(gs: list[Path]) -> None:
+    """One line per seed group of a case (its selected actors, mean ± sd over the seeds) and the
+    integral law: the end state and the smoothness of the watched buses after the step, per reward."""
+    if not gs:
+        return
+    first = json.loads((seed_runs(gs[0])[0] / "eval" / "summary.json").read_text())
+    buses = [b for b in first["monitored_buses"] if b in (5, 8)] or first["monitored_buses"]
+    print(f"### {gs[0].parent.parent.name} seed groups side by side (the selected actors; mean ± sd over the seeds)\n")
+    head = " | ".join(f"bus {b}: final V | bus {b}: total variation | bus {b}: peak rate" for b in buses)
+    print(f"| group | reward | seeds | all buses in band at the end | {head} | test return |")
+    print("|---|---|---:|---:|" + "---:|" * (3 * len(buses)) + "---:|")
+    for g in gs:
+        rs = seed_runs(g)
+        ss = [json.loads((r / "eval" / "summary.json").read_text()) for r in rs]
+        t0 = json.loads((rs[0] / "train_summary.json").read_text())
+        kind = {"REWARD_KIND_EQ9": "(9)", "REWARD_KIND_EQ12": "(12)", "REWARD_KIND_EQ14": "(14)"}.get(t0["reward"].get("kind", ""), "?")
+        cells = " | ".join(" | ".join(mean_sd([s["agent"][str(b)][k] for s in ss]) for k in ("final_vm", "total_variation_pu", "peak_rate_pu_per_s")) for b in buses)
+        allin = sum(_in_band_at_end(s["agent"], s["monitored_buses"]) for s in ss)
+        print(f"| {g.name} | {kind} | {len(ss)} | {allin}/{len(ss)} | {cells} | {mean_sd([s['returns']['agent'] for s in ss], '.3f')} |")
+    for name, key in ((f"integral law (Ki {first['integral']['ki']:g}/s)", "integral"), ("held Vrefs", "hold")):
+        m = first["baselines"][key]
+        cells = " | ".join(" | ".join(f"{m[str(b)][k]:.4f}" for k in ("final_vm", "total_variation_pu", "peak_rate_pu_per_s")) for b in buses)
+        print(f"| {name} | - | - | {'1/1' if _in_band_at_end(m, first['monitored_buses']) else '0/1'} | {cells} | {first['returns'][key]:.3f} |")
+    print()
+
+
+def seed_group_figures(g: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    rs = seed_runs(g)
+    if not rs:
+        return
+    sys.path.insert(0, str(ROOT.parent / "client-py" / "src"))
+    from gridsim_client.plots import moving_average
+
+    # Training and held-out evaluation returns, mean ± sd over the seeds.
+    curves, evals = [], []
+    for r in rs:
+        with open(r / "returns.csv") as f:
+            curves.append([float(x["return"]) for x in csv.DictReader(f)])
+        t = json.loads((r / "train_summary.json").read_text())
+        evals.append([(e["after_episodes"], e["mean_return"]) for e in t.get("evaluations", [])])
+    n = min(len(c) for c in curves)
+    ma = np.array([moving_average(c[:n], 20) for c in curves])
+    ep = np.arange(1, n + 1)
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.plot(ep, ma.mean(0), color="C0", lw=2, label=f"training return, 20-episode moving average (mean of {len(rs)} seeds)")
+    ax.fill_between(ep, ma.mean(0) - ma.std(0, ddof=1 if len(rs) > 1 else 0), ma.mean(0) + ma.std(0, ddof=1 if len(rs) > 1 else 0), color="C0", alpha=0.2, label="± sd over the seeds")
+    if evals and all(evals) and len({len(e) for e in evals}) == 1:
+        e = np.array(evals)  # seeds x evaluations x 2
+        x, y = e[0, :, 0], e[:, :, 1]
+        ax.plot(x, y.mean(0), color="C1", marker="o", ms=3, lw=1.5, label="held-out evaluation return (mean)")
+        sd = y.std(0, ddof=1) if len(rs) > 1 else np.zeros_like(x)
+        ax.fill_between(x, y.mean(0) - sd, y.mean(0) + sd, color="C1", alpha=0.2)
+    ax.set_xlabel("episode")
+    ax.set_ylabel("return")
+    ax.set_title(f"{g.parent.parent.name} {g.name}: {len(rs)} seeds")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="lower right")
+    fig.tight_layout()
+    fig.savefig(g / "reward.png", dpi=110)
+    plt.close(fig)
+    # The watched buses: every seed's agent, the integral law, the held Vrefs.
+    first = json.loads((rs[0] / "eval" / "summary.json").read_text())
+    buses = [b for b in first["monitored_buses"] if b in (5, 8)] or first["monitored_buses"]
+    fig, axes = plt.subplots(1, len(buses), figsize=(5.5 * len(buses), 4), sharey=True, squeeze=False)
+    for ax, b in zip(axes[0], buses):
+        for k, r in enumerate(rs):
+            data = load_csv(r)
+            ax.plot(data["agent"]["t_s"], data["agent"][f"vm_bus{b}"], lw=1, alpha=0.8, label=f"agent, seed {r.name[1:]}")
+        data = load_csv(rs[0])
+        integ = data.get("integral") or (data["baseline"] if first.get("baseline_kind") == "integral" else None)
+        hold = data.get("hold") or (data["baseline"] if first.get("baseline_kind", "hold") == "hold" else None)
+        if integ:
+            ax.plot(integ["t_s"], integ[f"vm_bus{b}"], "k-", lw=2, label=f"integral law (Ki {first['integral']['ki']:g}/s)")
+        if hold:
+            ax.plot(hold["t_s"], hold[f"vm_bus{b}"], "k--", lw=1.2, label="held Vrefs")
+        ax.axhspan(*BAND, color="tab:green", alpha=0.1)
+        ax.set_title(f"bus {b}")
+        ax.set_xlabel("time, s")
+        ax.grid(alpha=0.3)
+    axes[0][0].set_ylabel("V, pu")
+    axes[0][-1].legend(fontsize=7, loc="lower right")
+    fig.suptitle(f"{g.parent.parent.name} {g.name}: test {first['eval_args'][first['eval_args'].index('--disturbance') + 1]}")
+    fig.tight_layout()
+    fig.savefig(g / "voltages.png", dpi=110)
+    plt.close(fig)
 
 
 def per_step_table(r: Path) -> None:
@@ -110,6 +299,9 @@ def comparison_figure(runs: list[Path], bus: int, out: Path, title: str) -> None
         base = base or data["baseline"]
     if base is not None:
         ax.plot(base["t_s"], base[f"vm_bus{bus}"], "k--", label="no agent (Vref held)")
+    integ = load_csv(runs[0]).get("integral") if runs else None
+    if integ is not None:
+        ax.plot(integ["t_s"], integ[f"vm_bus{bus}"], "k-", lw=2, alpha=0.6, label="integral law, no agent")
     ax.axhspan(*BAND, color="tab:green", alpha=0.1, label="0.98-1.02 pu")
     ax.set_xlabel("time, s")
     ax.set_ylabel(f"V bus {bus}, pu")
@@ -132,11 +324,18 @@ def main() -> int:
     for case, rs in by_case.items():
         print(f"### {case}: training\n")
         training_table(rs)
-        print(f"\n### {case}: test (agent / no agent, Vref held)\n")
+        print(f"\n### {case}: test (agent / held Vrefs / integral law)\n")
         test_table(rs)
         for r in rs:
             per_step_table(r)
         print()
+    by_case_groups: dict[str, list[Path]] = {}
+    for g in seed_groups():
+        seed_group_tables(g)
+        seed_group_figures(g)
+        by_case_groups.setdefault(g.parent.parent.name, []).append(g)
+    for gs in by_case_groups.values():
+        groups_table(gs)
     nine = {r.name: r for r in by_case.get("ieee9", [])}
     pick = [nine[n] for n in ("case1-deviation", "case2-history", "case3-rate") if n in nine]
     if pick:

@@ -15,6 +15,9 @@ from gridsim_client.evaluate import main as eval_main
 RESULTS = Path(__file__).resolve().parents[2] / "results"
 # The 9-bus runs (the embedded case; the 2000-bus runs need the third-party data and minutes).
 IEEE9_RUNS = sorted(p.parent.parent for p in (RESULTS / "ieee9").glob("*/eval/summary.json"))
+# The multi-seed groups of results/run_seeds.py (issue 18): every test of every seed, eval/ (the
+# selected actor, actor_best.pt) and eval-last/ (actor.pt); the actor is the one details.json names.
+IEEE9_SEED_EVALS = sorted(p.parent for p in (RESULTS / "ieee9" / "seeds").glob("*/s*/eval*/summary.json"))
 
 
 # Floats agree to this, everything else exactly. The actor runs in float32, whose kernels round
@@ -61,4 +64,14 @@ def test_gridsim_eval_reproduces_the_committed_summary(server, run, tmp_path, no
     args = ["--target", server, "--checkpoint", str(run / "actor.pt"), "--out", str(tmp_path)] + committed["eval_args"]
     assert eval_main(args) == 0
     assert not list(tmp_path.glob("*.png"))  # the figures were left out (see no_figures)
+    _close(json.loads((tmp_path / "summary.json").read_text()), committed, "summary")
+
+
+@pytest.mark.parametrize("ev", IEEE9_SEED_EVALS, ids=["/".join(p.parts[-3:]) for p in IEEE9_SEED_EVALS])
+def test_gridsim_eval_reproduces_the_committed_seed_summaries(server, ev, tmp_path, no_figures):
+    committed = json.loads((ev / "summary.json").read_text())
+    actor = ev.parent / Path(json.loads((ev / "details.json").read_text())["checkpoint"]).name
+    assert actor.name in ("actor.pt", "actor_best.pt") and actor.is_file()
+    args = ["--target", server, "--checkpoint", str(actor), "--out", str(tmp_path)] + committed["eval_args"]
+    assert eval_main(args) == 0
     _close(json.loads((tmp_path / "summary.json").read_text()), committed, "summary")
