@@ -7,7 +7,7 @@ and the multi-seed groups of results/run_seeds.py (results/<case>/seeds/<name>/s
 
 writes the comparison figures results/ieee9/smoothness.png and results/ACTIVSg2000/fig16.png
 (when those runs exist), for each seed group results/<case>/seeds/<name>/reward.png (training
-and held-out evaluation returns, mean and ± sd band over the seeds) and voltages.png (the watched
+and held-out evaluation returns, median and 25-75 % band over the seeds) and voltages.png (the watched
 buses of every seed's agent, with the held Vrefs and the integral law), and prints the tables.
 Each test is reported for the agent, the held Vrefs ("hold") and the integral law ("integral",
 where the evaluation ran it); a seed group also as mean ± sd over the seeds (sd: sample, n - 1)."""
@@ -199,7 +199,7 @@ def seed_group_figures(g: Path) -> None:
     sys.path.insert(0, str(ROOT.parent / "client-py" / "src"))
     from gridsim_client.plots import moving_average
 
-    # Training and held-out evaluation returns, mean ± sd over the seeds.
+    # Training and held-out evaluation returns over the seeds.
     curves, evals = [], []
     for r in rs:
         with open(r / "returns.csv") as f:
@@ -209,15 +209,18 @@ def seed_group_figures(g: Path) -> None:
     n = min(len(c) for c in curves)
     ma = np.array([moving_average(c[:n], 20) for c in curves])
     ep = np.arange(1, n + 1)
+    # Median and the 25-75 % band over the seeds: a seed whose training diverged (the 1000
+    # penalty) would stretch a mean ± sd band over the whole axis.
     fig, ax = plt.subplots(figsize=(7, 4))
-    ax.plot(ep, ma.mean(0), color="C0", lw=2, label=f"training return, 20-episode moving average (mean of {len(rs)} seeds)")
-    ax.fill_between(ep, ma.mean(0) - ma.std(0, ddof=1 if len(rs) > 1 else 0), ma.mean(0) + ma.std(0, ddof=1 if len(rs) > 1 else 0), color="C0", alpha=0.2, label="± sd over the seeds")
+    q1, med, q3 = np.percentile(ma, [25, 50, 75], axis=0)
+    ax.plot(ep, med, color="C0", lw=2, label=f"training return, 20-episode moving average (median of {len(rs)} seeds)")
+    ax.fill_between(ep, q1, q3, color="C0", alpha=0.2, label="25-75 % of the seeds")
     if evals and all(evals) and len({len(e) for e in evals}) == 1:
         e = np.array(evals)  # seeds x evaluations x 2
         x, y = e[0, :, 0], e[:, :, 1]
-        ax.plot(x, y.mean(0), color="C1", marker="o", ms=3, lw=1.5, label="held-out evaluation return (mean)")
-        sd = y.std(0, ddof=1) if len(rs) > 1 else np.zeros_like(x)
-        ax.fill_between(x, y.mean(0) - sd, y.mean(0) + sd, color="C1", alpha=0.2)
+        eq1, emed, eq3 = np.percentile(y, [25, 50, 75], axis=0)
+        ax.plot(x, emed, color="C1", marker="o", ms=3, lw=1.5, label="held-out evaluation return (median)")
+        ax.fill_between(x, eq1, eq3, color="C1", alpha=0.2)
     ax.set_xlabel("episode")
     ax.set_ylabel("return")
     ax.set_title(f"{g.parent.parent.name} {g.name}: {len(rs)} seeds")
