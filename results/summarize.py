@@ -182,7 +182,8 @@ def groups_table(gs: list[Path]) -> None:
     for name, key in ((f"integral law (Ki {first['integral']['ki']:g}/s)", "integral"), ("held Vrefs", "hold")):
         m = first["baselines"][key]
         cells = " | ".join(" | ".join(f"{m[str(b)][k]:.4f}" for k in ("final_vm", "total_variation_pu", "peak_rate_pu_per_s")) for b in buses)
-        print(f"| {name} | - | - | {'1/1' if _in_band_at_end(m, first['monitored_buses']) else '0/1'} | {cells} | {first['returns'][key]:.3f} |")
+        # (its test return depends on the reward: in each group's own table)
+        print(f"| {name} | - | - | {'1/1' if _in_band_at_end(m, first['monitored_buses']) else '0/1'} | {cells} | - |")
     print()
 
 
