@@ -60,6 +60,17 @@ if [ "${CI:-}" = true ]; then export CARGO_INCREMENTAL=0; fi
 phase "rust build" cargo test --workspace --all-targets --no-run
 phase "rust tests" cargo test --workspace --all-targets
 
+# The tree is rustfmt-clean (rustfmt.toml) and clippy-clean with -D warnings (the workspace's
+# [workspace.lints] say what is allowed on purpose). Both come with rustup's default profile.
+lint() {
+  if ! cargo fmt --version >/dev/null 2>&1 || ! cargo clippy --version >/dev/null 2>&1; then
+    echo "rustfmt or clippy is not installed (rustup component add rustfmt clippy): not checked"
+    return 0
+  fi
+  cargo fmt --all --check && cargo clippy --workspace --all-targets --quiet -- -D warnings
+}
+phase "rust lint (rustfmt --check, clippy -D warnings)" lint
+
 t0=$SECONDS
 wait "$env_job" || true
 read -r env_rc env_s <"$logs/python-env.rc"

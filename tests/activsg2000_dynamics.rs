@@ -27,34 +27,15 @@ fn vm(sim: &Simulation, bus: u32) -> f64 {
 fn no_disturbance_run_stays_flat_for_20_s() {
     let Some(mut sim) = activsg2000() else { return };
     let r = &sim.init_report;
-    assert!(
-        r.network_mismatch_pu < 1e-8,
-        "t = 0 mismatch {}",
-        r.network_mismatch_pu
-    );
+    assert!(r.network_mismatch_pu < 1e-8, "t = 0 mismatch {}", r.network_mismatch_pu);
     // The data's initial limit violations are all widened away (none left to pull a unit off
     // its initial point), and the fast EXAC2 exciters are sub-stepped.
     assert!(!r.limit_violations.is_empty());
-    assert!(
-        r.unresolved_violations.is_empty(),
-        "{:?}",
-        r.unresolved_violations
-    );
-    assert!(
-        r.substepped_exciters
-            .iter()
-            .any(|(bus, _, model, _)| *bus == 1079 && *model == "EXAC2"),
-        "{:?}",
-        r.substepped_exciters
-    );
+    assert!(r.unresolved_violations.is_empty(), "{:?}", r.unresolved_violations);
+    assert!(r.substepped_exciters.iter().any(|(bus, _, model, _)| *bus == 1079 && *model == "EXAC2"), "{:?}", r.substepped_exciters);
     assert_eq!(r.unmodelled_generators.len(), 98);
     // Every state starts at rest.
-    let worst_dx = sim
-        .state_derivatives()
-        .unwrap()
-        .into_iter()
-        .map(|d| d.dxdt.abs())
-        .fold(0.0, f64::max);
+    let worst_dx = sim.state_derivatives().unwrap().into_iter().map(|d| d.dxdt.abs()).fold(0.0, f64::max);
     assert!(worst_dx < 1e-8, "largest initial derivative {worst_dx}");
 
     let v0: Vec<f64> = sim.bus_voltages().iter().map(|v| v.norm()).collect();
@@ -74,33 +55,17 @@ fn no_disturbance_run_stays_flat_for_20_s() {
 /// default (i, z) loads), optionally with VREF of 7099 and 7310 raised by `dv` at t = 6 s:
 /// (V before, minimum, final).
 fn reactive_step(mut sim: Simulation, dv: f64) -> (f64, f64, f64) {
-    let mut events = vec![Event {
-        time: 5.0,
-        kind: EventKind::ChangeLoad {
-            bus: 7069,
-            id: None,
-            delta_p_mw: 0.0,
-            delta_q_mvar: 230.0,
-        },
-    }];
+    let mut events = vec![Event { time: 5.0, kind: EventKind::ChangeLoad { bus: 7069, id: None, delta_p_mw: 0.0, delta_q_mvar: 230.0 } }];
     if dv != 0.0 {
         for bus in [7099, 7310] {
             let vref = sim.unit_signals(bus, "1").unwrap().vref;
-            events.push(Event {
-                time: 6.0,
-                kind: EventKind::SetVref {
-                    bus,
-                    id: "1".into(),
-                    value: vref + dv,
-                },
-            });
+            events.push(Event { time: 6.0, kind: EventKind::SetVref { bus, id: "1".into(), value: vref + dv } });
         }
     }
     sim.schedule(&events);
     let v_before = vm(&sim, 7068);
     let mut v_min = f64::INFINITY;
-    sim.run_until(55.0, |s| v_min = v_min.min(vm(s, 7068)))
-        .unwrap();
+    sim.run_until(55.0, |s| v_min = v_min.min(vm(s, 7068))).unwrap();
     (v_before, v_min, vm(&sim, 7068))
 }
 
@@ -124,14 +89,8 @@ fn reactive_load_step_at_7069_sags_7068_and_the_avrs_recover_it() {
     assert!(v_end - v_min > 0.002, "recovery {}", v_end - v_min);
     assert!(v_end < v0);
     // Raising the two references (after the minimum) recovers it further.
-    assert!(
-        (v_min_raised - v_min).abs() < 1e-9,
-        "the raise comes after the minimum"
-    );
-    assert!(
-        v_end_raised - v_end > 0.002,
-        "raised {v_end_raised} vs {v_end}"
-    );
+    assert!((v_min_raised - v_min).abs() < 1e-9, "the raise comes after the minimum");
+    assert!(v_end_raised - v_end > 0.002, "raised {v_end_raised} vs {v_end}");
 }
 
 /// The case with its renewable units modelled: ACTIVSg2000.dyr plus the project's

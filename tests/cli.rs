@@ -35,14 +35,7 @@ fn stderr(o: &Output) -> String {
 
 /// Asserts the exit code, showing both streams when it differs.
 fn assert_code(o: &Output, code: i32, what: &str) {
-    assert_eq!(
-        o.status.code(),
-        Some(code),
-        "{what}: exit status {:?}\n--- stdout:\n{}\n--- stderr:\n{}",
-        o.status,
-        stdout(o),
-        stderr(o)
-    );
+    assert_eq!(o.status.code(), Some(code), "{what}: exit status {:?}\n--- stdout:\n{}\n--- stderr:\n{}", o.status, stdout(o), stderr(o));
     assert!(!stderr(o).contains("panicked"), "{what}: panic in stderr:\n{}", stderr(o));
 }
 
@@ -62,11 +55,8 @@ fn path_str(p: &Path) -> &str {
 fn temp_dir(tag: &str) -> PathBuf {
     static COUNTER: AtomicUsize = AtomicUsize::new(0);
     let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().as_nanos();
-    let dir = std::env::temp_dir().join(format!(
-        "gridsim-cli-{tag}-{}-{}-{nanos}",
-        std::process::id(),
-        COUNTER.fetch_add(1, Ordering::Relaxed)
-    ));
+    let dir =
+        std::env::temp_dir().join(format!("gridsim-cli-{tag}-{}-{}-{nanos}", std::process::id(), COUNTER.fetch_add(1, Ordering::Relaxed)));
     std::fs::create_dir_all(&dir).unwrap();
     dir
 }
@@ -229,7 +219,15 @@ fn simulate_help_describes_its_files_and_the_events_format() {
     assert_code(&o, 0, "simulate --help");
     let help = stdout(&o);
     // --raw and --dyr have help text, and the events file is described with an example that parses.
-    for part in ["--raw <RAW>\n          PSS/E RAW file", "--dyr <DYR>\n          PSS/E DYR file", "[[event]]", "change_load", "trip_branch", "bus_fault", "set_vref"] {
+    for part in [
+        "--raw <RAW>\n          PSS/E RAW file",
+        "--dyr <DYR>\n          PSS/E DYR file",
+        "[[event]]",
+        "change_load",
+        "trip_branch",
+        "bus_fault",
+        "set_vref",
+    ] {
         assert!(help.contains(part), "'{part}' missing from simulate --help:\n{help}");
     }
     let example: String = help
@@ -243,7 +241,17 @@ fn simulate_help_describes_its_files_and_the_events_format() {
         .collect();
     let dir = TempDir::new("events-help");
     let events = dir.write("example.events.toml", &example);
-    let o = gridsim(&["simulate", "--raw", path_str(&ieee9_raw()), "--dyr", path_str(&ieee9_dyr()), "--events", path_str(&events), "--t-end", "5.1"]);
+    let o = gridsim(&[
+        "simulate",
+        "--raw",
+        path_str(&ieee9_raw()),
+        "--dyr",
+        path_str(&ieee9_dyr()),
+        "--events",
+        path_str(&events),
+        "--t-end",
+        "5.1",
+    ]);
     assert_code(&o, 0, &format!("the help's events example:\n{example}"));
 }
 
@@ -387,7 +395,10 @@ fn info_counts_over_several_dyr_files() {
     assert_eq!(info_value(&out, "in-service generators without a machine model"), "0");
     // The whole file and then its gen-3 exciter again: a second exciter for 3 '1'.
     let line = line_of(&whole, "     3 'IEEET1'");
-    let err = expect_input_error(&["info", "--raw", path_str(&ieee9_raw()), "--dyr", path_str(&ieee9_dyr()), "--dyr", path_str(&second)], "a second exciter");
+    let err = expect_input_error(
+        &["info", "--raw", path_str(&ieee9_raw()), "--dyr", path_str(&ieee9_dyr()), "--dyr", path_str(&second)],
+        "a second exciter",
+    );
     assert_mentions(&err, &[&format!("{}:1:", second.display()), &format!("{}:{line}", ieee9_dyr().display()), "IEEET1"]);
 }
 
@@ -446,7 +457,8 @@ fn pf_error(raw: &Path, what: &str) -> String {
 
 #[test]
 fn bad_raw_non_numeric_branch_field() {
-    let text = replace_once(&read(&ieee9_raw()), "     4,     6,'1 ', 1.70000E-2, 9.20000E-2", "     4,     6,'1 ', 1.70000E-2, 9.2x000E-2");
+    let text =
+        replace_once(&read(&ieee9_raw()), "     4,     6,'1 ', 1.70000E-2, 9.20000E-2", "     4,     6,'1 ', 1.70000E-2, 9.2x000E-2");
     let line = line_of(&text, "9.2x000E-2");
     let (_d, raw) = bad_raw("nonnumeric", &text);
     let err = pf_error(&raw, "non-numeric branch field");
@@ -519,7 +531,8 @@ fn bad_dyr_unknown_model_fails_unless_skipped() {
     assert!(!err.contains("did you mean"), "XYZEXC is no typo of a known model: {err}");
     // A typo of a known model name gets the nearest one.
     let typo = dir.write("typo.dyr", &read(&ieee9_dyr()).replacen("'IEEET1'", "'IEET1'", 1));
-    let err = expect_input_error(&["simulate", "--raw", path_str(&raw), "--dyr", path_str(&typo), "--t-end", "0"], "typo in a DYR model name");
+    let err =
+        expect_input_error(&["simulate", "--raw", path_str(&raw), "--dyr", path_str(&typo), "--t-end", "0"], "typo in a DYR model name");
     assert_mentions(&err, &[&format!("{}:{first_exciter}:", typo.display()), "'IEET1'", "did you mean 'IEEET1'?", "--skip-unknown-models"]);
 
     let o = gridsim(&["info", "--raw", path_str(&raw), "--dyr", path_str(&dyr), "--skip-unknown-models"]);
@@ -604,11 +617,17 @@ fn simulate_with_a_model_in_two_dyr_files_names_both() {
     let dup_line = line_of(&second, "2 'GENROU'");
     let a = dir.write("machines.dyr", &machines);
     let b = dir.write("more.dyr", &second);
-    let err = expect_input_error(&["simulate", "--raw", path_str(&ieee9_raw()), "--dyr", path_str(&a), "--dyr", path_str(&b), "--t-end", "0"], "duplicate model across DYR files");
+    let err = expect_input_error(
+        &["simulate", "--raw", path_str(&ieee9_raw()), "--dyr", path_str(&a), "--dyr", path_str(&b), "--t-end", "0"],
+        "duplicate model across DYR files",
+    );
     assert_mentions(&err, &[&at(&b, dup_line), "GENROU", "bus 2", &format!("{}:{first_line}", a.display())]);
     // Within one file the message stays as it was: the first record's line only.
     let one = dir.write("one.dyr", &format!("{machines}\n{}", genrou2.trim_start_matches('\n')));
-    let err = expect_input_error(&["simulate", "--raw", path_str(&ieee9_raw()), "--dyr", path_str(&one), "--t-end", "0"], "duplicate model in one file");
+    let err = expect_input_error(
+        &["simulate", "--raw", path_str(&ieee9_raw()), "--dyr", path_str(&one), "--t-end", "0"],
+        "duplicate model in one file",
+    );
     assert_mentions(&err, &[&format!("(line {first_line})")]);
 }
 
@@ -622,13 +641,29 @@ fn simulate_errors_and_warnings_of_a_later_dyr_file_name_it() {
     let bad = replace_once(&controls, "     2 'IEEET1' 1 ", "     2 'IEEET1' 7 ");
     let line = line_of(&bad, "'IEEET1' 7");
     let b = dir.write("bad.dyr", &bad);
-    let err = expect_input_error(&["simulate", "--raw", path_str(&raw), "--dyr", path_str(&a), "--dyr", path_str(&b), "--t-end", "0"], "unknown machine in the second DYR");
+    let err = expect_input_error(
+        &["simulate", "--raw", path_str(&raw), "--dyr", path_str(&a), "--dyr", path_str(&b), "--t-end", "0"],
+        "unknown machine in the second DYR",
+    );
     assert_mentions(&err, &[&at(&b, line), "IEEET1", "bus 2"]);
     // A skipped unknown model in the second file is reported with that file's name and line.
     let unknown = replace_once(&controls, "     3 'IEEET1' 1 ", "     3 'XYZEXC' 1 ");
     let line = line_of(&unknown, "'XYZEXC'");
     let c = dir.write("unknown.dyr", &unknown);
-    let o = gridsim(&["simulate", "--raw", path_str(&raw), "--dyr", path_str(&a), "--dyr", path_str(&c), "--t-end", "0", "--skip-unknown-models", "--channel", "vm:5"]);
+    let o = gridsim(&[
+        "simulate",
+        "--raw",
+        path_str(&raw),
+        "--dyr",
+        path_str(&a),
+        "--dyr",
+        path_str(&c),
+        "--t-end",
+        "0",
+        "--skip-unknown-models",
+        "--channel",
+        "vm:5",
+    ]);
     assert_code(&o, 0, "skip unknown model in the second DYR");
     assert_mentions(&stderr(&o), &[&format!("{}:{line}: skipped unknown model XYZEXC", c.display())]);
 }
@@ -645,9 +680,25 @@ fn simulate_ieee9_writes_the_requested_channels_every_step() {
     );
     let out = dir.0.join("out.csv");
     let o = gridsim(&[
-        "simulate", "--raw", path_str(&ieee9_raw()), "--dyr", path_str(&ieee9_dyr()), "--events", path_str(&events),
-        "--t-end", "2", "--channel", "vm:5", "--channel", "angle:2:1", "--channel", "efd:2:1", "--channel", "flow_p:4:5:1",
-        "--out", path_str(&out),
+        "simulate",
+        "--raw",
+        path_str(&ieee9_raw()),
+        "--dyr",
+        path_str(&ieee9_dyr()),
+        "--events",
+        path_str(&events),
+        "--t-end",
+        "2",
+        "--channel",
+        "vm:5",
+        "--channel",
+        "angle:2:1",
+        "--channel",
+        "efd:2:1",
+        "--channel",
+        "flow_p:4:5:1",
+        "--out",
+        path_str(&out),
     ]);
     assert_code(&o, 0, "simulate");
     let csv = read(&out);
@@ -698,7 +749,17 @@ fn simulate_reports_bad_events_and_load_models() {
     assert_mentions(&err, &["--load-model", "'x'"]);
     // An event naming equipment that does not exist ends the run with a clear error.
     let events = dir.write("trip.toml", "[[event]]\ntime = 0.1\nkind = \"trip_branch\"\nfrom_bus = 4\nto_bus = 8\n");
-    let o = gridsim(&["simulate", "--raw", path_str(&ieee9_raw()), "--dyr", path_str(&ieee9_dyr()), "--events", path_str(&events), "--t-end", "0.5"]);
+    let o = gridsim(&[
+        "simulate",
+        "--raw",
+        path_str(&ieee9_raw()),
+        "--dyr",
+        path_str(&ieee9_dyr()),
+        "--events",
+        path_str(&events),
+        "--t-end",
+        "0.5",
+    ]);
     assert_code(&o, 1, "unknown branch event");
     assert_mentions(&stderr(&o), &["branch", "4-8"]);
 }
@@ -710,7 +771,21 @@ fn simulate_fault_and_clearing_recovers() {
         "fault.toml",
         "[[event]]\ntime = 0.5\nkind = \"bus_fault\"\nbus = 7\nx = 0.01\n\n[[event]]\ntime = 0.583\nkind = \"clear_fault\"\nbus = 7\n\n[[event]]\ntime = 0.583\nkind = \"trip_branch\"\nfrom_bus = 5\nto_bus = 7\n",
     );
-    let o = gridsim(&["simulate", "--raw", path_str(&ieee9_raw()), "--dyr", path_str(&ieee9_dyr()), "--events", path_str(&events), "--t-end", "5", "--channel", "vm:7", "--channel", "speed:2:1"]);
+    let o = gridsim(&[
+        "simulate",
+        "--raw",
+        path_str(&ieee9_raw()),
+        "--dyr",
+        path_str(&ieee9_dyr()),
+        "--events",
+        path_str(&events),
+        "--t-end",
+        "5",
+        "--channel",
+        "vm:7",
+        "--channel",
+        "speed:2:1",
+    ]);
     assert_code(&o, 0, "fault");
     let rows: Vec<Vec<f64>> = stdout(&o).lines().skip(1).map(|l| l.split(',').map(|x| x.parse().unwrap()).collect()).collect();
     let during = rows.iter().find(|r| r[0] > 0.52 && r[0] < 0.58).unwrap();

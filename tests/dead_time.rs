@@ -62,7 +62,8 @@ fn a_dead_time_steps_without_allocating_and_delays_pmech() {
     assert!((late.1 - pmech0).abs() > 1e-2, "{late:?} vs {pmech0}");
     // The same unit without the dead time: its PMECH has moved by t = 1.5 s.
     let text0 = text.replace(" 0.5 2 -0.1", " 0 2 -0.1");
-    let mut undelayed = build(&net, &parse_dyr(&text0, "degov.dyr", &DyrOptions::default()).unwrap(), SimOptions { dt, ..SimOptions::default() }).unwrap();
+    let mut undelayed =
+        build(&net, &parse_dyr(&text0, "degov.dyr", &DyrOptions::default()).unwrap(), SimOptions { dt, ..SimOptions::default() }).unwrap();
     undelayed.schedule(&[Event { time: 1.0, kind: EventKind::TripBranch { from_bus: 101, to_bus: 102, circuit: "1".into() } }]);
     undelayed.run_until(1.4, |_| {}).unwrap();
     assert!((undelayed.unit_signals(102, "1").unwrap().pmech_mw - pmech0).abs() > 1e-3);

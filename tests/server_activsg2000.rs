@@ -61,7 +61,11 @@ async fn activsg2000_is_served_lazily_with_the_projects_scenario() {
         original.push(trace(c.step(pb::StepRequest { session_id: r.session_id.clone(), action: a.clone() }).await.unwrap().into_inner()));
     }
     let t = std::time::Instant::now();
-    let b = c.reset(pb::ResetRequest { case: "ACTIVSg2000".into(), snapshot_id: snap.snapshot_id.clone(), ..Default::default() }).await.unwrap().into_inner();
+    let b = c
+        .reset(pb::ResetRequest { case: "ACTIVSg2000".into(), snapshot_id: snap.snapshot_id.clone(), ..Default::default() })
+        .await
+        .unwrap()
+        .into_inner();
     println!("Reset from the snapshot: {:.1} ms, server-side {:.1} ms", t.elapsed().as_secs_f64() * 1e3, b.wall_ms);
     assert_eq!(b.observation.as_ref().unwrap().step, 3);
     let mut branch = Vec::new();
@@ -92,7 +96,11 @@ fn bits(s: &pb::StepResponse) -> Vec<u64> {
 }
 
 /// `steps` Steps at the initial Vref of a `test230` episode (+230 Mvar at 7069 at 5 s) of `case`.
-async fn test230_trace(c: &mut GridSimClient<tonic::transport::Channel>, case: &str, steps: usize) -> (pb::ResetResponse, Vec<pb::StepResponse>) {
+async fn test230_trace(
+    c: &mut GridSimClient<tonic::transport::Channel>,
+    case: &str,
+    steps: usize,
+) -> (pb::ResetResponse, Vec<pb::StepResponse>) {
     let r = c.reset(pb::ResetRequest { case: case.into(), seed: 1, preset: "test230".into(), ..Default::default() }).await;
     let r = r.unwrap_or_else(|s| panic!("Reset {case}: {s:?}")).into_inner();
     assert!(!r.terminated, "{case}: {}", r.termination_reason);
@@ -175,7 +183,11 @@ async fn a_bad_second_dyr_is_refused_naming_its_file_and_line() {
     // The project's file and a record for a unit the RAW does not have.
     let renewables = std::fs::read_to_string(project.join("renewables.dyr")).unwrap();
     let bad_line = renewables.lines().count() + 1;
-    std::fs::write(case.join("renewables.dyr"), format!("{renewables}99999 'REGCA1' '1' 1 0.02 10 0.9 0.4 1.22 1.2 0.8 0.4 -1.3 0.02 0.7 99 -99 0.7 /\n")).unwrap();
+    std::fs::write(
+        case.join("renewables.dyr"),
+        format!("{renewables}99999 'REGCA1' '1' 1 0.02 10 0.9 0.4 1.22 1.2 0.8 0.4 -1.3 0.02 0.7 99 -99 0.7 /\n"),
+    )
+    .unwrap();
     // A second GENROU for unit 1048 '1' (the case's DYR opens with its GENROU).
     let case_dyr = std::fs::read_to_string(dir.join("ACTIVSg2000.dyr")).unwrap();
     let genrou: Vec<&str> = case_dyr.lines().take_while(|l| !l.trim_start().starts_with("1049")).collect();
@@ -229,11 +241,17 @@ async fn a_case_folder_names_its_dyr_files_and_variants() {
     let trace = |case: &'static str| {
         let mut c = c.clone();
         async move {
-            let r = c.reset(pb::ResetRequest { case: case.into(), seed: 1, preset: "case4".into(), ..Default::default() }).await.unwrap().into_inner();
+            let r = c
+                .reset(pb::ResetRequest { case: case.into(), seed: 1, preset: "case4".into(), ..Default::default() })
+                .await
+                .unwrap()
+                .into_inner();
             let aref: Vec<f64> = r.action_bounds.iter().map(|b| b.initial_vref).collect();
             let mut out = Vec::new();
             for _ in 0..3 {
-                out.push(bits(&c.step(pb::StepRequest { session_id: r.session_id.clone(), action: aref.clone() }).await.unwrap().into_inner()));
+                out.push(bits(
+                    &c.step(pb::StepRequest { session_id: r.session_id.clone(), action: aref.clone() }).await.unwrap().into_inner(),
+                ));
             }
             out
         }
@@ -242,6 +260,9 @@ async fn a_case_folder_names_its_dyr_files_and_variants() {
     assert_eq!(gov, embedded, "the variant reads all three files");
     assert_ne!(plain, embedded, "without governors the episode differs");
     let cases = c.list_cases(pb::ListCasesRequest {}).await.unwrap().into_inner().cases;
-    assert_eq!(cases.iter().map(|k| (k.name.as_str(), k.available)).collect::<Vec<_>>(), [("ieee9", true), ("nine", true), ("nine-gov", true)]);
+    assert_eq!(
+        cases.iter().map(|k| (k.name.as_str(), k.available)).collect::<Vec<_>>(),
+        [("ieee9", true), ("nine", true), ("nine-gov", true)]
+    );
     let _ = std::fs::remove_dir_all(&root);
 }

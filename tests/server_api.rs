@@ -80,11 +80,7 @@ async fn whole_api_on_ieee9() {
     assert!(m2.p_mw > 100.0 && (m2.vref_pu - aref[0]).abs() < 1e-12, "{m2:?}");
 
     // Reset the same session by id (case omitted: the session's), with the case 4 preset.
-    let r2 = c
-        .reset(pb::ResetRequest { session_id: id.clone(), preset: "case4".into(), ..Default::default() })
-        .await
-        .unwrap()
-        .into_inner();
+    let r2 = c.reset(pb::ResetRequest { session_id: id.clone(), preset: "case4".into(), ..Default::default() }).await.unwrap().into_inner();
     assert_eq!(r2.session_id, id);
     let q: Vec<(f64, f64)> = r2.disturbances.iter().map(|d| (d.time_s, d.delta_q_mvar)).collect();
     assert_eq!(q, [(5.0, 50.0), (20.0, 30.0), (35.0, 20.0)]);
@@ -118,7 +114,13 @@ async fn overrides_history_window_and_rewards() {
             }),
             ..Default::default()
         }),
-        reward: Some(pb::RewardConfig { kind: pb::RewardKind::Eq14 as i32, c3: Some(0.5), c4: Some(0.25), window_s: Some(2.0), ..Default::default() }),
+        reward: Some(pb::RewardConfig {
+            kind: pb::RewardKind::Eq14 as i32,
+            c3: Some(0.5),
+            c4: Some(0.25),
+            window_s: Some(2.0),
+            ..Default::default()
+        }),
         ..Default::default()
     };
     let r = c.reset(req).await.unwrap().into_inner();
@@ -196,7 +198,10 @@ async fn every_error_code() {
         pb::Scenario { disturbance: Some(pb::Disturbance { kind: None }), ..Default::default() },
         pb::Scenario {
             disturbance: Some(pb::Disturbance {
-                kind: Some(pb::disturbance::Kind::RandomLoadStep(pb::RandomLoadStep { buses: vec![pb::LoadStepRange { bus: 5, min_mvar: 9.0, max_mvar: 1.0 }], ..Default::default() })),
+                kind: Some(pb::disturbance::Kind::RandomLoadStep(pb::RandomLoadStep {
+                    buses: vec![pb::LoadStepRange { bus: 5, min_mvar: 9.0, max_mvar: 1.0 }],
+                    ..Default::default()
+                })),
             }),
             ..Default::default()
         },
@@ -206,7 +211,11 @@ async fn every_error_code() {
         let (cd, msg) = code(c.reset(req).await);
         assert_eq!(cd, Code::InvalidArgument, "{o:?}: {msg}");
     }
-    let req = pb::ResetRequest { case: "ieee9".into(), reward: Some(pb::RewardConfig { c1: Some(f64::NAN), ..Default::default() }), ..Default::default() };
+    let req = pb::ResetRequest {
+        case: "ieee9".into(),
+        reward: Some(pb::RewardConfig { c1: Some(f64::NAN), ..Default::default() }),
+        ..Default::default()
+    };
     let (cd, msg) = code(c.reset(req).await);
     assert_eq!(cd, Code::InvalidArgument);
     assert!(msg.contains("c1"), "{msg}");
@@ -302,7 +311,10 @@ async fn health_reflection_token_and_graceful_shutdown() {
     let names: Vec<String> = list.service.into_iter().map(|s| s.name).collect();
     assert!(names.contains(&"gridsim.v1.GridSim".to_string()), "{names:?}");
     assert!(names.contains(&"grpc.health.v1.Health".to_string()), "{names:?}");
-    let req = ServerReflectionRequest { host: String::new(), message_request: Some(MessageRequest::FileContainingSymbol("gridsim.v1.GridSim".into())) };
+    let req = ServerReflectionRequest {
+        host: String::new(),
+        message_request: Some(MessageRequest::FileContainingSymbol("gridsim.v1.GridSim".into())),
+    };
     let mut stream = refl.server_reflection_info(tokio_stream::iter(vec![req])).await.unwrap().into_inner();
     let resp = stream.message().await.unwrap().unwrap();
     assert!(matches!(resp.message_response, Some(MessageResponse::FileDescriptorResponse(f)) if !f.file_descriptor_proto.is_empty()));
@@ -352,7 +364,13 @@ async fn tls() {
     let server = TestServer::start(&["--tls-cert", cert.to_str().unwrap(), "--tls-key", key.to_str().unwrap()]);
     let ca = std::fs::read(dir.join("ca.pem")).unwrap();
     let tls = ClientTlsConfig::new().ca_certificate(Certificate::from_pem(ca)).domain_name("localhost");
-    let channel = tonic::transport::Channel::from_shared(format!("https://{}", server.addr)).unwrap().tls_config(tls).unwrap().connect().await.expect("TLS connect");
+    let channel = tonic::transport::Channel::from_shared(format!("https://{}", server.addr))
+        .unwrap()
+        .tls_config(tls)
+        .unwrap()
+        .connect()
+        .await
+        .expect("TLS connect");
     let mut c = GridSimClient::new(channel);
     let (id, aref) = reset_ieee9(&mut c, 1).await;
     c.step(pb::StepRequest { session_id: id, action: aref }).await.unwrap();
@@ -442,7 +460,11 @@ async fn server_refuses_every_dyr_the_cli_refuses() {
         ("WrongMachineId", format!("{dyr}{}", exciter_of_gen3.replacen("'IEEET1' 1", "'IEEET1' 2", 1)), "bus 3"),
         ("ShortRecord", dyr.replacen("0.40180E-01  2.5000       0.19028    /", "0.40180E-01  2.5000   /", 1), "IEEET1"),
         // Parameter values the models cannot run with (CheckParams): the message names the field.
-        ("InvertedLimits", dyr.replacen(exciter_of_gen3, &exciter_of_gen3.replacen("5.0000      -5.0000", "-6.0000      -5.0000", 1), 1), "VRMAX = -6.0000 is below VRMIN"),
+        (
+            "InvertedLimits",
+            dyr.replacen(exciter_of_gen3, &exciter_of_gen3.replacen("5.0000      -5.0000", "-6.0000      -5.0000", 1), 1),
+            "VRMAX = -6.0000 is below VRMIN",
+        ),
         ("ZeroInertia", dyr.replacen("0.50000E-01   3.3333", "0.50000E-01   0.0000", 1), "GENROU at bus 2 id 1: H = 0.0000 must be > 0"),
     ];
     for (name, text, _) in &variants {
@@ -552,14 +574,20 @@ async fn case_dirs_are_served_or_refused_at_start() {
 
     let server = start_logged(&["--case-dir", parent.to_str().unwrap()], &log).unwrap_or_else(|(st, log)| panic!("{st}: {log}"));
     let text = std::fs::read_to_string(&log).unwrap();
-    assert!(text.lines().any(|l| l.contains("WARN") && l.contains("notes") && l.contains("no RAW file")), "the folder without a RAW is reported:\n{text}");
+    assert!(
+        text.lines().any(|l| l.contains("WARN") && l.contains("notes") && l.contains("no RAW file")),
+        "the folder without a RAW is reported:\n{text}"
+    );
     let mut c = server.client().await;
     let cases = c.list_cases(pb::ListCasesRequest {}).await.unwrap().into_inner().cases;
     let k = cases.iter().find(|k| k.name == "Plain9").expect("Plain9 served");
     assert!(k.available, "{}", k.unavailable_reason);
     // The default scenario: the load buses monitored, every generator with an exciter controlled.
     assert_eq!(k.observation_labels, ["vm_bus5", "vm_bus6", "vm_bus8"]);
-    assert_eq!(k.action_bounds.iter().map(|b| (b.bus, b.vref_min, b.vref_max)).collect::<Vec<_>>(), [1, 2, 3].map(|b| (b, Some(0.9), Some(1.3))));
+    assert_eq!(
+        k.action_bounds.iter().map(|b| (b.bus, b.vref_min, b.vref_max)).collect::<Vec<_>>(),
+        [1, 2, 3].map(|b| (b, Some(0.9), Some(1.3)))
+    );
     assert!(!cases.iter().any(|k| k.name == "notes"));
     let r = c.reset(reset_request("Plain9", 1)).await.unwrap().into_inner();
     assert!(r.disturbances.is_empty());
@@ -585,7 +613,9 @@ async fn case_dirs_are_served_or_refused_at_start() {
     let empty = root.join("empty");
     std::fs::create_dir_all(empty.join("docs")).unwrap();
     let missing = root.join("missing");
-    for (dir, what) in [(root.join("bad"), "no DYR file"), (no_dyr.clone(), "no DYR file"), (empty.clone(), "no case in it"), (missing.clone(), "")] {
+    for (dir, what) in
+        [(root.join("bad"), "no DYR file"), (no_dyr.clone(), "no DYR file"), (empty.clone(), "no case in it"), (missing.clone(), "")]
+    {
         let Err((status, text)) = start_logged(&["--case-dir", dir.to_str().unwrap()], &log) else {
             panic!("--case-dir {} was served", dir.display());
         };

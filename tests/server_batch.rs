@@ -43,7 +43,10 @@ fn fingerprint(s: &pb::StepResponse) -> Vec<u64> {
 
 fn action(aref: &[f64], seed: u64, step: u32) -> Vec<f64> {
     // Different per session and step, one value outside the bounds now and then (clipping).
-    aref.iter().enumerate().map(|(j, a)| a + 0.004 * ((seed as f64 + 1.0) * (step as f64 + 1.0 + j as f64)).sin() + if step == 3 { 0.5 } else { 0.0 }).collect()
+    aref.iter()
+        .enumerate()
+        .map(|(j, a)| a + 0.004 * ((seed as f64 + 1.0) * (step as f64 + 1.0 + j as f64)).sin() + if step == 3 { 0.5 } else { 0.0 })
+        .collect()
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -65,7 +68,11 @@ async fn a_batch_gives_exactly_what_separate_steps_give() {
             expected.push(fingerprint(&s));
         }
         let req = pb::StepBatchRequest {
-            steps: batched.iter().zip(&seeds).map(|((id, aref), &seed)| pb::StepRequest { session_id: id.clone(), action: action(aref, seed, step) }).collect(),
+            steps: batched
+                .iter()
+                .zip(&seeds)
+                .map(|((id, aref), &seed)| pb::StepRequest { session_id: id.clone(), action: action(aref, seed, step) })
+                .collect(),
         };
         let results = c.step_batch(req).await.unwrap().into_inner().results;
         assert_eq!(results.len(), seeds.len());
@@ -78,7 +85,9 @@ async fn a_batch_gives_exactly_what_separate_steps_give() {
         }
     }
     // After the end, every item is FAILED_PRECONDITION, as Step would say.
-    let req = pb::StepBatchRequest { steps: batched.iter().map(|(id, aref)| pb::StepRequest { session_id: id.clone(), action: aref.clone() }).collect() };
+    let req = pb::StepBatchRequest {
+        steps: batched.iter().map(|(id, aref)| pb::StepRequest { session_id: id.clone(), action: aref.clone() }).collect(),
+    };
     for r in c.step_batch(req).await.unwrap().into_inner().results {
         assert_eq!(r.code, Code::FailedPrecondition as i32, "{}", r.message);
         assert!(r.message.contains("truncated") && r.response.is_none(), "{}", r.message);
@@ -94,7 +103,11 @@ async fn bad_items_fail_alone_with_the_codes_step_gives() {
     let (good, aref) = new_session(&mut c, reset_request("ieee9", 1)).await;
     let (short, _) = new_session(&mut c, reset_request("ieee9", 2)).await;
     let (nan, _) = new_session(&mut c, reset_request("ieee9", 3)).await;
-    let (ended, _) = new_session(&mut c, pb::ResetRequest { scenario: Some(pb::Scenario { max_steps: Some(1), ..Default::default() }), ..reset_request("ieee9", 4) }).await;
+    let (ended, _) = new_session(
+        &mut c,
+        pb::ResetRequest { scenario: Some(pb::Scenario { max_steps: Some(1), ..Default::default() }), ..reset_request("ieee9", 4) },
+    )
+    .await;
     let (other, _) = new_session(&mut c, reset_request("ieee9", 5)).await;
     c.step(pb::StepRequest { session_id: ended.clone(), action: aref.clone() }).await.unwrap();
 
@@ -110,7 +123,8 @@ async fn bad_items_fail_alone_with_the_codes_step_gives() {
     ];
     let results = c.step_batch(pb::StepBatchRequest { steps }).await.unwrap().into_inner().results;
     let codes: Vec<i32> = results.iter().map(|r| r.code).collect();
-    let want = [Code::Ok, Code::NotFound, Code::InvalidArgument, Code::InvalidArgument, Code::FailedPrecondition, Code::InvalidArgument, Code::Ok];
+    let want =
+        [Code::Ok, Code::NotFound, Code::InvalidArgument, Code::InvalidArgument, Code::FailedPrecondition, Code::InvalidArgument, Code::Ok];
     assert_eq!(codes, want.map(|c| c as i32), "{results:?}");
     assert!(results[1].message.contains("no-such-session"), "{}", results[1].message);
     assert!(results[2].message.contains("expected 2 values"), "{}", results[2].message);
@@ -125,7 +139,11 @@ async fn bad_items_fail_alone_with_the_codes_step_gives() {
         assert_eq!(c.observe(pb::ObserveRequest { session_id: id.clone() }).await.unwrap().into_inner().step, steps);
     }
     // The sessions of refused items still work.
-    let r = c.step_batch(pb::StepBatchRequest { steps: vec![item(&short, aref.clone()), item(&nan, aref.clone())] }).await.unwrap().into_inner();
+    let r = c
+        .step_batch(pb::StepBatchRequest { steps: vec![item(&short, aref.clone()), item(&nan, aref.clone())] })
+        .await
+        .unwrap()
+        .into_inner();
     assert!(r.results.iter().all(|r| r.code == 0), "{r:?}");
 
     // More items than the server can hold sessions: the whole call is refused.
@@ -144,7 +162,14 @@ async fn concurrent_batches_over_the_same_sessions_do_not_deadlock() {
     let mut ids = Vec::new();
     let mut aref = Vec::new();
     for seed in 0..4 {
-        let (id, a) = new_session(&mut c, pb::ResetRequest { scenario: Some(pb::Scenario { max_steps: Some(100), ..Default::default() }), ..reset_request("ieee9", seed) }).await;
+        let (id, a) = new_session(
+            &mut c,
+            pb::ResetRequest {
+                scenario: Some(pb::Scenario { max_steps: Some(100), ..Default::default() }),
+                ..reset_request("ieee9", seed)
+            },
+        )
+        .await;
         ids.push(id);
         aref = a;
     }
@@ -177,7 +202,10 @@ async fn concurrent_batches_over_the_same_sessions_do_not_deadlock() {
 #[tokio::test]
 async fn threads_flag_is_validated_and_reported() {
     for bad in ["0", "-1", "many", "5000"] {
-        let out = std::process::Command::new(env!("CARGO_BIN_EXE_gridsim-server")).args(["--listen", "127.0.0.1:0", &format!("--threads={bad}")]).output().unwrap();
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_gridsim-server"))
+            .args(["--listen", "127.0.0.1:0", &format!("--threads={bad}")])
+            .output()
+            .unwrap();
         assert!(!out.status.success(), "--threads {bad} was accepted");
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(err.contains("--threads"), "--threads {bad}: {err}");
@@ -209,8 +237,14 @@ async fn run_actions(c: &mut Client, id: &str, actions: &[Vec<f64>]) -> Vec<Vec<
 async fn a_snapshot_continues_exactly_like_the_original() {
     let server = TestServer::start(&[]);
     let mut c = server.client().await;
-    let case4 = pb::ResetRequest { preset: "case4".into(), scenario: Some(pb::Scenario { observation_history_s: Some(2.0), ..Default::default() }), ..reset_request("ieee9", 0) };
-    for (what, req, before, after) in [("history window, eq. 14", reset_with_history(7, 30), 4, 26), ("case4, changes at 20 s and 35 s to come", case4, 5, 45)] {
+    let case4 = pb::ResetRequest {
+        preset: "case4".into(),
+        scenario: Some(pb::Scenario { observation_history_s: Some(2.0), ..Default::default() }),
+        ..reset_request("ieee9", 0)
+    };
+    for (what, req, before, after) in
+        [("history window, eq. 14", reset_with_history(7, 30), 4, 26), ("case4, changes at 20 s and 35 s to come", case4, 5, 45)]
+    {
         let (id, aref) = new_session(&mut c, req).await;
         let actions: Vec<Vec<f64>> = (0..before + after).map(|k| action(&aref, 9, k)).collect();
         run_actions(&mut c, &id, &actions[..before as usize]).await;
@@ -225,7 +259,11 @@ async fn a_snapshot_continues_exactly_like_the_original() {
         let r = c.reset(pb::ResetRequest { snapshot_id: snap.snapshot_id.clone(), ..Default::default() }).await.unwrap().into_inner();
         assert_ne!(r.session_id, id);
         let o = r.observation.unwrap();
-        assert_eq!((o.step, o.time_s, &o.values), (before, at_snapshot.time_s, &at_snapshot.observation.as_ref().unwrap().values), "{what}");
+        assert_eq!(
+            (o.step, o.time_s, &o.values),
+            (before, at_snapshot.time_s, &at_snapshot.observation.as_ref().unwrap().values),
+            "{what}"
+        );
         assert!(!r.terminated);
         if what.starts_with("case4") {
             // Two of the load changes come after the snapshot: the copy carries them.
@@ -235,7 +273,16 @@ async fn a_snapshot_continues_exactly_like_the_original() {
         let branch = run_actions(&mut c, &r.session_id, &actions[before as usize..]).await;
         assert_eq!(branch, original, "{what}: the branch differs from the original");
         // The original session restarted from it (case named, in other letters): the same again.
-        let r2 = c.reset(pb::ResetRequest { session_id: id.clone(), case: "IEEE9".into(), snapshot_id: snap.snapshot_id.clone(), ..Default::default() }).await.unwrap().into_inner();
+        let r2 = c
+            .reset(pb::ResetRequest {
+                session_id: id.clone(),
+                case: "IEEE9".into(),
+                snapshot_id: snap.snapshot_id.clone(),
+                ..Default::default()
+            })
+            .await
+            .unwrap()
+            .into_inner();
         assert_eq!(r2.session_id, id);
         assert_eq!(r2.disturbances, r.disturbances);
         assert_eq!(run_actions(&mut c, &id, &actions[before as usize..]).await, original, "{what}: restarted session");
@@ -307,7 +354,11 @@ async fn snapshot_errors_bounds_and_delete() {
     assert_eq!(l.snapshots, 2);
 
     // A snapshot of an ended episode gives a session whose Step is FAILED_PRECONDITION.
-    let (ended, aref) = new_session(&mut c, pb::ResetRequest { scenario: Some(pb::Scenario { max_steps: Some(1), ..Default::default() }), ..reset_request("ieee9", 2) }).await;
+    let (ended, aref) = new_session(
+        &mut c,
+        pb::ResetRequest { scenario: Some(pb::Scenario { max_steps: Some(1), ..Default::default() }), ..reset_request("ieee9", 2) },
+    )
+    .await;
     c.step(pb::StepRequest { session_id: ended.clone(), action: aref.clone() }).await.unwrap();
     c.delete_snapshot(pb::DeleteSnapshotRequest { snapshot_id: b.snapshot_id.clone() }).await.unwrap();
     let e = c.snapshot(pb::SnapshotRequest { session_id: ended }).await.unwrap().into_inner();
@@ -315,7 +366,10 @@ async fn snapshot_errors_bounds_and_delete() {
     let s = c.step(pb::StepRequest { session_id: r.session_id, action: aref }).await.unwrap_err();
     assert_eq!(s.code(), Code::FailedPrecondition, "{}", s.message());
 
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_gridsim-server")).args(["--listen", "127.0.0.1:0", "--max-snapshots", "0"]).output().unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_gridsim-server"))
+        .args(["--listen", "127.0.0.1:0", "--max-snapshots", "0"])
+        .output()
+        .unwrap();
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("--max-snapshots"), "{}", String::from_utf8_lossy(&out.stderr));
 }

@@ -32,7 +32,8 @@ async fn thirty_two_sessions_step_concurrently() {
             let mut trace = Vec::new();
             let mut ended = (false, false);
             for _ in 0..50 {
-                let s = c.step(pb::StepRequest { session_id: r.session_id.clone(), action: aref.clone() }).await.expect("step").into_inner();
+                let s =
+                    c.step(pb::StepRequest { session_id: r.session_id.clone(), action: aref.clone() }).await.expect("step").into_inner();
                 trace.push(s.reward);
                 if s.terminated || s.truncated {
                     ended = (s.terminated, s.truncated);

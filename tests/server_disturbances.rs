@@ -104,7 +104,12 @@ async fn fault_cleared_by_a_line_trip_matches_gridsim_simulate() {
 
     // The dip during the fault and the recovery after it.
     let v7 = |t: f64| states.iter().find(|s| (s.time - t).abs() < 1e-6).unwrap().vm[&7];
-    assert!(v7(5.0 + agent_step) < 0.01 && v7(5.0 + 2.0 * agent_step) < 0.01, "bolted fault: V7 {} {}", v7(5.0 + agent_step), v7(5.0 + 2.0 * agent_step));
+    assert!(
+        v7(5.0 + agent_step) < 0.01 && v7(5.0 + 2.0 * agent_step) < 0.01,
+        "bolted fault: V7 {} {}",
+        v7(5.0 + agent_step),
+        v7(5.0 + 2.0 * agent_step)
+    );
     let after = v7(5.0 + 3.0 * agent_step);
     assert!(after > 0.7, "cleared at 5.083 s: V7 at 5.1 s = {after}");
     let last = states.last().unwrap();
@@ -129,9 +134,26 @@ async fn fault_cleared_by_a_line_trip_matches_gridsim_simulate() {
     let csv = dir.join("out.csv");
     let root = common::repo_root();
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_gridsim"))
-        .args(["simulate", "--raw", root.join("cases/ieee9/ieee9.raw").to_str().unwrap(), "--dyr", root.join("cases/ieee9/ieee9.dyr").to_str().unwrap()])
+        .args([
+            "simulate",
+            "--raw",
+            root.join("cases/ieee9/ieee9.raw").to_str().unwrap(),
+            "--dyr",
+            root.join("cases/ieee9/ieee9.dyr").to_str().unwrap(),
+        ])
         .args(["--events", events.to_str().unwrap(), "--t-end", &format!("{}", 5.0 + steps as f64 * agent_step)])
-        .args(["--channel", "vm:*", "--channel", "angle:2:1", "--channel", "speed:2:1", "--channel", "pelec:2:1", "--out", csv.to_str().unwrap()])
+        .args([
+            "--channel",
+            "vm:*",
+            "--channel",
+            "angle:2:1",
+            "--channel",
+            "speed:2:1",
+            "--channel",
+            "pelec:2:1",
+            "--out",
+            csv.to_str().unwrap(),
+        ])
         .output()
         .unwrap();
     assert!(out.status.success(), "gridsim simulate: {}", String::from_utf8_lossy(&out.stderr));
@@ -196,7 +218,10 @@ async fn branch_and_generator_trips_change_the_flows() {
     assert!(dv5 > 0.01, "V5 {} -> {}", base.vm[&5], trip.vm[&5]);
     let dp1 = trip.machines[&1].p_mw - base.machines[&1].p_mw;
     assert!(dp1.abs() > 0.5, "P1 {} -> {}", base.machines[&1].p_mw, trip.machines[&1].p_mw);
-    println!("trip 4-5: V5 {:.4} -> {:.4} pu, P1 {:.2} -> {:.2} MW", base.vm[&5], trip.vm[&5], base.machines[&1].p_mw, trip.machines[&1].p_mw);
+    println!(
+        "trip 4-5: V5 {:.4} -> {:.4} pu, P1 {:.2} -> {:.2} MW",
+        base.vm[&5], trip.vm[&5], base.machines[&1].p_mw, trip.machines[&1].p_mw
+    );
 
     let (ev, gtrip) = run(request(0, "", sc(Kind::GeneratorTrip(pb::GeneratorTrip { bus: 3, id: String::new(), time_s: None })))).await;
     assert_eq!((ev.len(), ev[0].kind.as_str(), ev[0].bus, ev[0].id.as_str(), ev[0].time_s), (1, "trip_generator", 3, "1", 5.0));
@@ -290,8 +315,11 @@ async fn bad_disturbances_are_invalid_arguments_naming_the_field() {
     use pb::disturbance::Kind;
     let server = TestServer::start(&[]);
     let mut c = server.client().await;
-    let bt = |f: u32, t: u32, ckt: &str| pb::Contingency { kind: Some(pb::contingency::Kind::BranchTrip(pb::BranchTrip { circuit: ckt.into(), ..branch(f, t) })) };
-    let rc = |contingencies: Vec<pb::Contingency>, weights: Vec<f64>| Kind::RandomContingency(pb::RandomContingency { contingencies, weights });
+    let bt = |f: u32, t: u32, ckt: &str| pb::Contingency {
+        kind: Some(pb::contingency::Kind::BranchTrip(pb::BranchTrip { circuit: ckt.into(), ..branch(f, t) })),
+    };
+    let rc =
+        |contingencies: Vec<pb::Contingency>, weights: Vec<f64>| Kind::RandomContingency(pb::RandomContingency { contingencies, weights });
     let cases: Vec<(Kind, &str)> = vec![
         (Kind::BusFault(bus_fault(99, 0.1)), "disturbance.bus_fault.bus = 99"),
         (Kind::BusFault(bus_fault(7, -0.1)), "disturbance.bus_fault.clearing_time_s = -0.1"),
@@ -300,14 +328,32 @@ async fn bad_disturbances_are_invalid_arguments_naming_the_field() {
         (Kind::BusFault(pb::BusFault { x_pu: -0.01, ..bus_fault(7, 0.1) }), "disturbance.bus_fault.x_pu = -0.01"),
         (Kind::BusFault(pb::BusFault { r_pu: f64::INFINITY, ..bus_fault(7, 0.1) }), "disturbance.bus_fault.r_pu = inf"),
         (Kind::BusFault(pb::BusFault { time_s: Some(-1.0), ..bus_fault(7, 0.1) }), "disturbance.bus_fault.time_s = -1"),
-        (Kind::BusFault(pb::BusFault { trip_branch: Some(pb::BranchRef { from_bus: 5, to_bus: 9, circuit: String::new() }), ..bus_fault(7, 0.1) }), "disturbance.bus_fault.trip_branch: no branch 5-9 circuit 1"),
+        (
+            Kind::BusFault(pb::BusFault {
+                trip_branch: Some(pb::BranchRef { from_bus: 5, to_bus: 9, circuit: String::new() }),
+                ..bus_fault(7, 0.1)
+            }),
+            "disturbance.bus_fault.trip_branch: no branch 5-9 circuit 1",
+        ),
         (Kind::BranchTrip(pb::BranchTrip { circuit: "2".into(), ..branch(4, 5) }), "disturbance.branch_trip: no branch 4-5 circuit 2"),
         (Kind::BranchTrip(branch(4, 99)), "disturbance.branch_trip: no branch 4-99"),
-        (Kind::GeneratorTrip(pb::GeneratorTrip { bus: 3, id: "2".into(), time_s: None }), "disturbance.generator_trip: no generator at bus 3 id 2"),
-        (Kind::GeneratorTrip(pb::GeneratorTrip { bus: 5, id: String::new(), time_s: None }), "disturbance.generator_trip: no generator at bus 5 id 1"),
+        (
+            Kind::GeneratorTrip(pb::GeneratorTrip { bus: 3, id: "2".into(), time_s: None }),
+            "disturbance.generator_trip: no generator at bus 3 id 2",
+        ),
+        (
+            Kind::GeneratorTrip(pb::GeneratorTrip { bus: 5, id: String::new(), time_s: None }),
+            "disturbance.generator_trip: no generator at bus 5 id 1",
+        ),
         (rc(vec![], vec![]), "disturbance.random_contingency.contingencies is empty"),
-        (rc(vec![bt(4, 5, "1"), bt(4, 5, "9")], vec![]), "disturbance.random_contingency.contingencies[1].branch_trip: no branch 4-5 circuit 9"),
-        (rc(vec![bt(4, 5, "1"), pb::Contingency { kind: None }], vec![]), "scenario.disturbance.random_contingency.contingencies[1]: set one of"),
+        (
+            rc(vec![bt(4, 5, "1"), bt(4, 5, "9")], vec![]),
+            "disturbance.random_contingency.contingencies[1].branch_trip: no branch 4-5 circuit 9",
+        ),
+        (
+            rc(vec![bt(4, 5, "1"), pb::Contingency { kind: None }], vec![]),
+            "scenario.disturbance.random_contingency.contingencies[1]: set one of",
+        ),
         (rc(vec![bt(4, 5, "1"), bt(5, 7, "1")], vec![1.0]), "disturbance.random_contingency.weights has 1 values for 2"),
         (rc(vec![bt(4, 5, "1"), bt(5, 7, "1")], vec![1.0, -1.0]), "disturbance.random_contingency.weights[1] = -1"),
         (rc(vec![bt(4, 5, "1"), bt(5, 7, "1")], vec![0.0, 0.0]), "disturbance.random_contingency.weights: at least one"),
@@ -331,10 +377,26 @@ async fn a_bad_disturbance_in_a_scenario_file_names_its_line() {
     let ieee9 = common::repo_root().join("cases/ieee9");
     let base = std::fs::read_to_string(ieee9.join("scenario.toml")).unwrap();
     let bad = [
-        ("[presets.bad.disturbance]\nkind = \"bus_fault\"\nbus = 7\nclearing_time_s = -0.05\n", 4, "preset bad: disturbance.bus_fault.clearing_time_s = -0.05"),
-        ("[presets.bad.disturbance]\nkind = \"bus_fault\"\nbus = 42\nclearing_time_s = 0.05\n", 3, "preset bad: disturbance.bus_fault.bus = 42"),
-        ("[presets.bad.disturbance]\nkind = \"generator_trip\"\nbus = 3\nid = \"7\"\n", 1, "preset bad: disturbance.generator_trip: no generator at bus 3 id 7"),
-        ("[presets.bad.disturbance]\nkind = \"random_contingency\"\ncontingencies = []\n", 3, "preset bad: disturbance.random_contingency.contingencies is empty"),
+        (
+            "[presets.bad.disturbance]\nkind = \"bus_fault\"\nbus = 7\nclearing_time_s = -0.05\n",
+            4,
+            "preset bad: disturbance.bus_fault.clearing_time_s = -0.05",
+        ),
+        (
+            "[presets.bad.disturbance]\nkind = \"bus_fault\"\nbus = 42\nclearing_time_s = 0.05\n",
+            3,
+            "preset bad: disturbance.bus_fault.bus = 42",
+        ),
+        (
+            "[presets.bad.disturbance]\nkind = \"generator_trip\"\nbus = 3\nid = \"7\"\n",
+            1,
+            "preset bad: disturbance.generator_trip: no generator at bus 3 id 7",
+        ),
+        (
+            "[presets.bad.disturbance]\nkind = \"random_contingency\"\ncontingencies = []\n",
+            3,
+            "preset bad: disturbance.random_contingency.contingencies is empty",
+        ),
     ];
     for (k, (text, offset, field)) in bad.iter().enumerate() {
         let dir = root.join(format!("Bad{k}"));

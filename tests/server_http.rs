@@ -74,7 +74,10 @@ async fn metrics_count_the_calls_made() {
     // A StepBatch of two items on session b (one good, one unknown session): one more step.
     let batch = c
         .step_batch(pb::StepBatchRequest {
-            steps: vec![pb::StepRequest { session_id: b.clone(), action: vec![1.05, 1.02] }, pb::StepRequest { session_id: "no-such-session".into(), action: vec![1.05, 1.02] }],
+            steps: vec![
+                pb::StepRequest { session_id: b.clone(), action: vec![1.05, 1.02] },
+                pb::StepRequest { session_id: "no-such-session".into(), action: vec![1.05, 1.02] },
+            ],
         })
         .await
         .unwrap()
@@ -106,7 +109,11 @@ async fn metrics_count_the_calls_made() {
     // 11 agent steps of 1 s each (10 Steps and the batch's good item).
     assert!((m("gridsim_simulated_seconds_total{case=\"ieee9\"}") - 11.0).abs() < 1e-6);
     let wall = m("gridsim_simulation_wall_seconds_total{case=\"ieee9\"}");
-    assert!(wall > 0.0 && wall <= m("gridsim_step_duration_seconds_sum{case=\"ieee9\"}") + m("gridsim_reset_duration_seconds_sum{case=\"ieee9\"}") + 1e-9);
+    assert!(
+        wall > 0.0
+            && wall
+                <= m("gridsim_step_duration_seconds_sum{case=\"ieee9\"}") + m("gridsim_reset_duration_seconds_sum{case=\"ieee9\"}") + 1e-9
+    );
     assert!(m("process_resident_memory_bytes") > 1e6);
 
     // The dashboard's JSON: the open session, its last step and its points.
@@ -117,7 +124,10 @@ async fn metrics_count_the_calls_made() {
     assert_eq!(sessions.len(), 1, "{body}");
     let s = &sessions[0];
     let last = last.unwrap();
-    assert_eq!((s["id"].as_str().unwrap(), s["case"].as_str().unwrap(), s["step"].as_u64().unwrap(), s["episode"].as_u64().unwrap()), (b.as_str(), "ieee9", 4, 1));
+    assert_eq!(
+        (s["id"].as_str().unwrap(), s["case"].as_str().unwrap(), s["step"].as_u64().unwrap(), s["episode"].as_u64().unwrap()),
+        (b.as_str(), "ieee9", 4, 1)
+    );
     let rc = last.info.as_ref().unwrap().reward_components.unwrap();
     assert_eq!(s["last_reward"]["voltage"].as_f64().unwrap(), rc.voltage);
     assert_eq!(s["voltage_labels"], serde_json::json!(["vm_bus5", "vm_bus6", "vm_bus8"]));
@@ -143,7 +153,10 @@ async fn metrics_count_the_calls_made() {
     let (st, head, page) = get(&http, "/", None);
     assert_eq!(st, 200);
     assert!(head.contains("text/html"), "{head}");
-    assert!(page.contains("<title>gridsim dashboard</title>") && page.contains("id=\"voltage-chart\"") && page.contains("function drawChart"), "{page}");
+    assert!(
+        page.contains("<title>gridsim dashboard</title>") && page.contains("id=\"voltage-chart\"") && page.contains("function drawChart"),
+        "{page}"
+    );
     assert!(!page.contains("/*DASHBOARD_JS*/"));
 }
 

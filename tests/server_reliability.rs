@@ -27,13 +27,22 @@ fn with_timeout<T>(msg: T, timeout: Duration) -> tonic::Request<T> {
 }
 
 fn scenario_reset(session_id: &str, scenario: pb::Scenario) -> pb::ResetRequest {
-    pb::ResetRequest { case: if session_id.is_empty() { "ieee9".into() } else { String::new() }, session_id: session_id.into(), scenario: Some(scenario), ..Default::default() }
+    pb::ResetRequest {
+        case: if session_id.is_empty() { "ieee9".into() } else { String::new() },
+        session_id: session_id.into(),
+        scenario: Some(scenario),
+        ..Default::default()
+    }
 }
 
 /// A 9-bus warm-up of 80,000 simulated seconds: 9.6 million integration steps, several seconds
 /// of work on any machine (about 1 µs per step), allowed by the raised limits of `long_server`.
 fn long_warmup() -> pb::Scenario {
-    pb::Scenario { warmup_s: Some(80_000.0), disturbance: Some(pb::Disturbance { kind: Some(pb::disturbance::Kind::None(pb::NoDisturbance {})) }), ..Default::default() }
+    pb::Scenario {
+        warmup_s: Some(80_000.0),
+        disturbance: Some(pb::Disturbance { kind: Some(pb::disturbance::Kind::None(pb::NoDisturbance {})) }),
+        ..Default::default()
+    }
 }
 
 /// One simulation thread, so a job that did not stop would hold up every later call; limits
@@ -44,7 +53,16 @@ fn long_server() -> TestServer {
 
 #[tokio::test]
 async fn requests_beyond_a_limit_are_refused_naming_the_limit_and_its_flag() {
-    let server = TestServer::start(&["--max-message-bytes", "65536", "--max-snapshot-memory-mb", "1", "--max-snapshots", "1000", "--max-batch-size", "4"]);
+    let server = TestServer::start(&[
+        "--max-message-bytes",
+        "65536",
+        "--max-snapshot-memory-mb",
+        "1",
+        "--max-snapshots",
+        "1000",
+        "--max-batch-size",
+        "4",
+    ]);
     let mut c = server.client().await;
     let too_much = [
         (pb::Scenario { warmup_s: Some(601.0), ..Default::default() }, "--max-warmup-s"),
@@ -53,11 +71,16 @@ async fn requests_beyond_a_limit_are_refused_naming_the_limit_and_its_flag() {
         (pb::Scenario { max_steps: Some(100_001), ..Default::default() }, "--max-episode-steps"),
         (pb::Scenario { observation_history_s: Some(1001.0), ..Default::default() }, "--max-history-steps"),
         (pb::Scenario { monitored_buses: vec![5; 4097], ..Default::default() }, "--max-monitored-buses"),
-        (pb::Scenario { monitored_buses: vec![5; 500], observation_history_s: Some(500.0), ..Default::default() }, "--max-observation-size"),
+        (
+            pb::Scenario { monitored_buses: vec![5; 500], observation_history_s: Some(500.0), ..Default::default() },
+            "--max-observation-size",
+        ),
         (
             pb::Scenario {
                 disturbance: Some(pb::Disturbance {
-                    kind: Some(pb::disturbance::Kind::Schedule(pb::LoadSchedule { changes: vec![pb::LoadChange { time_s: 6.0, bus: 5, delta_p_mw: 0.0, delta_q_mvar: 1.0 }; 1001] })),
+                    kind: Some(pb::disturbance::Kind::Schedule(pb::LoadSchedule {
+                        changes: vec![pb::LoadChange { time_s: 6.0, bus: 5, delta_p_mw: 0.0, delta_q_mvar: 1.0 }; 1001],
+                    })),
                 }),
                 ..Default::default()
             },
@@ -72,13 +95,21 @@ async fn requests_beyond_a_limit_are_refused_naming_the_limit_and_its_flag() {
         assert!(t.elapsed() < Duration::from_secs(5), "{flag}: refused before any simulation");
     }
     let s = c
-        .reset(pb::ResetRequest { case: "ieee9".into(), reward: Some(pb::RewardConfig { window_s: Some(5000.0), ..Default::default() }), ..Default::default() })
+        .reset(pb::ResetRequest {
+            case: "ieee9".into(),
+            reward: Some(pb::RewardConfig { window_s: Some(5000.0), ..Default::default() }),
+            ..Default::default()
+        })
         .await
         .unwrap_err();
     assert!(s.code() == Code::InvalidArgument && s.message().contains("--max-history-steps"), "{}", s.message());
     // Within the limits the same fields are fine.
     let (id, aref) = {
-        let r = c.reset(scenario_reset("", pb::Scenario { warmup_s: Some(20.0), observation_history_s: Some(3.0), ..Default::default() })).await.unwrap().into_inner();
+        let r = c
+            .reset(scenario_reset("", pb::Scenario { warmup_s: Some(20.0), observation_history_s: Some(3.0), ..Default::default() }))
+            .await
+            .unwrap()
+            .into_inner();
         (r.session_id, r.action_bounds.iter().map(|b| b.initial_vref).collect::<Vec<_>>())
     };
     c.step(pb::StepRequest { session_id: id.clone(), action: aref.clone() }).await.unwrap();
@@ -153,13 +184,25 @@ async fn a_long_reset_stops_at_its_deadline_and_the_server_stays_responsive() {
     assert_eq!(s.code(), Code::DeadlineExceeded, "{}", s.message());
     assert!(s.message().contains("keeps its previous episode"), "{}", s.message());
     let after = c.observe(pb::ObserveRequest { session_id: id.clone() }).await.unwrap().into_inner();
-    assert_eq!((after.step, after.time_s.to_bits(), after.observation.unwrap().values), (2, before.time_s.to_bits(), before.observation.unwrap().values));
+    assert_eq!(
+        (after.step, after.time_s.to_bits(), after.observation.unwrap().values),
+        (2, before.time_s.to_bits(), before.observation.unwrap().values)
+    );
     let s3 = c.step(pb::StepRequest { session_id: id.clone(), action: aref.clone() }).await.unwrap().into_inner();
     assert_eq!(s3.info.unwrap().step, 3);
     assert_responsive(&mut c, "after a stopped restart").await;
 
     // --request-timeout bounds a call that sets no deadline.
-    let capped = TestServer::start(&["--threads", "1", "--max-warmup-s", "100000", "--max-integration-steps", "100000000", "--request-timeout", "0.5"]);
+    let capped = TestServer::start(&[
+        "--threads",
+        "1",
+        "--max-warmup-s",
+        "100000",
+        "--max-integration-steps",
+        "100000000",
+        "--request-timeout",
+        "0.5",
+    ]);
     let mut c2 = capped.client().await;
     let (r, took) = timed(c2.reset(scenario_reset("", long_warmup()))).await;
     let s = r.unwrap_err();
@@ -180,7 +223,8 @@ async fn a_step_stopped_in_its_middle_closes_its_session_only() {
     let long_step = pb::Scenario { agent_step_s: Some(8000.0), max_steps: Some(5), ..Default::default() };
     let r = c.reset(scenario_reset("", long_step.clone())).await.unwrap().into_inner();
     let id = r.session_id;
-    let (res, took) = timed(c.step(with_timeout(pb::StepRequest { session_id: id.clone(), action: aref.clone() }, Duration::from_millis(400)))).await;
+    let (res, took) =
+        timed(c.step(with_timeout(pb::StepRequest { session_id: id.clone(), action: aref.clone() }, Duration::from_millis(400)))).await;
     let s = res.unwrap_err();
     assert_eq!((s.code(), reason(&s).as_str()), (Code::DeadlineExceeded, "DEADLINE_EXCEEDED"), "{}", s.message());
     assert!(s.message().contains("session was closed"), "{}", s.message());
@@ -193,7 +237,12 @@ async fn a_step_stopped_in_its_middle_closes_its_session_only() {
 
     // In a StepBatch: the long item is stopped and its session closed, the short one is made.
     let long = c.reset(scenario_reset("", long_step)).await.unwrap().into_inner().session_id;
-    let batch = pb::StepBatchRequest { steps: vec![pb::StepRequest { session_id: long.clone(), action: aref.clone() }, pb::StepRequest { session_id: other.clone(), action: aref.clone() }] };
+    let batch = pb::StepBatchRequest {
+        steps: vec![
+            pb::StepRequest { session_id: long.clone(), action: aref.clone() },
+            pb::StepRequest { session_id: other.clone(), action: aref.clone() },
+        ],
+    };
     let results = c.step_batch(with_timeout(batch, Duration::from_millis(400))).await.unwrap().into_inner().results;
     // The batch runs on one thread: the short item is made before or after the long one; if
     // after, the deadline had passed and it was not started (the session is unchanged).
@@ -278,7 +327,8 @@ async fn a_panic_in_one_sessions_step_closes_that_session_only() {
 
     // StepBatch (on the rayon pool): the panicking item alone is INTERNAL, its session closed.
     let (d, _) = reset_ieee9(&mut c, 3).await;
-    let steps = vec![pb::StepRequest { session_id: b.clone(), action: aref.clone() }, pb::StepRequest { session_id: d.clone(), action: boom }];
+    let steps =
+        vec![pb::StepRequest { session_id: b.clone(), action: aref.clone() }, pb::StepRequest { session_id: d.clone(), action: boom }];
     let results = c.step_batch(pb::StepBatchRequest { steps }).await.unwrap().into_inner().results;
     assert_eq!(results[0].code, 0, "{:?}", results[0]);
     assert_eq!(results[0].response.as_ref().unwrap().info.as_ref().unwrap().step, 2);
@@ -304,7 +354,8 @@ async fn a_panic_in_one_sessions_step_closes_that_session_only() {
 async fn activsg2000_long_reset_stops_at_its_deadline() {
     let Some(dir) = common::require_data(&common::activsg2000_dir(), "ACTIVSg2000 case folder") else { return };
     let case_dir = dir.parent().unwrap().to_str().unwrap().to_string();
-    let server = TestServer::start(&["--case-dir", &case_dir, "--threads", "1", "--max-warmup-s", "100000", "--max-integration-steps", "100000000"]);
+    let server =
+        TestServer::start(&["--case-dir", &case_dir, "--threads", "1", "--max-warmup-s", "100000", "--max-integration-steps", "100000000"]);
     let mut c = server.client().await;
     // Load the case first (not interruptible, shared by every session).
     let cases = c.list_cases(pb::ListCasesRequest {}).await.unwrap().into_inner().cases;
@@ -312,12 +363,20 @@ async fn activsg2000_long_reset_stops_at_its_deadline() {
         println!("SKIPPED: ACTIVSg2000 is not available: {cases:?}");
         return;
     }
-    let req = pb::ResetRequest { case: "ACTIVSg2000".into(), scenario: Some(pb::Scenario { warmup_s: Some(3600.0), ..Default::default() }), ..Default::default() };
+    let req = pb::ResetRequest {
+        case: "ACTIVSg2000".into(),
+        scenario: Some(pb::Scenario { warmup_s: Some(3600.0), ..Default::default() }),
+        ..Default::default()
+    };
     let (r, took) = timed(c.reset(with_timeout(req, Duration::from_millis(500)))).await;
     let s = r.unwrap_err();
     assert_eq!(s.code(), Code::DeadlineExceeded, "{}", s.message());
     assert!(took < Duration::from_secs(2), "answered after {took:?}");
-    println!("ACTIVSg2000 Reset with a 500 ms deadline answered DEADLINE_EXCEEDED after {:.0} ms: {}", took.as_secs_f64() * 1e3, s.message());
+    println!(
+        "ACTIVSg2000 Reset with a 500 ms deadline answered DEADLINE_EXCEEDED after {:.0} ms: {}",
+        took.as_secs_f64() * 1e3,
+        s.message()
+    );
     assert_responsive(&mut c, "after a stopped ACTIVSg2000 Reset").await;
 }
 
@@ -326,7 +385,8 @@ async fn activsg2000_long_reset_stops_at_its_deadline() {
 /// within 10 s; the client is told the call failed.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn sigterm_during_a_long_reset_exits_within_the_grace_period() {
-    let mut server = TestServer::start(&["--threads", "1", "--max-warmup-s", "100000", "--max-integration-steps", "100000000", "--shutdown-grace", "1"]);
+    let mut server =
+        TestServer::start(&["--threads", "1", "--max-warmup-s", "100000", "--max-integration-steps", "100000000", "--shutdown-grace", "1"]);
     let mut c = server.client().await;
     let call = tokio::spawn(async move { c.reset(scenario_reset("", long_warmup())).await });
     tokio::time::sleep(Duration::from_millis(300)).await;

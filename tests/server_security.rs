@@ -55,7 +55,13 @@ async fn every_method_needs_the_exact_token() {
     let codes = [
         c.step(with_auth(pb::StepRequest { session_id: id.clone(), action: aref.clone() }, bad)).await.unwrap_err().code(),
         c.observe(with_auth(pb::ObserveRequest { session_id: id.clone() }, bad)).await.unwrap_err().code(),
-        c.step_batch(with_auth(pb::StepBatchRequest { steps: vec![pb::StepRequest { session_id: id.clone(), action: aref.clone() }] }, bad)).await.unwrap_err().code(),
+        c.step_batch(with_auth(
+            pb::StepBatchRequest { steps: vec![pb::StepRequest { session_id: id.clone(), action: aref.clone() }] },
+            bad,
+        ))
+        .await
+        .unwrap_err()
+        .code(),
         c.snapshot(with_auth(pb::SnapshotRequest { session_id: id.clone() }, bad)).await.unwrap_err().code(),
         c.delete_snapshot(with_auth(pb::DeleteSnapshotRequest { snapshot_id: "x".into() }, bad)).await.unwrap_err().code(),
         c.close_session(with_auth(pb::CloseSessionRequest { session_id: id.clone() }, bad)).await.unwrap_err().code(),
@@ -67,7 +73,11 @@ async fn every_method_needs_the_exact_token() {
     c.step(with_auth(pb::StepRequest { session_id: id, action: aref }, good)).await.unwrap();
     // Health stays open (for orchestrators' probes).
     use tonic_health::pb::health_client::HealthClient;
-    let h = HealthClient::new(channel).check(tonic_health::pb::HealthCheckRequest { service: "gridsim.v1.GridSim".into() }).await.unwrap().into_inner();
+    let h = HealthClient::new(channel)
+        .check(tonic_health::pb::HealthCheckRequest { service: "gridsim.v1.GridSim".into() })
+        .await
+        .unwrap()
+        .into_inner();
     assert_eq!(h.status, tonic_health::pb::health_check_response::ServingStatus::Serving as i32);
 }
 
@@ -142,7 +152,10 @@ async fn case_names_cannot_reach_files_outside_the_case_folders() {
         assert_eq!(s.code(), Code::NotFound, "{id}");
     }
     // A preset name is looked up among the case's presets only.
-    let s = c.reset(pb::ResetRequest { case: "mycase".into(), preset: "../../outside/secret/scenario".into(), ..Default::default() }).await.unwrap_err();
+    let s = c
+        .reset(pb::ResetRequest { case: "mycase".into(), preset: "../../outside/secret/scenario".into(), ..Default::default() })
+        .await
+        .unwrap_err();
     assert_eq!(s.code(), Code::InvalidArgument, "{}", s.message());
     let _ = std::fs::remove_dir_all(&root);
 }

@@ -90,7 +90,14 @@ fn set_vref(bus: u32, value: f64) -> (f64, EventKind) {
     (1.0, EventKind::SetVref { bus, id: "1".into(), value })
 }
 
-fn case(name: &'static str, raw: &'static str, dyr: &'static str, csv: &'static str, event: (f64, EventKind), columns: Vec<Column>) -> Case {
+fn case(
+    name: &'static str,
+    raw: &'static str,
+    dyr: &'static str,
+    csv: &'static str,
+    event: (f64, EventKind),
+    columns: Vec<Column>,
+) -> Case {
     Case { name, raw, dyr, csv, event, columns, dt: 0.005, samples_per_s: 1000.0, missing: &[], frequency_hz: None }
 }
 
@@ -110,17 +117,51 @@ fn cases() -> Vec<Case> {
         ]
     };
     vec![
-        case("OMIB_GENCLS", "Test01/OMIB.raw", "Test01/OMIB.dyr", "Test01/Test01_delta.csv", trip(101, 102, "1"), vec![angle(2, "angle:102:1", 2e-3)]),
+        case(
+            "OMIB_GENCLS",
+            "Test01/OMIB.raw",
+            "Test01/OMIB.dyr",
+            "Test01/Test01_delta.csv",
+            trip(101, 102, "1"),
+            vec![angle(2, "angle:102:1", 2e-3)],
+        ),
         three_bus("GENROU_NORMAL_SAT", "GENROU/ThreeBus_GENROU.dyr", "GENROU/TEST_GENROU.csv", vec![angle(2, "angle:102:1", 0.1)]),
-        three_bus("GENROU_NO_SAT", "GENROU/ThreeBus_GENROU_NO_SAT.dyr", "GENROU/TEST_GENROU_NO_SAT.csv", vec![angle(2, "angle:102:1", 0.1)]),
-        three_bus("GENROU_HIGH_SAT", "GENROU/ThreeBus_GENROU_HIGH_SAT.dyr", "GENROU/TEST_GENROU_HIGH_SAT.csv", vec![angle(2, "angle:102:1", 0.1)]),
+        three_bus(
+            "GENROU_NO_SAT",
+            "GENROU/ThreeBus_GENROU_NO_SAT.dyr",
+            "GENROU/TEST_GENROU_NO_SAT.csv",
+            vec![angle(2, "angle:102:1", 0.1)],
+        ),
+        three_bus(
+            "GENROU_HIGH_SAT",
+            "GENROU/ThreeBus_GENROU_HIGH_SAT.dyr",
+            "GENROU/TEST_GENROU_HIGH_SAT.csv",
+            vec![angle(2, "angle:102:1", 0.1)],
+        ),
         three_bus("GENSAL", "GENSAL/ThreeBus_GENSAL.dyr", "GENSAL/TEST_GENSAL.csv", vec![angle(2, "angle:102:1", 0.1)]),
         three_bus("SEXS", "SEXS/ThreeBus_SEXS.dyr", "SEXS/SEXS_RESULTS.csv", sexs_cols()),
         three_bus("SEXS_NO_TE", "SEXS/ThreeBus_SEXS_noTE.dyr", "SEXS/SEXS_RESULTS_NoTE.csv", sexs_cols()),
         three_bus("TGOV1", "TGOV1/ThreeBus_TGOV1.dyr", "TGOV1/TEST_TGOV1.csv", vec![angle(2, "angle:102:1", 1e-2)]),
-        three_bus("IEEEST_NO_FILTER", "IEEEST/ThreeBus_IEEEST.dyr", "IEEEST/IEEEST_SEXS_RESULTS_NOFILT.csv", vec![col(2, "efd:102:1", 1e-2), col(3, "vm:102", 1e-2)]),
-        three_bus("IEEEST_WITH_FILTER", "IEEEST/ThreeBus_IEEEST_with_filter.dyr", "IEEEST/IEEEST_SEXS_RESULTS_FILT.csv", vec![col(2, "efd:102:1", 1e-2), col(3, "vm:102", 1e-2)]),
-        case("EXST1", "EXST1/TVC_System_32.raw", "EXST1/TVC_System.dyr", "EXST1/results_PSSe.csv", trip(1, 4, "1"), vec![col(3, "vm:2", 1e-3), col(4, "vm:3", 1e-3), col(6, "speed:2:1", 1e-3)]),
+        three_bus(
+            "IEEEST_NO_FILTER",
+            "IEEEST/ThreeBus_IEEEST.dyr",
+            "IEEEST/IEEEST_SEXS_RESULTS_NOFILT.csv",
+            vec![col(2, "efd:102:1", 1e-2), col(3, "vm:102", 1e-2)],
+        ),
+        three_bus(
+            "IEEEST_WITH_FILTER",
+            "IEEEST/ThreeBus_IEEEST_with_filter.dyr",
+            "IEEEST/IEEEST_SEXS_RESULTS_FILT.csv",
+            vec![col(2, "efd:102:1", 1e-2), col(3, "vm:102", 1e-2)],
+        ),
+        case(
+            "EXST1",
+            "EXST1/TVC_System_32.raw",
+            "EXST1/TVC_System.dyr",
+            "EXST1/results_PSSe.csv",
+            trip(1, 4, "1"),
+            vec![col(3, "vm:2", 1e-3), col(4, "vm:3", 1e-3), col(6, "speed:2:1", 1e-3)],
+        ),
         // Not run: ESST1A/TVC_System.dyr holds the EXST1 record of the EXST1 case, while this trace
         // was made with an ESST1A whose parameters PSID sets in its test code, and ESST1A is not in
         // gridsim's model set yet. Kept here so the case is visible in the table.
@@ -133,10 +174,31 @@ fn cases() -> Vec<Case> {
             vec![col(2, "vm:2", 1e-3), col(3, "vm:3", 1e-3), col(4, "omega:2:1", 1e-3), col(5, "efd:2:1", 5e-2)],
         ),
         // Machines with exponential saturation.
-        case("GENROE_NORMAL_SAT", "GENROE/ThreeBusMulti.raw", "GENROE/ThreeBus_GENROE.dyr", "GENROE/TEST_GENROE.csv", trip(101, 102, "1"), vec![angle(2, "angle:102:1", 0.1)]),
-        case("GENSAE", "GENSAE/ThreeBusMulti.raw", "GENSAE/ThreeBus_GENSAE.dyr", "GENSAE/TEST_GENSAE.csv", trip(101, 102, "1"), vec![angle(2, "angle:102:1", 0.1)]),
+        case(
+            "GENROE_NORMAL_SAT",
+            "GENROE/ThreeBusMulti.raw",
+            "GENROE/ThreeBus_GENROE.dyr",
+            "GENROE/TEST_GENROE.csv",
+            trip(101, 102, "1"),
+            vec![angle(2, "angle:102:1", 0.1)],
+        ),
+        case(
+            "GENSAE",
+            "GENSAE/ThreeBusMulti.raw",
+            "GENSAE/ThreeBus_GENSAE.dyr",
+            "GENSAE/TEST_GENSAE.csv",
+            trip(101, 102, "1"),
+            vec![angle(2, "angle:102:1", 0.1)],
+        ),
         // Governors.
-        case("GAST", "GAST/ThreeBusMulti.raw", "GAST/ThreeBus_GAST.dyr", "GAST/GAST_TEST.csv", trip(101, 102, "1"), vec![angle(2, "angle:102:1", 1e-2)]),
+        case(
+            "GAST",
+            "GAST/ThreeBusMulti.raw",
+            "GAST/ThreeBus_GAST.dyr",
+            "GAST/GAST_TEST.csv",
+            trip(101, 102, "1"),
+            vec![angle(2, "angle:102:1", 1e-2)],
+        ),
         // No PSID bound: the manifest's 1e-4 pu on each speed deviation (about 15 % of the peak).
         case(
             "GAST_14BUS_SPD",
@@ -144,13 +206,26 @@ fn cases() -> Vec<Case> {
             "GAST/dyn_data.dyr",
             "GAST/GAST_SPD.csv",
             trip(2, 4, "1"),
-            vec![col(2, "speed:1:1", 1e-4), col(3, "speed:2:1", 1e-4), col(4, "speed:3:1", 1e-4), col(5, "speed:6:1", 1e-4), col(6, "speed:8:1", 1e-4)],
+            vec![
+                col(2, "speed:1:1", 1e-4),
+                col(3, "speed:2:1", 1e-4),
+                col(4, "speed:3:1", 1e-4),
+                col(5, "speed:6:1", 1e-4),
+                col(6, "speed:8:1", 1e-4),
+            ],
         ),
         // Sampled every 1/240 s (the trace is probably PowerWorld's, see the manifest); absolute speed.
         Case {
             dt: 1.0 / 240.0,
             samples_per_s: 240.0,
-            ..case("DEGOV_NO_DELAY", "DEGOV/ThreeBusMulti.raw", "DEGOV/ThreeBus_DEGOV_nodelay.dyr", "DEGOV/degov_nodelay_speed_final.csv", trip(101, 102, "1"), vec![col(2, "omega:102:1", 4.7e-5)])
+            ..case(
+                "DEGOV_NO_DELAY",
+                "DEGOV/ThreeBusMulti.raw",
+                "DEGOV/ThreeBus_DEGOV_nodelay.dyr",
+                "DEGOV/degov_nodelay_speed_final.csv",
+                trip(101, 102, "1"),
+                vec![col(2, "omega:102:1", 4.7e-5)],
+            )
         },
         // Stabilizers, after a step of the exciter's voltage reference at t = 1 s.
         case(
@@ -168,7 +243,14 @@ fn cases() -> Vec<Case> {
         // vm:1 misses by 1e-2.
         Case {
             frequency_hz: Some(60.0),
-            ..case("STAB1", "STAB1/OMIB_SSS.raw", "STAB1/OMIB_SSS.dyr", "STAB1/results_PSSe.csv", set_vref(1, 1.0472), vec![col(2, "vm:1", 1e-3), col(3, "speed:1:1", 1e-3)])
+            ..case(
+                "STAB1",
+                "STAB1/OMIB_SSS.raw",
+                "STAB1/OMIB_SSS.dyr",
+                "STAB1/results_PSSe.csv",
+                set_vref(1, 1.0472),
+                vec![col(2, "vm:1", 1e-3), col(3, "speed:1:1", 1e-3)],
+            )
         },
         // Static var compensator: a 1e-4 s step over 0.07 s; PSID compares at round(t, 4).
         Case {
@@ -184,8 +266,22 @@ fn cases() -> Vec<Case> {
             )
         },
         // Renewables (WECC second generation) and DER_A.
-        case("RENA_DEFAULT_FLAGS", "RENA/ThreeBusRenewable.raw", "RENA/ThreeBus_REN_A_DEFAULT_FLAG.dyr", "RENA/TEST_RENA_DEFAULT_FLAGS.csv", trip(101, 103, "1"), rena_columns()),
-        case("RENA_FREQ_FLAG", "RENA/ThreeBusRenewable.raw", "RENA/ThreeBus_REN_A_FREQ_FLAG.dyr", "RENA/TEST_RENA_FREQ_FLAG.csv", trip(101, 103, "1"), rena_columns()),
+        case(
+            "RENA_DEFAULT_FLAGS",
+            "RENA/ThreeBusRenewable.raw",
+            "RENA/ThreeBus_REN_A_DEFAULT_FLAG.dyr",
+            "RENA/TEST_RENA_DEFAULT_FLAGS.csv",
+            trip(101, 103, "1"),
+            rena_columns(),
+        ),
+        case(
+            "RENA_FREQ_FLAG",
+            "RENA/ThreeBusRenewable.raw",
+            "RENA/ThreeBus_REN_A_FREQ_FLAG.dyr",
+            "RENA/TEST_RENA_FREQ_FLAG.csv",
+            trip(101, 103, "1"),
+            rena_columns(),
+        ),
         // The record sets VtripFlag = FtripFlag = 1; the voltage stays far inside (vl1, vh1) and
         // the frequency timers are 99 s, so the trip logic runs but does not act.
         case(
@@ -344,8 +440,12 @@ fn psse_traces_are_reproduced_within_psid_tolerance() {
         let result = run_case(&dir, &case);
         match (result, case.missing.is_empty()) {
             (Ok(o), true) => outcomes.extend(o),
-            (Ok(_), false) => failures.push(format!("{}: runs, but is listed as missing {:?}: move it to the built cases", case.name, case.missing)),
-            (Err(CaseError::MissingModel(e)), false) if case.missing.iter().any(|m| e.contains(&format!("'{m}'")) || e.contains(&format!(" {m} "))) => {
+            (Ok(_), false) => {
+                failures.push(format!("{}: runs, but is listed as missing {:?}: move it to the built cases", case.name, case.missing))
+            }
+            (Err(CaseError::MissingModel(e)), false)
+                if case.missing.iter().any(|m| e.contains(&format!("'{m}'")) || e.contains(&format!(" {m} "))) =>
+            {
                 missing.push(format!("{:<20} MISSING MODEL ({}): {e}", case.name, case.missing.join(", ")));
             }
             (Err(CaseError::MissingModel(e) | CaseError::Other(e)), _) => failures.push(format!("{}: {e}", case.name)),
@@ -353,7 +453,13 @@ fn psse_traces_are_reproduced_within_psid_tolerance() {
     }
     println!("{:<20} {:<18} {:>12} {:>10} {:>10}", "case", "column", "error", "tolerance", "goal");
     for o in &outcomes {
-        let mark = if o.error > o.tolerance { "FAIL" } else if o.error > o.tolerance / 10.0 { "" } else { "goal met" };
+        let mark = if o.error > o.tolerance {
+            "FAIL"
+        } else if o.error > o.tolerance / 10.0 {
+            ""
+        } else {
+            "goal met"
+        };
         let norm = if o.norm == Norm::L2 { " (2-norm)" } else { "" };
         println!("{:<20} {:<18} {:>12.3e} {:>10.1e} {:>10.1e} {mark}{norm}", o.case, o.column, o.error, o.tolerance, o.tolerance / 10.0);
         if o.error > o.tolerance || !o.error.is_finite() {
@@ -379,9 +485,11 @@ fn renewable_plant_starts_in_equilibrium() {
         let opts = SimOptions { load_model: LoadModel { p: LoadComponent::Impedance, q: LoadComponent::Impedance }, ..Default::default() };
         let mut sim = build(&net, &data, opts).unwrap();
         assert!(sim.init_report.network_mismatch_pu < 1e-6, "{dyr}: {}", sim.init_report.network_mismatch_pu);
-        let renewable_violations: Vec<_> = sim.init_report.limit_violations.iter().filter(|(_, _, model, _)| model.starts_with("RE")).collect();
+        let renewable_violations: Vec<_> =
+            sim.init_report.limit_violations.iter().filter(|(_, _, model, _)| model.starts_with("RE")).collect();
         assert!(renewable_violations.is_empty(), "{dyr}: {renewable_violations:?}");
-        let worst = sim.state_derivatives().unwrap().into_iter().filter(|d| d.model.starts_with("RE")).map(|d| d.dxdt.abs()).fold(0.0, f64::max);
+        let worst =
+            sim.state_derivatives().unwrap().into_iter().filter(|d| d.model.starts_with("RE")).map(|d| d.dxdt.abs()).fold(0.0, f64::max);
         // (The t = 0 network solution differs from the power flow by its tolerance, a few 1e-9
         // pu, which the 20 ms voltage filters turn into derivatives of 1e-7.)
         assert!(worst < 1e-6, "{dyr}: largest renewable state derivative {worst:e}");

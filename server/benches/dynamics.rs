@@ -40,9 +40,8 @@ fn bench_ieee9(c: &mut Criterion) {
 }
 
 fn bench_activsg2000(c: &mut Criterion) {
-    let dir = std::env::var_os("GRIDSIM_ACTIVSG2000_DIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| repo_root().join("../shared/cases/ACTIVSg2000"));
+    let dir =
+        std::env::var_os("GRIDSIM_ACTIVSG2000_DIR").map(PathBuf::from).unwrap_or_else(|| repo_root().join("../shared/cases/ACTIVSg2000"));
     if !dir.join("ACTIVSg2000.RAW").exists() {
         eprintln!("SKIPPED: {} not found (set GRIDSIM_ACTIVSG2000_DIR)", dir.display());
         return;

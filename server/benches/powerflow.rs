@@ -16,9 +16,8 @@ fn repo_root() -> PathBuf {
 }
 
 fn activsg2000_raw() -> Option<PathBuf> {
-    let dir = std::env::var_os("GRIDSIM_ACTIVSG2000_DIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| repo_root().join("../shared/cases/ACTIVSg2000"));
+    let dir =
+        std::env::var_os("GRIDSIM_ACTIVSG2000_DIR").map(PathBuf::from).unwrap_or_else(|| repo_root().join("../shared/cases/ACTIVSg2000"));
     let raw = dir.join("ACTIVSg2000.RAW");
     if raw.exists() {
         Some(raw)

@@ -64,11 +64,22 @@ fn percentile(v: &mut [f64], p: f64) -> f64 {
 
 fn stats(name: &str, v: &mut [f64]) {
     let mean = v.iter().sum::<f64>() / v.len() as f64;
-    println!("  {name:<34} mean {mean:8.3} ms   p50 {:8.3} ms   p99 {:8.3} ms   (n = {})", percentile(v, 0.5), percentile(v, 0.99), v.len());
+    println!(
+        "  {name:<34} mean {mean:8.3} ms   p50 {:8.3} ms   p99 {:8.3} ms   (n = {})",
+        percentile(v, 0.5),
+        percentile(v, 0.99),
+        v.len()
+    );
 }
 
 /// Runs `episodes` full episodes on one client; returns (steps, seconds, reset ms, step ms).
-async fn episodes(mut c: GridSimClient<Channel>, case: &str, episodes: usize, max_steps: u32, seed0: u64) -> (usize, f64, Vec<f64>, Vec<f64>) {
+async fn episodes(
+    mut c: GridSimClient<Channel>,
+    case: &str,
+    episodes: usize,
+    max_steps: u32,
+    seed0: u64,
+) -> (usize, f64, Vec<f64>, Vec<f64>) {
     let (mut resets, mut steps_ms) = (Vec::new(), Vec::new());
     let mut steps = 0;
     let t0 = Instant::now();
@@ -108,7 +119,9 @@ async fn memory_per_session(server: &Server, case: &str, n: usize) -> f64 {
     let before = server.rss_kib();
     let mut ids = Vec::new();
     for k in 0..n {
-        ids.push(c.reset(pb::ResetRequest { case: case.into(), seed: k as u64, ..Default::default() }).await.unwrap().into_inner().session_id);
+        ids.push(
+            c.reset(pb::ResetRequest { case: case.into(), seed: k as u64, ..Default::default() }).await.unwrap().into_inner().session_id,
+        );
     }
     let after = server.rss_kib();
     for id in ids {
@@ -124,7 +137,11 @@ async fn batch_throughput(c: &mut GridSimClient<Channel>, case: &str, n: usize, 
     let mut ids = Vec::new();
     let mut aref = Vec::new();
     for k in 0..n {
-        let r = c.reset(pb::ResetRequest { case: case.into(), seed: k as u64, scenario: scenario.clone(), ..Default::default() }).await.unwrap().into_inner();
+        let r = c
+            .reset(pb::ResetRequest { case: case.into(), seed: k as u64, scenario: scenario.clone(), ..Default::default() })
+            .await
+            .unwrap()
+            .into_inner();
         aref = r.action_bounds.iter().map(|b| b.initial_vref).collect();
         ids.push(r.session_id);
     }
@@ -133,7 +150,14 @@ async fn batch_throughput(c: &mut GridSimClient<Channel>, case: &str, n: usize, 
     for e in 0..episodes {
         if e > 0 {
             for (k, id) in ids.iter().enumerate() {
-                c.reset(pb::ResetRequest { session_id: id.clone(), seed: (e * n + k) as u64, scenario: scenario.clone(), ..Default::default() }).await.unwrap();
+                c.reset(pb::ResetRequest {
+                    session_id: id.clone(),
+                    seed: (e * n + k) as u64,
+                    scenario: scenario.clone(),
+                    ..Default::default()
+                })
+                .await
+                .unwrap();
             }
         }
         let t = Instant::now();
@@ -171,7 +195,11 @@ fn engine_alone(episodes: usize) {
         steps += 1;
     }
     let s = t0.elapsed().as_secs_f64();
-    println!("  engine alone (no gRPC), one thread:  {:.0} agent steps/s, Reset (build + 5 s warm-up) {:.3} ms", steps as f64 / s, reset_s / episodes as f64 * 1e3);
+    println!(
+        "  engine alone (no gRPC), one thread:  {:.0} agent steps/s, Reset (build + 5 s warm-up) {:.3} ms",
+        steps as f64 / s,
+        reset_s / episodes as f64 * 1e3
+    );
 }
 
 fn main() {
@@ -245,7 +273,12 @@ fn main() {
         let mut build = Vec::new();
         for k in 0..(if quick { 2 } else { 5 }) {
             let t = Instant::now();
-            let req = pb::ResetRequest { case: "ACTIVSg2000".into(), seed: k, scenario: Some(pb::Scenario { warmup_s: Some(0.0), ..Default::default() }), ..Default::default() };
+            let req = pb::ResetRequest {
+                case: "ACTIVSg2000".into(),
+                seed: k,
+                scenario: Some(pb::Scenario { warmup_s: Some(0.0), ..Default::default() }),
+                ..Default::default()
+            };
             let r = c.reset(req).await.unwrap().into_inner();
             build.push(t.elapsed().as_secs_f64() * 1e3);
             c.close_session(pb::CloseSessionRequest { session_id: r.session_id }).await.unwrap();

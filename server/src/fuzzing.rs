@@ -70,7 +70,16 @@ pub fn request(data: &[u8]) {
     let Ok(batch) = pb::StepBatchRequest::decode(steps) else { return };
     let case = ieee9();
     let Ok(params) = crate::rpc::convert::scenario_for_reset(case, &req) else { return };
-    let limits = Limits { max_warmup_s: 10.0, max_integration_steps: 5_000, max_episode_steps: 20, max_history_steps: 50, max_monitored_buses: 64, max_observation_size: 1_000, max_disturbance_changes: 20, ..Limits::default() };
+    let limits = Limits {
+        max_warmup_s: 10.0,
+        max_integration_steps: 5_000,
+        max_episode_steps: 20,
+        max_history_steps: 50,
+        max_monitored_buses: 64,
+        max_observation_size: 1_000,
+        max_disturbance_changes: 20,
+        ..Limits::default()
+    };
     if limits.check_scenario(case, &params).is_err() {
         return;
     }
@@ -84,5 +93,12 @@ pub fn request(data: &[u8]) {
 
 fn ieee9() -> &'static LoadedCase {
     static CASE: OnceLock<std::sync::Arc<LoadedCase>> = OnceLock::new();
-    CASE.get_or_init(|| CaseSet::discover(&[]).expect("the embedded cases").find("IEEE9").expect("the embedded 9-bus case").load().expect("the embedded 9-bus case loads"))
+    CASE.get_or_init(|| {
+        CaseSet::discover(&[])
+            .expect("the embedded cases")
+            .find("IEEE9")
+            .expect("the embedded 9-bus case")
+            .load()
+            .expect("the embedded 9-bus case loads")
+    })
 }

@@ -75,7 +75,14 @@ impl RewardParams {
 
     /// Checks every number; the message names the field.
     pub fn validate(&self) -> Result<(), String> {
-        let nonneg = [("c1", self.c1), ("c2", self.c2), ("c3", self.c3), ("c4", self.c4), ("window_s", self.window_s), ("divergence_penalty", self.divergence_penalty)];
+        let nonneg = [
+            ("c1", self.c1),
+            ("c2", self.c2),
+            ("c3", self.c3),
+            ("c4", self.c4),
+            ("window_s", self.window_s),
+            ("divergence_penalty", self.divergence_penalty),
+        ];
         for (name, v) in nonneg {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(format!("reward.{name} = {v}: must be finite and >= 0"));
@@ -129,10 +136,7 @@ pub fn compute(p: &RewardParams, v_now: &[f64], action: &[f64], aref: &[f64], wi
         t.window_voltage = -p.c3 * recent.iter().map(|s| dev(s)).sum::<f64>();
     }
     if p.kind == RewardKind::Eq14 {
-        let rate: f64 = window
-            .windows(2)
-            .map(|w| w[1].iter().zip(w[0]).map(|(a, b)| (a - b).abs()).sum::<f64>() / agent_step_s)
-            .sum();
+        let rate: f64 = window.windows(2).map(|w| w[1].iter().zip(w[0]).map(|(a, b)| (a - b).abs()).sum::<f64>() / agent_step_s).sum();
         t.window_rate = -p.c4 * rate;
     }
     t

@@ -201,7 +201,8 @@ impl Contingency {
 fn has_branch(net: &Network, from_bus: u32, to_bus: u32, circuit: &str) -> bool {
     let ckt = crate::network::normalize_id(circuit);
     let same = |a: u32, b: u32| (a == from_bus && b == to_bus) || (a == to_bus && b == from_bus);
-    net.lines.iter().any(|l| same(l.from_bus, l.to_bus) && l.circuit == ckt) || net.transformers.iter().any(|t| same(t.w1.bus, t.w2.bus) && t.circuit == ckt)
+    net.lines.iter().any(|l| same(l.from_bus, l.to_bus) && l.circuit == ckt)
+        || net.transformers.iter().any(|t| same(t.w1.bus, t.w2.bus) && t.circuit == ckt)
 }
 
 impl BusFault {
@@ -236,7 +237,10 @@ impl BusFault {
         out.push(Event { time: t0, kind: EventKind::BusFault { bus: self.bus, r: self.r_pu, x: self.x_pu } });
         out.push(Event { time: t1, kind: EventKind::ClearFault { bus: self.bus } });
         if let Some(b) = &self.trip_branch {
-            out.push(Event { time: t1, kind: EventKind::TripBranch { from_bus: b.from_bus, to_bus: b.to_bus, circuit: b.circuit.clone() } });
+            out.push(Event {
+                time: t1,
+                kind: EventKind::TripBranch { from_bus: b.from_bus, to_bus: b.to_bus, circuit: b.circuit.clone() },
+            });
         }
     }
 }
@@ -404,11 +408,9 @@ impl ScenarioFile {
     pub fn with_preset(&self, preset: &str) -> Result<ScenarioParams, String> {
         let mut s = self.scenario();
         if !preset.is_empty() {
-            let (_, p) = self
-                .presets
-                .iter()
-                .find(|(k, _)| k.eq_ignore_ascii_case(preset))
-                .ok_or_else(|| format!("preset '{preset}' is not defined (presets: {})", self.presets.keys().cloned().collect::<Vec<_>>().join(", ")))?;
+            let (_, p) = self.presets.iter().find(|(k, _)| k.eq_ignore_ascii_case(preset)).ok_or_else(|| {
+                format!("preset '{preset}' is not defined (presets: {})", self.presets.keys().cloned().collect::<Vec<_>>().join(", "))
+            })?;
             s.apply(p);
         }
         Ok(s)
@@ -431,7 +433,8 @@ pub fn disturbance_line(text: &str, preset: Option<&str>, message: &str) -> Opti
         Some(inner[..end].split('.').map(|seg| seg.trim().trim_matches('"')).collect::<Vec<_>>().join("."))
     };
     let lines: Vec<&str> = text.lines().collect();
-    let is_ours = |h: &str| h.eq_ignore_ascii_case(&prefix) || h.to_ascii_lowercase().starts_with(&format!("{}.", prefix.to_ascii_lowercase()));
+    let is_ours =
+        |h: &str| h.eq_ignore_ascii_case(&prefix) || h.to_ascii_lowercase().starts_with(&format!("{}.", prefix.to_ascii_lowercase()));
     let start = lines.iter().position(|l| header(l).is_some_and(|h| is_ours(&h)));
     let Some(start) = start else {
         // `disturbance = { … }` inline in the preset's table, or the preset's header.
@@ -499,7 +502,8 @@ impl ScenarioParams {
     /// Checks the numbers and the references into the network; the message names the field.
     pub fn validate(&self, net: &Network) -> Result<(), String> {
         let pos = |name: &str, v: f64| if v.is_finite() && v > 0.0 { Ok(()) } else { Err(format!("{name} = {v}: must be finite and > 0")) };
-        let nonneg = |name: &str, v: f64| if v.is_finite() && v >= 0.0 { Ok(()) } else { Err(format!("{name} = {v}: must be finite and >= 0")) };
+        let nonneg =
+            |name: &str, v: f64| if v.is_finite() && v >= 0.0 { Ok(()) } else { Err(format!("{name} = {v}: must be finite and >= 0")) };
         pos("agent_step_s", self.agent_step_s)?;
         pos("integration_step_s", self.integration_step_s)?;
         pos("angle_limit_deg", self.angle_limit_deg)?;
@@ -519,7 +523,12 @@ impl ScenarioParams {
             return Err(format!("history window longer than {MAX_HISTORY_SAMPLES} agent steps"));
         }
         self.reward.validate()?;
-        let bus = |what: &str, b: u32| net.bus_index(b).filter(|&i| !net.buses[i].is_star_point).map(|_| ()).ok_or_else(|| format!("{what}: bus {b} is not in the case"));
+        let bus = |what: &str, b: u32| {
+            net.bus_index(b)
+                .filter(|&i| !net.buses[i].is_star_point)
+                .map(|_| ())
+                .ok_or_else(|| format!("{what}: bus {b} is not in the case"))
+        };
         if self.monitored_buses.is_empty() {
             return Err("monitored_buses is empty".into());
         }
@@ -532,7 +541,10 @@ impl ScenarioParams {
                 return Err(format!("controlled_generators: no generator at bus {} id {}", g.bus, g.id));
             }
             if !(g.vref_min.is_finite() && g.vref_max.is_finite() && g.vref_min <= g.vref_max) {
-                return Err(format!("controlled_generators: bus {} id {}: bounds [{}, {}] must be finite with min <= max", g.bus, g.id, g.vref_min, g.vref_max));
+                return Err(format!(
+                    "controlled_generators: bus {} id {}: bounds [{}, {}] must be finite with min <= max",
+                    g.bus, g.id, g.vref_min, g.vref_max
+                ));
             }
         }
         match &self.disturbance {
@@ -544,7 +556,10 @@ impl ScenarioParams {
                 for r in buses {
                     bus("disturbance.random_load_step.buses", r.bus)?;
                     if !(r.min_mvar.is_finite() && r.max_mvar.is_finite() && r.min_mvar <= r.max_mvar) {
-                        return Err(format!("disturbance.random_load_step: bus {}: range [{}, {}] must be finite with min <= max", r.bus, r.min_mvar, r.max_mvar));
+                        return Err(format!(
+                            "disturbance.random_load_step: bus {}: range [{}, {}] must be finite with min <= max",
+                            r.bus, r.min_mvar, r.max_mvar
+                        ));
                     }
                 }
                 if let Some(g) = given {
@@ -605,7 +620,10 @@ impl ScenarioParams {
     /// an events TOML of them gives `gridsim simulate` the same disturbance).
     pub fn draw_events(&self, seed: u64) -> Vec<Event> {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let change = |c: &LoadChange| Event { time: c.time_s, kind: EventKind::ChangeLoad { bus: c.bus, id: None, delta_p_mw: c.delta_p_mw, delta_q_mvar: c.delta_q_mvar } };
+        let change = |c: &LoadChange| Event {
+            time: c.time_s,
+            kind: EventKind::ChangeLoad { bus: c.bus, id: None, delta_p_mw: c.delta_p_mw, delta_q_mvar: c.delta_q_mvar },
+        };
         let mut out = Vec::new();
         match &self.disturbance {
             Disturbance::None => {}
@@ -653,7 +671,9 @@ fn load_changes(events: &[Event]) -> Vec<LoadChange> {
     events
         .iter()
         .filter_map(|e| match &e.kind {
-            EventKind::ChangeLoad { bus, delta_p_mw, delta_q_mvar, .. } => Some(LoadChange { time_s: e.time, bus: *bus, delta_p_mw: *delta_p_mw, delta_q_mvar: *delta_q_mvar }),
+            EventKind::ChangeLoad { bus, delta_p_mw, delta_q_mvar, .. } => {
+                Some(LoadChange { time_s: e.time, bus: *bus, delta_p_mw: *delta_p_mw, delta_q_mvar: *delta_q_mvar })
+            }
             _ => None,
         })
         .collect()
@@ -824,7 +844,10 @@ impl Episode {
             let s = sim.signals(unit);
             controlled.push(unit);
             if !s.has_machine {
-                return Err(EpisodeError::InvalidScenario(format!("controlled_generators: bus {} id {} has no machine model", g.bus, g.id)));
+                return Err(EpisodeError::InvalidScenario(format!(
+                    "controlled_generators: bus {} id {} has no machine model",
+                    g.bus, g.id
+                )));
             }
             aref.push(s.vref);
         }
@@ -945,7 +968,11 @@ impl Episode {
                 }
                 self.next_disturbance += 1;
                 if let Err(e) = self.sim.apply(&d.kind) {
-                    return Err(RunStop::Diverged(format!("simulation diverged at t = {:.4} s applying {}: {e}", self.sim.time(), describe_event(&d.kind))));
+                    return Err(RunStop::Diverged(format!(
+                        "simulation diverged at t = {:.4} s applying {}: {e}",
+                        self.sim.time(),
+                        describe_event(&d.kind)
+                    )));
                 }
             }
             if self.sim.time() >= t_end - 0.5 * dt {
@@ -1031,7 +1058,11 @@ impl Episode {
                 Ok(()) => Ok(()),
                 Err(RunStop::Diverged(reason)) => Err(reason),
                 Err(RunStop::Interrupted) => {
-                    let msg = format!("step {} was stopped at t = {:.4} s, before its end at t = {t_end:.4} s: the episode is over", self.step + 1, self.sim.time());
+                    let msg = format!(
+                        "step {} was stopped at t = {:.4} s, before its end at t = {t_end:.4} s: the episode is over",
+                        self.step + 1,
+                        self.sim.time()
+                    );
                     self.status = EpisodeStatus::Terminated(msg.clone());
                     return Err(EpisodeError::Interrupted(msg));
                 }
@@ -1048,7 +1079,8 @@ impl Episode {
             }
             Ok(()) => {
                 let k = self.params.reward.window_samples(self.params.agent_step_s);
-                let window: Vec<&[f64]> = self.history.iter().skip(self.history.len().saturating_sub(k + 1)).map(|s| s.as_slice()).collect();
+                let window: Vec<&[f64]> =
+                    self.history.iter().skip(self.history.len().saturating_sub(k + 1)).map(|s| s.as_slice()).collect();
                 let now = self.history.back().unwrap();
                 let r = reward::compute(&self.params.reward, now, &applied, &self.aref, &window, self.params.agent_step_s);
                 let truncated = self.step >= self.params.max_steps;
@@ -1101,7 +1133,10 @@ impl Episode {
             Disturbance::BusFault(_) | Disturbance::BranchTrip(_) | Disturbance::GeneratorTrip(_) => 0,
             Disturbance::RandomContingency { contingencies, weights } => vec_bytes(contingencies) + vec_bytes(weights),
         };
-        let params = p.load_model.capacity() + vec_bytes(&p.monitored_buses) + vec_bytes_with(&p.controlled_generators, |g| g.id.capacity()) + disturbance;
+        let params = p.load_model.capacity()
+            + vec_bytes(&p.monitored_buses)
+            + vec_bytes_with(&p.controlled_generators, |g| g.id.capacity())
+            + disturbance;
         std::mem::size_of::<Self>()
             + self.sim.heap_bytes()
             + params
@@ -1213,7 +1248,8 @@ mod tests {
             for (q, lo, hi) in [(r.min_mvar, 2.8, 3.3), (r.max_mvar, 4.7, 5.2)] {
                 let mut p = base.clone();
                 p.monitored_buses = vec![r.bus];
-                p.disturbance = Disturbance::Schedule { changes: vec![LoadChange { time_s: 5.0, bus: r.bus, delta_p_mw: 0.0, delta_q_mvar: q }] };
+                p.disturbance =
+                    Disturbance::Schedule { changes: vec![LoadChange { time_s: 5.0, bus: r.bus, delta_p_mw: 0.0, delta_q_mvar: q }] };
                 p.warmup_s = 4.0;
                 let mut ep = Episode::new(&net, &dyr, &pf, p, 0).unwrap();
                 let v0 = ep.observation()[0];
@@ -1328,16 +1364,21 @@ mod tests {
             assert_eq!(e, n1.draw_events(seed));
             assert_eq!(e.len(), 1);
             let EventKind::TripBranch { from_bus, to_bus, .. } = &e[0].kind else { panic!("{e:?}") };
-            let k = contingencies.iter().position(|c| matches!(c, Contingency::BranchTrip(b) if (b.from_bus, b.to_bus) == (*from_bus, *to_bus))).unwrap();
+            let k = contingencies
+                .iter()
+                .position(|c| matches!(c, Contingency::BranchTrip(b) if (b.from_bus, b.to_bus) == (*from_bus, *to_bus)))
+                .unwrap();
             counts[k] += 1;
         }
         assert!(counts.iter().all(|&n| n > 70 && n < 130), "uniform: {counts:?}");
         // Weighted: in proportion, and a zero weight is never drawn.
         let mut w = n1.clone();
-        w.disturbance = Disturbance::RandomContingency { contingencies: contingencies.clone(), weights: vec![3.0, 1.0, 0.0, 0.0, 0.0, 0.0] };
+        w.disturbance =
+            Disturbance::RandomContingency { contingencies: contingencies.clone(), weights: vec![3.0, 1.0, 0.0, 0.0, 0.0, 0.0] };
         w.validate(&net).unwrap();
         let first = (0..800).filter(|&s| matches!(&w.draw_events(s)[0].kind, EventKind::TripBranch { from_bus: 4, to_bus: 5, .. })).count();
-        let second = (0..800).filter(|&s| matches!(&w.draw_events(s)[0].kind, EventKind::TripBranch { from_bus: 4, to_bus: 6, .. })).count();
+        let second =
+            (0..800).filter(|&s| matches!(&w.draw_events(s)[0].kind, EventKind::TripBranch { from_bus: 4, to_bus: 6, .. })).count();
         assert_eq!(first + second, 800);
         assert!(first > 540 && first < 660, "3:1 -> {first} of 800");
     }
@@ -1351,19 +1392,41 @@ mod tests {
             f(&mut b);
             Disturbance::BusFault(b)
         };
-        let trip = |f: u32, t: u32, c: &str| Contingency::BranchTrip(BranchTrip { from_bus: f, to_bus: t, circuit: c.into(), time_s: None });
+        let trip =
+            |f: u32, t: u32, c: &str| Contingency::BranchTrip(BranchTrip { from_bus: f, to_bus: t, circuit: c.into(), time_s: None });
         for (d, msg) in [
             (fault(&|b| b.bus = 10), "disturbance.bus_fault.bus = 10"),
             (fault(&|b| b.clearing_time_s = -1.0), "disturbance.bus_fault.clearing_time_s = -1"),
             (fault(&|b| b.x_pu = f64::NAN), "disturbance.bus_fault.x_pu = NaN"),
             (fault(&|b| b.r_pu = -0.1), "disturbance.bus_fault.r_pu = -0.1"),
-            (fault(&|b| b.trip_branch = Some(BranchRef { from_bus: 7, to_bus: 9, circuit: "1".into() })), "disturbance.bus_fault.trip_branch: no branch 7-9 circuit 1"),
-            (Disturbance::BranchTrip(BranchTrip { from_bus: 1, to_bus: 4, circuit: "2".into(), time_s: None }), "disturbance.branch_trip: no branch 1-4 circuit 2"),
-            (Disturbance::BranchTrip(BranchTrip { from_bus: 1, to_bus: 4, circuit: "1".into(), time_s: Some(f64::INFINITY) }), "disturbance.branch_trip.time_s = inf"),
-            (Disturbance::GeneratorTrip(GeneratorTrip { bus: 4, id: "1".into(), time_s: None }), "disturbance.generator_trip: no generator at bus 4 id 1"),
-            (Disturbance::RandomContingency { contingencies: vec![], weights: vec![] }, "disturbance.random_contingency.contingencies is empty"),
-            (Disturbance::RandomContingency { contingencies: vec![trip(4, 5, "1"), trip(4, 7, "1")], weights: vec![] }, "disturbance.random_contingency.contingencies[1].branch_trip: no branch 4-7"),
-            (Disturbance::RandomContingency { contingencies: vec![trip(4, 5, "1")], weights: vec![f64::NAN] }, "disturbance.random_contingency.weights[0] = NaN"),
+            (
+                fault(&|b| b.trip_branch = Some(BranchRef { from_bus: 7, to_bus: 9, circuit: "1".into() })),
+                "disturbance.bus_fault.trip_branch: no branch 7-9 circuit 1",
+            ),
+            (
+                Disturbance::BranchTrip(BranchTrip { from_bus: 1, to_bus: 4, circuit: "2".into(), time_s: None }),
+                "disturbance.branch_trip: no branch 1-4 circuit 2",
+            ),
+            (
+                Disturbance::BranchTrip(BranchTrip { from_bus: 1, to_bus: 4, circuit: "1".into(), time_s: Some(f64::INFINITY) }),
+                "disturbance.branch_trip.time_s = inf",
+            ),
+            (
+                Disturbance::GeneratorTrip(GeneratorTrip { bus: 4, id: "1".into(), time_s: None }),
+                "disturbance.generator_trip: no generator at bus 4 id 1",
+            ),
+            (
+                Disturbance::RandomContingency { contingencies: vec![], weights: vec![] },
+                "disturbance.random_contingency.contingencies is empty",
+            ),
+            (
+                Disturbance::RandomContingency { contingencies: vec![trip(4, 5, "1"), trip(4, 7, "1")], weights: vec![] },
+                "disturbance.random_contingency.contingencies[1].branch_trip: no branch 4-7",
+            ),
+            (
+                Disturbance::RandomContingency { contingencies: vec![trip(4, 5, "1")], weights: vec![f64::NAN] },
+                "disturbance.random_contingency.weights[0] = NaN",
+            ),
         ] {
             let mut p = base.clone();
             p.disturbance = d.clone();
@@ -1381,7 +1444,10 @@ mod tests {
         let text = "monitored_buses = [5]\n[disturbance]\nkind = \"bus_fault\"\nbus = 99\nclearing_time_s = 0.1\n\n[presets.a]\nmax_steps = 3\n[presets.a.disturbance]\nkind = \"random_contingency\"\ncontingencies = [\n  { kind = \"branch_trip\", from_bus = 4, to_bus = 9 },\n]\n[presets.b]\ndisturbance = { kind = \"generator_trip\", bus = 9 }\n[presets.c]\nmax_steps = 4\n";
         assert_eq!(disturbance_line(text, None, "disturbance.bus_fault.bus = 99: bus 99 is not in the case"), Some(4));
         assert_eq!(disturbance_line(text, None, "disturbance.bus_fault.x_pu = -1: …"), Some(2), "a key not written: the table's header");
-        assert_eq!(disturbance_line(text, Some("a"), "disturbance.random_contingency.contingencies[0].branch_trip: no branch 4-9"), Some(9));
+        assert_eq!(
+            disturbance_line(text, Some("a"), "disturbance.random_contingency.contingencies[0].branch_trip: no branch 4-9"),
+            Some(9)
+        );
         assert_eq!(disturbance_line(text, Some("a"), "disturbance.random_contingency.contingencies is empty"), Some(11));
         assert_eq!(disturbance_line(text, Some("b"), "disturbance.generator_trip: no generator"), Some(15), "inline table");
         assert_eq!(disturbance_line(text, Some("c"), "disturbance.bus_fault.bus = 99"), Some(16), "the preset's header");
@@ -1405,7 +1471,8 @@ mod tests {
         assert!(v7[0] < 0.01 && v7[1] < 0.01 && v7[2] > 0.7, "{:?}", &v7[..4]);
         assert!(v7[59] > 0.95, "{}", v7[59]);
         let mut long = p.clone();
-        long.disturbance = Disturbance::BusFault(BusFault { bus: 7, time_s: None, clearing_time_s: 2.0, r_pu: 0.0, x_pu: 0.0, trip_branch: None });
+        long.disturbance =
+            Disturbance::BusFault(BusFault { bus: 7, time_s: None, clearing_time_s: 2.0, r_pu: 0.0, x_pu: 0.0, trip_branch: None });
         long.agent_step_s = 1.0;
         long.max_steps = 50;
         let mut ep = Episode::new(&net, &dyr, &pf, long, 0).unwrap();
@@ -1419,7 +1486,8 @@ mod tests {
         let (net, dyr, pf) = ieee9();
         let mut p = ScenarioFile::parse(IEEE9_SCENARIO, "s").unwrap().scenario();
         // A huge load step collapses the case (a long fault: a_fault_dips_and_recovers_and_a_long_one_diverges).
-        p.disturbance = Disturbance::Schedule { changes: vec![LoadChange { time_s: 6.0, bus: 5, delta_p_mw: 5000.0, delta_q_mvar: 5000.0 }] };
+        p.disturbance =
+            Disturbance::Schedule { changes: vec![LoadChange { time_s: 6.0, bus: 5, delta_p_mw: 5000.0, delta_q_mvar: 5000.0 }] };
         let mut ep = Episode::new(&net, &dyr, &pf, p, 0).unwrap();
         let a = ep.aref().to_vec();
         let mut last = None;

@@ -5,24 +5,17 @@ use std::path::{Path, PathBuf};
 
 /// The repository root.
 pub fn repo_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .unwrap()
-        .to_path_buf()
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
 }
 
 /// `../shared` beside the repository (third-party data and PSS/E references).
 pub fn shared_dir() -> PathBuf {
-    std::env::var_os("GRIDSIM_SHARED_DIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| repo_root().join("../shared"))
+    std::env::var_os("GRIDSIM_SHARED_DIR").map(PathBuf::from).unwrap_or_else(|| repo_root().join("../shared"))
 }
 
 /// The ACTIVSg2000 case folder: `GRIDSIM_ACTIVSG2000_DIR`, else `../shared/cases/ACTIVSg2000`.
 pub fn activsg2000_dir() -> PathBuf {
-    std::env::var_os("GRIDSIM_ACTIVSG2000_DIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| shared_dir().join("cases/ACTIVSg2000"))
+    std::env::var_os("GRIDSIM_ACTIVSG2000_DIR").map(PathBuf::from).unwrap_or_else(|| shared_dir().join("cases/ACTIVSg2000"))
 }
 
 /// Returns `path` if it exists. Otherwise the test is skipped with a message — except under CI
@@ -31,10 +24,7 @@ pub fn require_data(path: &Path, what: &str) -> Option<PathBuf> {
     if path.exists() {
         return Some(path.to_path_buf());
     }
-    let msg = format!(
-        "{what} not found at {} (set GRIDSIM_ACTIVSG2000_DIR / GRIDSIM_SHARED_DIR)",
-        path.display()
-    );
+    let msg = format!("{what} not found at {} (set GRIDSIM_ACTIVSG2000_DIR / GRIDSIM_SHARED_DIR)", path.display());
     if std::env::var("CI").map(|v| v == "true").unwrap_or(false) {
         panic!("{msg}: required under CI");
     }

@@ -139,7 +139,9 @@ fn stop_signal() -> std::io::Result<impl std::future::Future<Output = ()>> {
 fn main() -> std::process::ExitCode {
     let args = Args::parse();
     tracing_subscriber::fmt()
-        .with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")))
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
+        )
         .with_writer(std::io::stderr)
         // Colours only on a terminal: a log written to a file or a pipe stays plain text.
         .with_ansi(std::io::stderr().is_terminal())
@@ -207,19 +209,19 @@ fn main() -> std::process::ExitCode {
             }
         };
         serve(
-        config,
-        |bound| {
-            use std::io::Write;
-            if let Some(http) = bound.http {
-                println!("gridsim-server http on {http}");
-            }
-            println!("gridsim-server listening on {}", bound.grpc);
-            let _ = std::io::stdout().flush();
-        },
-        stop,
-    )
-    .await
-    .map(Ok)
+            config,
+            |bound| {
+                use std::io::Write;
+                if let Some(http) = bound.http {
+                    println!("gridsim-server http on {http}");
+                }
+                println!("gridsim-server listening on {}", bound.grpc);
+                let _ = std::io::stdout().flush();
+            },
+            stop,
+        )
+        .await
+        .map(Ok)
     });
     match result {
         Ok(Ok(())) => std::process::ExitCode::SUCCESS,

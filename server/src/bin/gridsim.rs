@@ -187,9 +187,18 @@ fn main() -> ExitCode {
             run_pf(&raw, &opts, json.as_deref(), repeat.max(1))
         }
         Command::Info { raw, dyr, skip_unknown_models } => run_info(&raw, &dyr, skip_unknown_models),
-        Command::Simulate { raw, dyr, events, t_end, dt, load_model, channels, out, skip_unknown_models, initial_limits } => {
-            run_simulate(&raw, &dyr, events.as_deref(), t_end, dt, &load_model, &initial_limits, &channels, out.as_deref(), skip_unknown_models)
-        }
+        Command::Simulate { raw, dyr, events, t_end, dt, load_model, channels, out, skip_unknown_models, initial_limits } => run_simulate(
+            &raw,
+            &dyr,
+            events.as_deref(),
+            t_end,
+            dt,
+            &load_model,
+            &initial_limits,
+            &channels,
+            out.as_deref(),
+            skip_unknown_models,
+        ),
         // Exit codes of a health check: 0 healthy, 1 not (Docker reserves 2).
         Command::Health { target, service, timeout } => Ok(run_health(&target, &service, timeout).unwrap_or_else(|message| {
             eprintln!("error: {message}");
@@ -232,7 +241,10 @@ fn run_health(target: &str, service: &str, timeout_s: f64) -> Result<ExitCode, S
         }
         s
     };
-    let endpoint = tonic::transport::Endpoint::from_shared(uri).map_err(|e| format!("--target {target}: {}", chain(&e)))?.connect_timeout(timeout).timeout(timeout);
+    let endpoint = tonic::transport::Endpoint::from_shared(uri)
+        .map_err(|e| format!("--target {target}: {}", chain(&e)))?
+        .connect_timeout(timeout)
+        .timeout(timeout);
     let runtime = tokio::runtime::Builder::new_current_thread().enable_all().build().map_err(|e| format!("starting the runtime: {e}"))?;
     let status = runtime.block_on(async {
         let channel = tokio::time::timeout(timeout, endpoint.connect())
@@ -254,7 +266,9 @@ fn run_health(target: &str, service: &str, timeout_s: f64) -> Result<ExitCode, S
 /// A DYR error's message; an unknown model also gets the flag that skips such records.
 fn dyr_error(e: DyrError) -> String {
     match e {
-        DyrError::UnknownModel { .. } => format!("{e}\n  (pass --skip-unknown-models to report and skip the records of models gridsim does not know)"),
+        DyrError::UnknownModel { .. } => {
+            format!("{e}\n  (pass --skip-unknown-models to report and skip the records of models gridsim does not know)")
+        }
         other => other.to_string(),
     }
 }
@@ -372,8 +386,14 @@ fn run_info(raw: &std::path::Path, dyr: &[PathBuf], skip_unknown: bool) -> Resul
     }
     let raw_buses = net.raw_buses().count();
     let by_type = |k: BusType| net.raw_buses().filter(|b| b.kind == k).count();
-    outln!(out, "  buses               {raw_buses} (load {}, generator {}, swing {}, isolated {})",
-        by_type(BusType::Load), by_type(BusType::Generator), by_type(BusType::Swing), by_type(BusType::Isolated));
+    outln!(
+        out,
+        "  buses               {raw_buses} (load {}, generator {}, swing {}, isolated {})",
+        by_type(BusType::Load),
+        by_type(BusType::Generator),
+        by_type(BusType::Swing),
+        by_type(BusType::Isolated)
+    );
     outln!(out, "  loads               {}", in_service(net.loads.iter().filter(|l| l.in_service).count(), net.loads.len()));
     outln!(out, "  fixed shunts        {}", in_service(net.fixed_shunts.iter().filter(|l| l.in_service).count(), net.fixed_shunts.len()));
     outln!(out, "  generators          {}", in_service(net.generators.iter().filter(|l| l.in_service).count(), net.generators.len()));
@@ -381,7 +401,11 @@ fn run_info(raw: &std::path::Path, dyr: &[PathBuf], skip_unknown: bool) -> Resul
     let two_winding: Vec<_> = net.transformers.iter().filter(|t| t.three_winding_of.is_none()).collect();
     outln!(out, "  2-winding transf.   {}", in_service(two_winding.iter().filter(|t| t.in_service).count(), two_winding.len()));
     outln!(out, "  3-winding transf.   {}", net.three_winding_count);
-    outln!(out, "  switched shunts     {}", in_service(net.switched_shunts.iter().filter(|l| l.in_service).count(), net.switched_shunts.len()));
+    outln!(
+        out,
+        "  switched shunts     {}",
+        in_service(net.switched_shunts.iter().filter(|l| l.in_service).count(), net.switched_shunts.len())
+    );
     outln!(out, "  areas               {}", net.areas.len());
     outln!(out, "  zones               {}", net.zones.len());
     outln!(out, "  owners              {}", net.owners.len());
@@ -414,7 +438,15 @@ fn run_info(raw: &std::path::Path, dyr: &[PathBuf], skip_unknown: bool) -> Resul
             outln!(out, "  {model:<10} {count}");
         }
         for s in &data.skipped {
-            outln!(out, "  skipped {}:{}: unknown model {} at bus {} machine {}", data.file_of(s.file), s.line, s.model_name, s.bus, s.machine_id);
+            outln!(
+                out,
+                "  skipped {}:{}: unknown model {} at bus {} machine {}",
+                data.file_of(s.file),
+                s.line,
+                s.model_name,
+                s.bus,
+                s.machine_id
+            );
         }
         let with_machine: std::collections::HashSet<(u32, String)> = data
             .records
@@ -457,7 +489,14 @@ fn run_simulate(
     }
     data.check_against(&net).map_err(|e| e.to_string())?;
     for s in &data.skipped {
-        eprintln!("warning: {}:{}: skipped unknown model {} at bus {} id {}", data.file_of(s.file), s.line, s.model_name, s.bus, s.machine_id);
+        eprintln!(
+            "warning: {}:{}: skipped unknown model {} at bus {} id {}",
+            data.file_of(s.file),
+            s.line,
+            s.model_name,
+            s.bus,
+            s.machine_id
+        );
     }
     let event_list = match events {
         Some(p) => read_events(p).map_err(|e| e.to_string())?,
@@ -489,7 +528,10 @@ fn run_simulate(
             } else {
                 "bound widened to the initial value"
             };
-            eprintln!("  initial condition suspect: bus {bus} id {id} {model}: {} = {:.4} outside [{:.4}, {:.4}]: {action}", lv.quantity, lv.value, lv.low, lv.high);
+            eprintln!(
+                "  initial condition suspect: bus {bus} id {id} {model}: {} = {:.4} outside [{:.4}, {:.4}]: {action}",
+                lv.quantity, lv.value, lv.low, lv.high
+            );
         }
     }
     sim.schedule(&event_list);
@@ -523,8 +565,15 @@ fn run_simulate(
     }
     writer.flush().map_err(|e| e.to_string())?;
     let c = sim.counters();
-    eprintln!("simulated {:.3} s in {} steps, {:.3} s wall; {} network solutions ({} iterations), {} factorisations",
-        sim.time(), c.steps, start.elapsed().as_secs_f64(), c.network_solutions, c.network_iterations, c.factorisations);
+    eprintln!(
+        "simulated {:.3} s in {} steps, {:.3} s wall; {} network solutions ({} iterations), {} factorisations",
+        sim.time(),
+        c.steps,
+        start.elapsed().as_secs_f64(),
+        c.network_solutions,
+        c.network_iterations,
+        c.factorisations
+    );
     match failure {
         Some(reason) => {
             eprintln!("error: {reason}");

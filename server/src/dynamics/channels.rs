@@ -30,7 +30,12 @@ enum Quantity {
     Efd(UnitId),
     /// Branch flow at the FROM end: the element's admittance block, and whether it is a line
     /// (index into lines) or a transformer winding (index into transformers).
-    Flow { reactive: bool, branch: BranchRef, from_is_first: bool, block: BranchAdmittance },
+    Flow {
+        reactive: bool,
+        branch: BranchRef,
+        from_is_first: bool,
+        block: BranchAdmittance,
+    },
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -158,17 +163,16 @@ pub fn sample(channels: &[Channel], sim: &Simulation, out: &mut Vec<f64>) -> Res
             Quantity::Flow { reactive, branch, from_is_first, block: blk } => {
                 let (f, t, on) = match branch {
                     BranchRef::Line(k) => (net.lines[*k].from_bus, net.lines[*k].to_bus, net.lines[*k].in_service),
-                    BranchRef::Transformer(k) => (net.transformers[*k].w1.bus, net.transformers[*k].w2.bus, net.transformers[*k].in_service),
+                    BranchRef::Transformer(k) => {
+                        (net.transformers[*k].w1.bus, net.transformers[*k].w2.bus, net.transformers[*k].in_service)
+                    }
                 };
                 if !on {
                     0.0
                 } else {
                     let (vf, vt) = (v[net.bus_index(f).unwrap()], v[net.bus_index(t).unwrap()]);
-                    let s: c64 = if *from_is_first {
-                        vf * (blk.yff * vf + blk.yft * vt).conj()
-                    } else {
-                        vt * (blk.ytf * vf + blk.ytt * vt).conj()
-                    };
+                    let s: c64 =
+                        if *from_is_first { vf * (blk.yff * vf + blk.yft * vt).conj() } else { vt * (blk.ytf * vf + blk.ytt * vt).conj() };
                     (if *reactive { s.im } else { s.re }) * net.sbase_mva
                 }
             }

@@ -15,11 +15,26 @@ use serde::Deserialize;
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum EventKind {
     /// Opens a line or transformer.
-    TripBranch { from_bus: u32, to_bus: u32, #[serde(default = "default_ckt")] circuit: String },
+    TripBranch {
+        from_bus: u32,
+        to_bus: u32,
+        #[serde(default = "default_ckt")]
+        circuit: String,
+    },
     /// Takes a generator out of service.
-    TripGenerator { bus: u32, #[serde(default = "default_ckt")] id: String },
+    TripGenerator {
+        bus: u32,
+        #[serde(default = "default_ckt")]
+        id: String,
+    },
     /// Applies a fault of impedance r + jx (pu on the system base) to ground at a bus.
-    BusFault { bus: u32, #[serde(default)] r: f64, #[serde(default)] x: f64 },
+    BusFault {
+        bus: u32,
+        #[serde(default)]
+        r: f64,
+        #[serde(default)]
+        x: f64,
+    },
     /// Removes the fault at a bus.
     ClearFault { bus: u32 },
     /// Adds MW/Mvar to the load at a bus (to load `id`'s bus total if given), applied to the
@@ -34,9 +49,19 @@ pub enum EventKind {
         delta_q_mvar: f64,
     },
     /// Sets a generator's exciter voltage reference (absolute, pu).
-    SetVref { bus: u32, #[serde(default = "default_ckt")] id: String, value: f64 },
+    SetVref {
+        bus: u32,
+        #[serde(default = "default_ckt")]
+        id: String,
+        value: f64,
+    },
     /// Sets a generator's governor load reference (absolute, pu as the model defines it).
-    SetPref { bus: u32, #[serde(default = "default_ckt")] id: String, value: f64 },
+    SetPref {
+        bus: u32,
+        #[serde(default = "default_ckt")]
+        id: String,
+        value: f64,
+    },
 }
 
 fn default_ckt() -> String {

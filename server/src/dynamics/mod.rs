@@ -28,12 +28,15 @@ pub mod substep;
 use faer::c64;
 
 use crate::io::dyr::DyrData;
-use crate::models::interface::{CurrentCommands, ElectricalControlInputs, ExciterInputs, GovernorInputs, LimitViolation, MachineOutputs, NortonSource, PlantControlInputs, PlantReferences, StabilizerInputs};
-use crate::models::{ExciterParams, GovernorParams, MachineParams, ModelFamily, ModelParams, RenewableParams, StabilizerParams};
 use crate::models::blocks::DeadTime;
 use crate::models::governor::GovernorConsts;
+use crate::models::interface::{
+    CurrentCommands, ElectricalControlInputs, ExciterInputs, GovernorInputs, LimitViolation, MachineOutputs, NortonSource,
+    PlantControlInputs, PlantReferences, StabilizerInputs,
+};
 use crate::models::machine::MachineConsts;
 use crate::models::stabilizer::StabilizerConsts;
+use crate::models::{ExciterParams, GovernorParams, MachineParams, ModelFamily, ModelParams, RenewableParams, StabilizerParams};
 use crate::network::Network;
 use crate::powerflow::{PowerFlowOptions, PowerFlowSolution};
 use events::{Event, EventKind};
@@ -471,7 +474,13 @@ impl Simulation {
                 } else {
                     "renewable controls act on a converter model (REGCA1), not on a machine"
                 };
-                return Err(SimError::InvalidArgument(format!("{}: {} at bus {} id {}: {what}", dyr.location(r), r.model.model_name(), g.bus, g.id)));
+                return Err(SimError::InvalidArgument(format!(
+                    "{}: {} at bus {} id {}: {what}",
+                    dyr.location(r),
+                    r.model.model_name(),
+                    g.bus,
+                    g.id
+                )));
             }
             if machine.is_none() && converter.is_none() {
                 let controller = records.first();
@@ -488,7 +497,13 @@ impl Simulation {
             if g.xt_pu != 0.0 || g.rt_pu != 0.0 || (g.gtap - 1.0).abs() > 1e-12 {
                 return Err(SimError::StepUpTransformer { bus: g.bus, id: g.id.clone() });
             }
-            let unsupported = |model: &'static str| SimError::UnsupportedModel { dyr: dyr.source.clone(), model, bus: g.bus, id: g.id.clone(), reason: String::new() };
+            let unsupported = |model: &'static str| SimError::UnsupportedModel {
+                dyr: dyr.source.clone(),
+                model,
+                bus: g.bus,
+                id: g.id.clone(),
+                reason: String::new(),
+            };
             let zsorce = c64::new(g.zr_pu, g.zx_pu);
             let mut unit = Unit {
                 gen: k,
@@ -536,7 +551,9 @@ impl Simulation {
             if let Some((c, c_line)) = converter {
                 let n_of = |p: &Option<(RenewableParams, String)>| p.as_ref().map_or(0, |(m, _)| m.state_names().len());
                 let (n_c, n_e, n_p) = (c.state_names().len(), n_of(&electrical), n_of(&plant));
-                let bad = |model: &str, at: &str, what: &str| SimError::InvalidArgument(format!("{at}: {model} at bus {} id {}: {what}", g.bus, g.id));
+                let bad = |model: &str, at: &str, what: &str| {
+                    SimError::InvalidArgument(format!("{at}: {model} at bus {} id {}: {what}", g.bus, g.id))
+                };
                 for (m, line) in [Some(&(c.clone(), c_line)), electrical.as_ref(), plant.as_ref()].into_iter().flatten() {
                     if let Some(why) = m.unsupported() {
                         let (dyr, model, bus, id) = (line.clone(), m.model_name(), g.bus, g.id.clone());
@@ -552,7 +569,10 @@ impl Simulation {
                 let mut vreg_bus = bus;
                 if let Some((RenewableParams::Repca1(p), line)) = &plant {
                     if p.ireg != 0 {
-                        vreg_bus = u32::try_from(p.ireg).ok().and_then(|b| net.bus_index(b)).ok_or_else(|| bad("REPCA1", line, &format!("regulated bus {} is not in the case", p.ireg)))?;
+                        vreg_bus = u32::try_from(p.ireg)
+                            .ok()
+                            .and_then(|b| net.bus_index(b))
+                            .ok_or_else(|| bad("REPCA1", line, &format!("regulated bus {} is not in the case", p.ireg)))?;
                     }
                 }
                 unit.renewable = Some(Box::new(RenewableUnit {
@@ -663,7 +683,8 @@ impl Simulation {
             v_iterate: vec![zero; n],
             stage_offset: 0.0,
         };
-        sim.voltage_dependent_sources = sim.units.iter().any(|u| u.renewable.is_some() || u.machine.as_ref().is_some_and(|m| m.model().source_depends_on_voltage()));
+        sim.voltage_dependent_sources =
+            sim.units.iter().any(|u| u.renewable.is_some() || u.machine.as_ref().is_some_and(|m| m.model().source_depends_on_voltage()));
         sim.initialise(pf, &v0)?;
         Ok(sim)
     }
@@ -695,7 +716,12 @@ impl Simulation {
                 r.refs0 = match &r.electrical {
                     Some(e) => {
                         let inputs = ElectricalControlInputs { vt: vm, pelec: s.re, qelec: s.im, pref: 0.0, qext: 0.0 };
-                        let refs = e.electrical_control().expect("checked at build").init(&inputs, &r.cmd0, &mut self.x[r.electrical_states()], &mut violations);
+                        let refs = e.electrical_control().expect("checked at build").init(
+                            &inputs,
+                            &r.cmd0,
+                            &mut self.x[r.electrical_states()],
+                            &mut violations,
+                        );
                         record(e.model_name(), std::mem::take(&mut violations));
                         refs
                     }
@@ -741,7 +767,9 @@ impl Simulation {
                 if !violations.is_empty() {
                     let name = e.model_name();
                     if policy == InitialLimitPolicy::Widen {
-                        let ModelParams::Exciter(widened) = ModelParams::Exciter(e).with_limits_widened(&violations) else { unreachable!() };
+                        let ModelParams::Exciter(widened) = ModelParams::Exciter(e).with_limits_widened(&violations) else {
+                            unreachable!()
+                        };
                         let mut left = Vec::new();
                         u.vref = init_with(&widened, &mut left, xs);
                         if !left.is_empty() {
@@ -772,7 +800,9 @@ impl Simulation {
                 if !violations.is_empty() {
                     let name = g.model_name();
                     if policy == InitialLimitPolicy::Widen {
-                        let ModelParams::Governor(widened) = ModelParams::Governor(g).with_limits_widened(&violations) else { unreachable!() };
+                        let ModelParams::Governor(widened) = ModelParams::Governor(g).with_limits_widened(&violations) else {
+                            unreachable!()
+                        };
                         let mut left = Vec::new();
                         u.pref = init_with(&widened, &mut left, xs);
                         if !left.is_empty() {
@@ -795,7 +825,8 @@ impl Simulation {
         self.substepped = (0..self.units.len()).filter(|&k| self.units[k].exciter_substeps > 1).collect();
         let discrete = |u: &Unit| u.stabilizer.as_ref().is_some_and(|s| s.model().is_ok_and(|m| m.has_discrete_states()));
         self.discrete = (0..self.units.len()).filter(|&k| discrete(&self.units[k])).collect();
-        let discrete_converter = |u: &Unit| u.renewable.as_ref().is_some_and(|r| r.converter.converter().is_some_and(|c| c.has_discrete_states()));
+        let discrete_converter =
+            |u: &Unit| u.renewable.as_ref().is_some_and(|r| r.converter.converter().is_some_and(|c| c.has_discrete_states()));
         self.discrete_converters = (0..self.units.len()).filter(|&k| discrete_converter(&self.units[k])).collect();
         self.rebuild_network()?;
         // The t = 0 network solution must reproduce the power flow.
@@ -807,10 +838,8 @@ impl Simulation {
         // Over the buses in the solution (isolated buses and buses merged by zero-impedance lines
         // have no voltage of their own in it).
         let net = &self.net;
-        self.init_report.network_mismatch_pu = (0..v.len())
-            .filter(|&i| crate::network::ybus::bus_active(net, i))
-            .map(|i| (v[i] - v0[i]).norm())
-            .fold(0.0, f64::max);
+        self.init_report.network_mismatch_pu =
+            (0..v.len()).filter(|&i| crate::network::ybus::bus_active(net, i)).map(|i| (v[i] - v0[i]).norm()).fold(0.0, f64::max);
         self.v = v;
         Ok(())
     }
@@ -946,7 +975,8 @@ impl Simulation {
             u.pmech = u.pmech0;
             if let Some(g) = &u.governor {
                 let r = u.governor_states();
-                let mut inputs = GovernorInputs { speed_dev: u.out.speed_dev, pelec: u.out.pelec, mbase_mva: u.mbase, pref: u.pref, delayed: 0.0 };
+                let mut inputs =
+                    GovernorInputs { speed_dev: u.out.speed_dev, pelec: u.out.pelec, mbase_mva: u.mbase, pref: u.pref, delayed: 0.0 };
                 if let Some(d) = &u.dead_time {
                     u.delay_now = g.delay_input(&x[r.clone()], &inputs);
                     inputs.delayed = d.read(stage_offset, u.delay_now);
@@ -957,7 +987,9 @@ impl Simulation {
         }
         #[cfg(debug_assertions)]
         if let Some(k) = dx.iter().position(|d| d.to_bits() == UNWRITTEN_DERIVATIVE.to_bits()) {
-            let u = self.units.iter().find(|u| [u.machine_states(), u.exciter_states(), u.governor_states(), u.stabilizer_states()].iter().any(|r| r.contains(&k)));
+            let u = self.units.iter().find(|u| {
+                [u.machine_states(), u.exciter_states(), u.governor_states(), u.stabilizer_states()].iter().any(|r| r.contains(&k))
+            });
             panic!("a model left the derivative of state {k} unwritten (unit {:?})", u.map(|u| (u.bus_number, &u.id)));
         }
     }
@@ -1192,8 +1224,8 @@ impl Simulation {
                 }
             }
             self.stage_offset = 0.0; // the newest history sample is now at the accepted state
-            // Discrete stabilizer states (PSS2C's output switch) follow the accepted state; when
-            // one changes, the outputs jump: evaluate again.
+                                     // Discrete stabilizer states (PSS2C's output switch) follow the accepted state; when
+                                     // one changes, the outputs jump: evaluate again.
             let mut switched = false;
             for &k in &self.discrete {
                 let u = &self.units[k];
@@ -1266,7 +1298,8 @@ impl Simulation {
                 *m = if vm2 > *m || vm2.is_nan() { vm2 } else { *m };
             }
         }
-        let largest = chunks.remainder().iter().map(|v| v.norm_sqr()).chain(vm2_max).fold(0.0f64, |m, x| if x > m || x.is_nan() { x } else { m });
+        let largest =
+            chunks.remainder().iter().map(|v| v.norm_sqr()).chain(vm2_max).fold(0.0f64, |m, x| if x > m || x.is_nan() { x } else { m });
         if !(largest <= 4.0) {
             for (i, v) in self.v.iter().enumerate() {
                 let vm2 = v.norm_sqr();
@@ -1321,7 +1354,8 @@ impl Simulation {
             EventKind::BusFault { .. } | EventKind::ClearFault { .. } => 0,
         };
         let r = &self.init_report;
-        let violations = |v: &Vec<(u32, String, &'static str, Vec<LimitViolation>)>| vec_bytes_with(v, |(_, id, _, l)| id.capacity() + vec_bytes(l));
+        let violations =
+            |v: &Vec<(u32, String, &'static str, Vec<LimitViolation>)>| vec_bytes_with(v, |(_, id, _, l)| id.capacity() + vec_bytes(l));
         let report = violations(&r.limit_violations)
             + violations(&r.unresolved_violations)
             + vec_bytes_with(&r.unmodelled_generators, |(_, id)| id.capacity())

@@ -175,7 +175,13 @@ impl NetworkSolver {
     /// Bytes this solver holds on the heap (an estimate: vector capacities, factors included).
     pub fn heap_bytes(&self) -> usize {
         use crate::heap::vec_bytes;
-        vec_bytes(&self.pattern.col_ptr) + vec_bytes(&self.pattern.row_idx) + vec_bytes(&self.values) + vec_bytes(&self.diag_pos) + self.lu.heap_bytes() + vec_bytes(&self.current_loads) + vec_bytes(&self.rhs)
+        vec_bytes(&self.pattern.col_ptr)
+            + vec_bytes(&self.pattern.row_idx)
+            + vec_bytes(&self.values)
+            + vec_bytes(&self.diag_pos)
+            + self.lu.heap_bytes()
+            + vec_bytes(&self.current_loads)
+            + vec_bytes(&self.rhs)
     }
 
     /// Rebuilds the matrix values: in-service branches and shunts of `net`, plus `extra_shunt`

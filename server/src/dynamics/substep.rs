@@ -69,22 +69,14 @@ fn eigenvalues(model: &dyn ExciterModel, x: &[f64], inputs: &ExciterInputs) -> V
         }
     }
     if jac.as_ref().is_all_finite() {
-        jac.eigenvalues()
-            .map(|ev| ev.into_iter().map(|l| c64::new(l.re, l.im)).collect())
-            .unwrap_or_default()
+        jac.eigenvalues().map(|ev| ev.into_iter().map(|l| c64::new(l.re, l.im)).collect()).unwrap_or_default()
     } else {
         Vec::new()
     }
 }
 
 /// The number of sub-steps (a power of two, 1 to `max`) the exciter needs at step `h`.
-pub fn exciter_substeps(
-    model: &dyn ExciterModel,
-    x: &[f64],
-    inputs: &ExciterInputs,
-    h: f64,
-    max: usize,
-) -> usize {
+pub fn exciter_substeps(model: &dyn ExciterModel, x: &[f64], inputs: &ExciterInputs, h: f64, max: usize) -> usize {
     if max <= 1 || x.len() > MAX_EXCITER_STATES {
         return 1;
     }
@@ -114,22 +106,11 @@ fn interpolate(a: &ExciterInputs, b: &ExciterInputs, s: f64) -> ExciterInputs {
 
 /// Advances the exciter states `x` over one network step `h` with `n` Heun sub-steps, inputs
 /// moving linearly from `u0` (at t) to `u1` (at t + h). `x` is updated in place.
-pub fn integrate_exciter(
-    model: &dyn ExciterModel,
-    x: &mut [f64],
-    u0: &ExciterInputs,
-    u1: &ExciterInputs,
-    h: f64,
-    n: usize,
-) {
+pub fn integrate_exciter(model: &dyn ExciterModel, x: &mut [f64], u0: &ExciterInputs, u1: &ExciterInputs, h: f64, n: usize) {
     let m = x.len();
     assert!(m <= MAX_EXCITER_STATES);
     let hs = h / n as f64;
-    let (mut k1, mut k2, mut xt) = (
-        [0.0; MAX_EXCITER_STATES],
-        [0.0; MAX_EXCITER_STATES],
-        [0.0; MAX_EXCITER_STATES],
-    );
+    let (mut k1, mut k2, mut xt) = ([0.0; MAX_EXCITER_STATES], [0.0; MAX_EXCITER_STATES], [0.0; MAX_EXCITER_STATES]);
     for j in 0..n {
         let ua = interpolate(u0, u1, j as f64 / n as f64);
         let ub = interpolate(u0, u1, (j + 1) as f64 / n as f64);
@@ -160,9 +141,6 @@ mod tests {
         assert!(!step_is_adequate(&[l], 1.0 / 120.0));
         assert!(step_is_adequate(&[l], 1.0 / 960.0));
         // Slow and growing modes never ask for sub-steps.
-        assert!(step_is_adequate(
-            &[c64::new(-1.0, 5.0), c64::new(0.5, 100.0)],
-            1.0 / 120.0
-        ));
+        assert!(step_is_adequate(&[c64::new(-1.0, 5.0), c64::new(0.5, 100.0)], 1.0 / 120.0));
     }
 }

@@ -76,25 +76,9 @@ pub enum DyrError {
         source: std::io::Error,
     },
     #[error("{file}:{line}: {model} at bus {bus} id {id}: bad number '{text}' for {field}")]
-    BadNumber {
-        file: String,
-        line: usize,
-        model: &'static str,
-        bus: u32,
-        id: String,
-        field: &'static str,
-        text: String,
-    },
+    BadNumber { file: String, line: usize, model: &'static str, bus: u32, id: String, field: &'static str, text: String },
     #[error("{file}:{line}: {model} at bus {bus} id {id}: ICON {field} must be an integer, found '{text}'")]
-    NonIntegerIcon {
-        file: String,
-        line: usize,
-        model: &'static str,
-        bus: u32,
-        id: String,
-        field: &'static str,
-        text: String,
-    },
+    NonIntegerIcon { file: String, line: usize, model: &'static str, bus: u32, id: String, field: &'static str, text: String },
     /// A value the model cannot run with ([`crate::models::CheckParams`]); `line` is the line the
     /// value is on.
     #[error("{file}:{line}: {model} at bus {bus} id {id}: {field} = {text} {rule}")]
@@ -131,33 +115,13 @@ pub enum DyrError {
         suggestion: Option<&'static str>,
     },
     #[error("{file}:{line}: record '{record}' is not terminated by '/' ({until})")]
-    UnterminatedRecord {
-        file: String,
-        line: usize,
-        record: String,
-        until: String,
-    },
+    UnterminatedRecord { file: String, line: usize, record: String, until: String },
     #[error("{file}:{line}: bad bus number '{text}' (expected a positive integer)")]
-    BadBusNumber {
-        file: String,
-        line: usize,
-        text: String,
-    },
+    BadBusNumber { file: String, line: usize, text: String },
     #[error("{file}:{line}: {message}")]
-    Syntax {
-        file: String,
-        line: usize,
-        message: String,
-    },
+    Syntax { file: String, line: usize, message: String },
     #[error("{file}:{line}: {model} at bus {bus} id {id}: no such generator in {raw}")]
-    UnknownMachine {
-        file: String,
-        line: usize,
-        model: &'static str,
-        bus: u32,
-        id: String,
-        raw: String,
-    },
+    UnknownMachine { file: String, line: usize, model: &'static str, bus: u32, id: String, raw: String },
     #[error("{file}:{line}: {model} at bus {bus} id {id}: the machine already has {family} model {first_model} ({})", first_at(.first_file, *.first_line))]
     DuplicateModel {
         file: String,
@@ -229,11 +193,7 @@ impl DyrData {
                     model,
                     bus: r.bus,
                     id: r.machine_id.clone(),
-                    raw: if net.source.is_empty() {
-                        "the network".to_string()
-                    } else {
-                        net.source.clone()
-                    },
+                    raw: if net.source.is_empty() { "the network".to_string() } else { net.source.clone() },
                 });
             }
             let family = r.model.family();
@@ -271,20 +231,14 @@ fn did_you_mean(suggestion: &Option<&'static str>) -> String {
 /// Reads a DYR file. Messages name the file by its path as given.
 pub fn read_dyr(path: &Path, opts: &DyrOptions) -> Result<DyrData, DyrError> {
     let source = path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|e| DyrError::Io {
-        file: path.display().to_string(),
-        source: e,
-    })?;
+    let bytes = std::fs::read(path).map_err(|e| DyrError::Io { file: path.display().to_string(), source: e })?;
     parse_dyr(&String::from_utf8_lossy(&bytes), &source, opts)
 }
 
 /// Parses DYR text; `source` names the file in messages.
 pub fn parse_dyr(text: &str, source: &str, opts: &DyrOptions) -> Result<DyrData, DyrError> {
     let tokens = tokenize(text, source)?;
-    let mut data = DyrData {
-        source: source.to_string(),
-        ..DyrData::default()
-    };
+    let mut data = DyrData { source: source.to_string(), ..DyrData::default() };
     let mut record: Vec<Token> = Vec::new();
     for tok in tokens {
         if tok.kind == Kind::Slash {
@@ -342,11 +296,7 @@ fn tokenize<'a>(text: &'a str, file: &str) -> Result<Vec<Token<'a>>, DyrError> {
             if c.is_ascii_whitespace() || c == b',' {
                 i += 1;
             } else if c == b'/' {
-                out.push(Token {
-                    kind: Kind::Slash,
-                    text: "/",
-                    line,
-                });
+                out.push(Token { kind: Kind::Slash, text: "/", line });
                 i += 1;
             } else if c == b'\'' || c == b'"' {
                 let Some(len) = line_text[i + 1..].find(c as char) else {
@@ -356,25 +306,14 @@ fn tokenize<'a>(text: &'a str, file: &str) -> Result<Vec<Token<'a>>, DyrError> {
                         message: format!("unterminated quoted string {}", &line_text[i..]),
                     });
                 };
-                out.push(Token {
-                    kind: Kind::Quoted,
-                    text: &line_text[i + 1..i + 1 + len],
-                    line,
-                });
+                out.push(Token { kind: Kind::Quoted, text: &line_text[i + 1..i + 1 + len], line });
                 i += len + 2;
             } else {
                 let start = i;
-                while i < bytes.len()
-                    && !(bytes[i].is_ascii_whitespace()
-                        || matches!(bytes[i], b',' | b'/' | b'\'' | b'"'))
-                {
+                while i < bytes.len() && !(bytes[i].is_ascii_whitespace() || matches!(bytes[i], b',' | b'/' | b'\'' | b'"')) {
                     i += 1;
                 }
-                out.push(Token {
-                    kind: Kind::Word,
-                    text: &line_text[start..i],
-                    line,
-                });
+                out.push(Token { kind: Kind::Word, text: &line_text[start..i], line });
             }
         }
         drop_comment_after_slash(&mut out, first_on_line);
@@ -387,8 +326,7 @@ fn tokenize<'a>(text: &'a str, file: &str) -> Result<Vec<Token<'a>>, DyrError> {
 fn drop_comment_after_slash(tokens: &mut Vec<Token>, first_on_line: usize) {
     let mut i = first_on_line;
     while i < tokens.len() {
-        if tokens[i].kind == Kind::Slash && i + 1 < tokens.len() && !starts_record(&tokens[i + 1..])
-        {
+        if tokens[i].kind == Kind::Slash && i + 1 < tokens.len() && !starts_record(&tokens[i + 1..]) {
             tokens.truncate(i + 1);
             return;
         }
@@ -405,11 +343,7 @@ fn starts_record(tokens: &[Token]) -> bool {
                 && bus.text.bytes().all(|b| b.is_ascii_digit())
                 && match model.kind {
                     Kind::Quoted => true,
-                    Kind::Word => model
-                        .text
-                        .bytes()
-                        .next()
-                        .is_some_and(|b| b.is_ascii_alphabetic()),
+                    Kind::Word => model.text.bytes().next().is_some_and(|b| b.is_ascii_alphabetic()),
                     Kind::Slash => false,
                 }
         }
@@ -419,67 +353,30 @@ fn starts_record(tokens: &[Token]) -> bool {
 
 /// The first tokens of a record, for messages.
 fn head(record: &[Token]) -> String {
-    let shown: Vec<String> = record
-        .iter()
-        .take(3)
-        .map(|t| {
-            if t.kind == Kind::Quoted {
-                format!("'{}'", t.text)
-            } else {
-                t.text.to_string()
-            }
-        })
-        .collect();
+    let shown: Vec<String> =
+        record.iter().take(3).map(|t| if t.kind == Kind::Quoted { format!("'{}'", t.text) } else { t.text.to_string() }).collect();
     let more = if record.len() > 3 { " ..." } else { "" };
     format!("{}{more}", shown.join(" "))
 }
 
-fn parse_record(
-    record: &[Token],
-    file: &str,
-    opts: &DyrOptions,
-    data: &mut DyrData,
-) -> Result<(), DyrError> {
+fn parse_record(record: &[Token], file: &str, opts: &DyrOptions, data: &mut DyrData) -> Result<(), DyrError> {
     let line = record[0].line;
-    let syntax = |message: String| DyrError::Syntax {
-        file: file.to_string(),
-        line,
-        message,
-    };
+    let syntax = |message: String| DyrError::Syntax { file: file.to_string(), line, message };
     let [bus_tok, model_tok, id_tok, values @ ..] = record else {
-        return Err(syntax(format!(
-            "record '{}' ends before its model name and machine id",
-            head(record)
-        )));
+        return Err(syntax(format!("record '{}' ends before its model name and machine id", head(record))));
     };
-    let bus: u32 = bus_tok
-        .text
-        .trim()
-        .parse()
-        .map_err(|_| DyrError::BadBusNumber {
-            file: file.to_string(),
-            line,
-            text: bus_tok.text.to_string(),
-        })?;
+    let bus: u32 =
+        bus_tok.text.trim().parse().map_err(|_| DyrError::BadBusNumber { file: file.to_string(), line, text: bus_tok.text.to_string() })?;
     let model_name = model_tok.text.trim();
     let machine_id = network::normalize_id(id_tok.text);
     if model_name.is_empty() {
-        return Err(syntax(format!(
-            "record '{}' has an empty model name",
-            head(record)
-        )));
+        return Err(syntax(format!("record '{}' has an empty model name", head(record))));
     }
 
     let Some(entry) = models::lookup(model_name) else {
         if opts.skip_unknown_models {
             check_swallowed_record(record, file)?;
-            data.skipped.push(SkippedRecord {
-                line,
-                bus,
-                machine_id,
-                model_name: model_name.to_string(),
-                file: 0,
-            });
+            data.skipped.push(SkippedRecord { line, bus, machine_id, model_name: model_name.to_string(), file: 0 });
             return Ok(());
         }
         return Err(DyrError::UnknownModel {
@@ -492,11 +389,7 @@ fn parse_record(
         });
     };
     if bus == 0 {
-        return Err(DyrError::BadBusNumber {
-            file: file.to_string(),
-            line,
-            text: bus_tok.text.to_string(),
-        });
+        return Err(DyrError::BadBusNumber { file: file.to_string(), line, text: bus_tok.text.to_string() });
     }
     if values.len() != entry.value_count() {
         check_swallowed_record(record, file)?;
@@ -521,9 +414,7 @@ fn parse_record(
             bus,
             id: machine_id.clone(),
             field,
-            text: values
-                .get(index)
-                .map_or_else(String::new, |t| t.text.to_string()),
+            text: values.get(index).map_or_else(String::new, |t| t.text.to_string()),
         },
         ParamError::Invalid { field, value, rule, .. } => {
             let token = entry.field_names.iter().position(|f| *f == field).and_then(|k| values.get(k));
@@ -538,9 +429,7 @@ fn parse_record(
                 rule,
             }
         }
-        ParamError::WrongCount {
-            icons, cons, found, ..
-        } => DyrError::WrongValueCount {
+        ParamError::WrongCount { icons, cons, found, .. } => DyrError::WrongValueCount {
             file: file.to_string(),
             line,
             model: entry.name,
@@ -552,13 +441,7 @@ fn parse_record(
             found,
         },
     })?;
-    data.records.push(DynamicRecord {
-        line,
-        bus,
-        machine_id,
-        model,
-        file: 0,
-    });
+    data.records.push(DynamicRecord { line, bus, machine_id, model, file: 0 });
     Ok(())
 }
 
@@ -566,30 +449,19 @@ fn parse_record(
 /// unterminated record when the values hold `integer 'MODEL'` with MODEL in the registry.
 fn check_swallowed_record(record: &[Token], file: &str) -> Result<(), DyrError> {
     let values = record.get(3..).unwrap_or_default();
-    let next = (0..values.len())
-        .find(|&k| starts_record(&values[k..]) && models::lookup(values[k + 1].text).is_some());
+    let next = (0..values.len()).find(|&k| starts_record(&values[k..]) && models::lookup(values[k + 1].text).is_some());
     match next {
         Some(k) => Err(DyrError::UnterminatedRecord {
             file: file.to_string(),
             line: record[0].line,
             record: head(record),
-            until: format!(
-                "it runs into '{}' on line {}",
-                values[k + 1].text,
-                values[k + 1].line
-            ),
+            until: format!("it runs into '{}' on line {}", values[k + 1].text, values[k + 1].line),
         }),
         None => Ok(()),
     }
 }
 
-fn parse_values(
-    values: &[Token],
-    entry: &ModelEntry,
-    file: &str,
-    bus: u32,
-    id: &str,
-) -> Result<Vec<f64>, DyrError> {
+fn parse_values(values: &[Token], entry: &ModelEntry, file: &str, bus: u32, id: &str) -> Result<Vec<f64>, DyrError> {
     values
         .iter()
         .enumerate()
@@ -612,16 +484,11 @@ fn parse_values(
 fn parse_number(text: &str) -> Option<f64> {
     let s = text.trim();
     if !s.bytes().any(|b| b.is_ascii_digit())
-        || !s.bytes().all(|b| {
-            b.is_ascii_digit() || matches!(b, b'+' | b'-' | b'.' | b'e' | b'E' | b'd' | b'D')
-        })
+        || !s.bytes().all(|b| b.is_ascii_digit() || matches!(b, b'+' | b'-' | b'.' | b'e' | b'E' | b'd' | b'D'))
     {
         return None;
     }
-    s.replace(['d', 'D'], "E")
-        .parse::<f64>()
-        .ok()
-        .filter(|v| v.is_finite())
+    s.replace(['d', 'D'], "E").parse::<f64>().ok().filter(|v| v.is_finite())
 }
 
 #[cfg(test)]
@@ -637,9 +504,7 @@ mod tests {
 
     /// A shared data folder, or None (after a skip message) when it is absent outside CI.
     fn shared_dir(env_var: &str, default: &str) -> Option<PathBuf> {
-        let dir = std::env::var_os(env_var)
-            .map(PathBuf::from)
-            .unwrap_or_else(|| PathBuf::from(default));
+        let dir = std::env::var_os(env_var).map(PathBuf::from).unwrap_or_else(|| PathBuf::from(default));
         if dir.is_dir() {
             return Some(dir);
         }
@@ -652,13 +517,8 @@ mod tests {
 
     #[test]
     fn activsg2000_model_counts_match_the_reference_table() {
-        let Some(dir) = shared_dir(
-            "GRIDSIM_ACTIVSG2000_DIR",
-            concat!(
-                env!("CARGO_MANIFEST_DIR"),
-                "/../../shared/cases/ACTIVSg2000"
-            ),
-        ) else {
+        let Some(dir) = shared_dir("GRIDSIM_ACTIVSG2000_DIR", concat!(env!("CARGO_MANIFEST_DIR"), "/../../shared/cases/ACTIVSg2000"))
+        else {
             return;
         };
         let data = read_dyr(&dir.join("ACTIVSg2000.dyr"), &DyrOptions::default()).unwrap();
@@ -691,23 +551,12 @@ mod tests {
 
         // The first record spans two lines (CRLF file); spot-check where its values land.
         let first = &data.records[0];
-        assert_eq!(
-            (first.line, first.bus, first.machine_id.as_str()),
-            (1, 1048, "1")
-        );
-        let ModelParams::Machine(MachineParams::Genrou(g)) = &first.model else {
-            panic!("{first:?}")
-        };
+        assert_eq!((first.line, first.bus, first.machine_id.as_str()), (1, 1048, "1"));
+        let ModelParams::Machine(MachineParams::Genrou(g)) = &first.model else { panic!("{first:?}") };
         assert_eq!((g.tpdo, g.xq, g.s12), (6.5287, 1.9832, 0.6653));
-        let ggov = data
-            .records
-            .iter()
-            .find(|r| r.model.model_name() == "GGOV1")
-            .unwrap();
+        let ggov = data.records.iter().find(|r| r.model.model_name() == "GGOV1").unwrap();
         assert_eq!(ggov.line, 4);
-        let ModelParams::Governor(GovernorParams::Ggov1(g)) = &ggov.model else {
-            panic!()
-        };
+        let ModelParams::Governor(GovernorParams::Ggov1(g)) = &ggov.model else { panic!() };
         assert_eq!((g.rselect, g.flag, g.trate, g.rdown), (1, 1, 390.24, -99.0));
         // Doc section 10: every IEEEST is MODE 1 with KS = 3; all ESST4B have KIM = 0.
         for r in &data.records {
@@ -723,21 +572,15 @@ mod tests {
 
     #[test]
     fn every_shared_validation_dyr_parses() {
-        let Some(dir) = shared_dir(
-            "GRIDSIM_PSSE_VALIDATION_DIR",
-            concat!(env!("CARGO_MANIFEST_DIR"), "/../../shared/validation/psse"),
-        ) else {
+        let Some(dir) = shared_dir("GRIDSIM_PSSE_VALIDATION_DIR", concat!(env!("CARGO_MANIFEST_DIR"), "/../../shared/validation/psse"))
+        else {
             return;
         };
         let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
             .unwrap()
             .filter_map(|e| e.ok().map(|e| e.path()))
             .filter(|p| p.is_dir())
-            .flat_map(|d| {
-                std::fs::read_dir(d)
-                    .unwrap()
-                    .filter_map(|e| e.ok().map(|e| e.path()))
-            })
+            .flat_map(|d| std::fs::read_dir(d).unwrap().filter_map(|e| e.ok().map(|e| e.path())))
             .filter(|p| p.extension().is_some_and(|x| x.eq_ignore_ascii_case("dyr")))
             .collect();
         files.sort();
@@ -753,29 +596,16 @@ mod tests {
             };
             assert!(!data.records.is_empty(), "{}", f.display());
             // Every case has exactly one machine model (or renewable converter) per machine.
-            let machines = data
-                .records
-                .iter()
-                .filter(|r| matches!(r.model.family(), ModelFamily::Machine | ModelFamily::Converter))
-                .count();
-            let distinct: std::collections::HashSet<_> = data
-                .records
-                .iter()
-                .map(|r| (r.bus, r.machine_id.clone()))
-                .collect();
+            let machines =
+                data.records.iter().filter(|r| matches!(r.model.family(), ModelFamily::Machine | ModelFamily::Converter)).count();
+            let distinct: std::collections::HashSet<_> = data.records.iter().map(|r| (r.bus, r.machine_id.clone())).collect();
             assert_eq!(machines, distinct.len(), "{}", f.display());
         }
         let tvc = read_dyr(&dir.join("EXST1/TVC_System.dyr"), &DyrOptions::default()).unwrap();
         let names: Vec<_> = tvc.records.iter().map(|r| r.model.model_name()).collect();
         assert_eq!(names, ["GENCLS", "GENSAL", "EXST1", "HYGOV"]);
-        let tgov = read_dyr(
-            &dir.join("TGOV1/ThreeBus_TGOV1.dyr"),
-            &DyrOptions::default(),
-        )
-        .unwrap();
-        let ModelParams::Exciter(ExciterParams::Esac1a(e)) = &tgov.records[3].model else {
-            panic!()
-        };
+        let tgov = read_dyr(&dir.join("TGOV1/ThreeBus_TGOV1.dyr"), &DyrOptions::default()).unwrap();
+        let ModelParams::Exciter(ExciterParams::Esac1a(e)) = &tgov.records[3].model else { panic!() };
         assert_eq!((e.ka, e.vrmax, e.vrmin), (200.0, 10.0, -10.0));
     }
 
@@ -783,18 +613,7 @@ mod tests {
     fn wrong_value_count_names_model_machine_and_counts() {
         let text = "\n// comment\n  1048 'GGOV1' 1  1  1  0.04  1  0.05  -0.05  10  2  0  1  1  0.15  0.1289  1.3041  0.2  0.5  0  0  3  1  1  1  0  0.1  -0.1  0  0.01  10  0.1  390.24  0  4  5  99  /\n";
         let e = parse_dyr(text, "ACTIVSg2000.dyr", &DyrOptions::default()).unwrap_err();
-        assert!(
-            matches!(
-                e,
-                DyrError::WrongValueCount {
-                    line: 3,
-                    expected: 35,
-                    found: 34,
-                    ..
-                }
-            ),
-            "{e:?}"
-        );
+        assert!(matches!(e, DyrError::WrongValueCount { line: 3, expected: 35, found: 34, .. }), "{e:?}");
         assert_eq!(e.to_string(), "ACTIVSg2000.dyr:3: GGOV1 at bus 1048 id 1: expected 35 values (2 ICONs + 33 CONs), found 34");
     }
 
@@ -802,37 +621,15 @@ mod tests {
     fn bad_number_names_the_field() {
         let e = parse("102 'SEXS' 1  0.4 5.0 20.O 1.0 -50.0 50.0 /").unwrap_err();
         match &e {
-            DyrError::BadNumber {
-                line,
-                model,
-                field,
-                text,
-                ..
-            } => {
-                assert_eq!(
-                    (*line, *model, *field, text.as_str()),
-                    (1, "SEXS", "K", "20.O")
-                );
+            DyrError::BadNumber { line, model, field, text, .. } => {
+                assert_eq!((*line, *model, *field, text.as_str()), (1, "SEXS", "K", "20.O"));
             }
             other => panic!("{other:?}"),
         }
-        assert_eq!(
-            e.to_string(),
-            "t.dyr:1: SEXS at bus 102 id 1: bad number '20.O' for K"
-        );
+        assert_eq!(e.to_string(), "t.dyr:1: SEXS at bus 102 id 1: bad number '20.O' for K");
         // The line is the value's own line in a multi-line record.
         let e = parse("102 'GENCLS' 1\n 3.0\n x /").unwrap_err();
-        assert!(
-            matches!(
-                &e,
-                DyrError::BadNumber {
-                    line: 3,
-                    field: "D",
-                    ..
-                }
-            ),
-            "{e:?}"
-        );
+        assert!(matches!(&e, DyrError::BadNumber { line: 3, field: "D", .. }), "{e:?}");
         for bad in ["inf", "nan", "1e999", "--1", "."] {
             let e = parse(&format!("1 'GENCLS' 1 1.0 {bad} /")).unwrap_err();
             assert!(matches!(e, DyrError::BadNumber { .. }), "{bad}: {e:?}");
@@ -841,11 +638,9 @@ mod tests {
 
     #[test]
     fn fractional_icon_is_rejected_naming_the_field() {
-        let e = parse("1048 'IEEEST' 1  1.5  0  1.013  0.013  0  0  1.013  0.113  0  0.02  0  0  1.65  1.65  3  0.1  -0.1  0  0 /").unwrap_err();
-        assert!(
-            matches!(&e, DyrError::NonIntegerIcon { field, text, .. } if *field == "MODE" && text == "1.5"),
-            "{e:?}"
-        );
+        let e = parse("1048 'IEEEST' 1  1.5  0  1.013  0.013  0  0  1.013  0.113  0  0.02  0  0  1.65  1.65  3  0.1  -0.1  0  0 /")
+            .unwrap_err();
+        assert!(matches!(&e, DyrError::NonIntegerIcon { field, text, .. } if *field == "MODE" && text == "1.5"), "{e:?}");
         assert!(e.to_string().contains("ICON MODE"), "{e}");
     }
 
@@ -860,15 +655,23 @@ mod tests {
         parse(&ieee9_prefix(&ieeet1("5.0000", "0.63000E-01", "0.35000"))).unwrap();
         // Inverted regulator limits, reported on VRMAX's line (the record's first).
         let e = parse(&ieee9_prefix(&ieeet1("-6.0000", "0.63000E-01", "0.35000"))).unwrap_err();
-        assert!(matches!(&e, DyrError::InvalidParameter { line: 2, model: "IEEET1", bus: 2, field: "VRMAX", text, .. } if text == "-6.0000"), "{e:?}");
-        assert_eq!(e.to_string(), "t.dyr:2: IEEET1 at bus 2 id 1: VRMAX = -6.0000 is below VRMIN = -5 (the limits are the wrong way round)");
+        assert!(
+            matches!(&e, DyrError::InvalidParameter { line: 2, model: "IEEET1", bus: 2, field: "VRMAX", text, .. } if text == "-6.0000"),
+            "{e:?}"
+        );
+        assert_eq!(
+            e.to_string(),
+            "t.dyr:2: IEEET1 at bus 2 id 1: VRMAX = -6.0000 is below VRMIN = -5 (the limits are the wrong way round)"
+        );
         // A rate feedback gain with a zero time constant (line 3), but not with a zero gain too.
         let e = parse(&ieee9_prefix(&ieeet1("5.0000", "0.63000E-01", "0.0000"))).unwrap_err();
         assert!(matches!(&e, DyrError::InvalidParameter { line: 3, field: "TF", .. }), "{e:?}");
         assert!(e.to_string().contains("TF = 0.0000 must be > 0"), "{e}");
         parse(&ieee9_prefix(&ieeet1("5.0000", "0.0000", "0.0000"))).unwrap();
         // A machine time constant of zero, and a reactance ordering the flux equations divide by.
-        let genrou = |tpdo: &str, xl: &str| format!("     2 'GENROU' 1    {tpdo}   0.03 0.535 0.05 3.3333 0.0 1.71994 1.65984 0.23002 0.37805 0.161 {xl} 0.09 0.38 /\n");
+        let genrou = |tpdo: &str, xl: &str| {
+            format!("     2 'GENROU' 1    {tpdo}   0.03 0.535 0.05 3.3333 0.0 1.71994 1.65984 0.23002 0.37805 0.161 {xl} 0.09 0.38 /\n")
+        };
         let e = parse(&genrou("0.0", "0.10003")).unwrap_err();
         assert!(matches!(&e, DyrError::InvalidParameter { line: 1, model: "GENROU", field: "T'do", .. }), "{e:?}");
         let e = parse(&genrou("6.0", "0.3")).unwrap_err();
@@ -888,79 +691,40 @@ mod tests {
     fn unknown_model_is_an_error_unless_skipped() {
         let text = "1 'GENCLS' 1 3 0 /\n1 'URGS3T' 1  0.05 0.4 0.1 3.0 0.9 2.0 1.0 -0.05 0.0 /\n2 'PSS3B' '1 ' 1 0 /\n";
         let e = parse(text).unwrap_err();
-        assert!(
-            matches!(&e, DyrError::UnknownModel { line: 2, model, bus: 1, .. } if model == "URGS3T"),
-            "{e:?}"
-        );
+        assert!(matches!(&e, DyrError::UnknownModel { line: 2, model, bus: 1, .. } if model == "URGS3T"), "{e:?}");
         assert!(e.to_string().contains("'URGS3T'"), "{e}");
         assert!(!e.to_string().contains("did you mean"), "{e}");
         // A typo of a known name gets the nearest one.
         let e = parse("1 'GENCLS' 1 3 0 /\n1 'IEET1' 1 0 /\n").unwrap_err();
-        assert!(
-            matches!(&e, DyrError::UnknownModel { line: 2, suggestion: Some("IEEET1"), .. }),
-            "{e:?}"
-        );
+        assert!(matches!(&e, DyrError::UnknownModel { line: 2, suggestion: Some("IEEET1"), .. }), "{e:?}");
         assert!(e.to_string().ends_with("(not in gridsim's model registry; did you mean 'IEEET1'?)"), "{e}");
 
-        let data = parse_dyr(
-            text,
-            "t.dyr",
-            &DyrOptions {
-                skip_unknown_models: true,
-            },
-        )
-        .unwrap();
+        let data = parse_dyr(text, "t.dyr", &DyrOptions { skip_unknown_models: true }).unwrap();
         assert_eq!(data.records.len(), 1);
         assert_eq!(
             data.skipped,
             vec![
-                SkippedRecord {
-                    line: 2,
-                    bus: 1,
-                    machine_id: "1".into(),
-                    model_name: "URGS3T".into(),
-                    file: 0,
-                },
-                SkippedRecord {
-                    line: 3,
-                    bus: 2,
-                    machine_id: "1".into(),
-                    model_name: "PSS3B".into(),
-                    file: 0,
-                },
+                SkippedRecord { line: 2, bus: 1, machine_id: "1".into(), model_name: "URGS3T".into(), file: 0 },
+                SkippedRecord { line: 3, bus: 2, machine_id: "1".into(), model_name: "PSS3B".into(), file: 0 },
             ]
         );
         assert_eq!(data.skipped_counts().get("URGS3T"), Some(&1));
         // A model PSS/E has but gridsim does not is never silently taken for another.
-        assert!(matches!(
-            parse("1 'ESST1A' 1 0 /"),
-            Err(DyrError::UnknownModel { .. })
-        ));
+        assert!(matches!(parse("1 'ESST1A' 1 0 /"), Err(DyrError::UnknownModel { .. })));
     }
 
     #[test]
     fn unterminated_record_is_an_error() {
         let e = parse("1 'GENCLS' 1 3 0 /\n2 'GENCLS' 1\n 3 0\n").unwrap_err();
-        assert!(
-            matches!(&e, DyrError::UnterminatedRecord { line: 2, .. }),
-            "{e:?}"
-        );
+        assert!(matches!(&e, DyrError::UnterminatedRecord { line: 2, .. }), "{e:?}");
         assert!(e.to_string().contains("2 'GENCLS' 1"), "{e}");
         // A missing '/' in the middle of the file is reported as such, not as a count mismatch.
         let e = parse("1 'GENCLS' 1 3 0\n2 'GENCLS' 1 3 0 /").unwrap_err();
-        assert!(
-            matches!(&e, DyrError::UnterminatedRecord { line: 1, until, .. } if until.contains("line 2")),
-            "{e:?}"
-        );
+        assert!(matches!(&e, DyrError::UnterminatedRecord { line: 1, until, .. } if until.contains("line 2")), "{e:?}");
         // Also when the unterminated record is of a skipped model: the next record is not lost.
-        let skip = DyrOptions {
-            skip_unknown_models: true,
-        };
+        let skip = DyrOptions { skip_unknown_models: true };
         let e = parse_dyr("1 'TGOV5' 1 0.05 0.4\n2 'GENCLS' 1 3 0 /", "t.dyr", &skip).unwrap_err();
-        assert!(
-            matches!(&e, DyrError::UnterminatedRecord { line: 1, .. }),
-            "{e:?}"
-        );
+        assert!(matches!(&e, DyrError::UnterminatedRecord { line: 1, .. }), "{e:?}");
     }
 
     #[test]
@@ -973,43 +737,23 @@ mod tests {
         assert_eq!(data.records.len(), 3);
         let r = &data.records[0];
         assert_eq!((r.line, r.bus), (1, 102));
-        let ModelParams::Machine(MachineParams::Genrou(g)) = &r.model else {
-            panic!()
-        };
+        let ModelParams::Machine(MachineParams::Genrou(g)) = &r.model else { panic!() };
         assert_eq!((g.tppdo, g.h, g.xl, g.s12), (0.03, 6.175, 0.2, 0.8));
         let (a, b) = (&data.records[1], &data.records[2]);
-        assert_eq!(
-            (a.line, a.bus, b.line, b.bus, b.machine_id.as_str()),
-            (4, 101, 4, 103, "2")
-        );
-        let ModelParams::Machine(MachineParams::Gencls(c)) = &b.model else {
-            panic!()
-        };
+        assert_eq!((a.line, a.bus, b.line, b.bus, b.machine_id.as_str()), (4, 101, 4, 103, "2"));
+        let ModelParams::Machine(MachineParams::Gencls(c)) = &b.model else { panic!() };
         assert_eq!((c.h, c.d), (1.5, 2.0));
     }
 
     #[test]
     fn free_format_variants() {
         // Unquoted model, commas, Fortran D exponent, '.5', '1.', value glued to '/', comment lines.
-        let text =
-            "@! PSS/E comment\n// another\n\n5,GENCLS,A, .5D0,1.\n/\n6 'gencls' 1 1E-3 -.25/\n";
+        let text = "@! PSS/E comment\n// another\n\n5,GENCLS,A, .5D0,1.\n/\n6 'gencls' 1 1E-3 -.25/\n";
         let data = parse(text).unwrap();
         assert_eq!(data.records.len(), 2);
-        let ModelParams::Machine(MachineParams::Gencls(c)) = &data.records[0].model else {
-            panic!()
-        };
-        assert_eq!(
-            (
-                data.records[0].line,
-                data.records[0].machine_id.as_str(),
-                c.h,
-                c.d
-            ),
-            (4, "A", 0.5, 1.0)
-        );
-        let ModelParams::Machine(MachineParams::Gencls(c)) = &data.records[1].model else {
-            panic!()
-        };
+        let ModelParams::Machine(MachineParams::Gencls(c)) = &data.records[0].model else { panic!() };
+        assert_eq!((data.records[0].line, data.records[0].machine_id.as_str(), c.h, c.d), (4, "A", 0.5, 1.0));
+        let ModelParams::Machine(MachineParams::Gencls(c)) = &data.records[1].model else { panic!() };
         assert_eq!((c.h, c.d), (1e-3, -0.25));
         assert_eq!(parse("").unwrap().records.len(), 0);
         assert_eq!(parse_number("1.0D-3"), Some(1e-3));
@@ -1018,45 +762,18 @@ mod tests {
 
     #[test]
     fn bad_bus_numbers_and_truncated_records() {
-        for text in [
-            "-5 'GENCLS' 1 0 0 /",
-            "x 'GENCLS' 1 0 0 /",
-            "0 'GENCLS' 1 0 0 /",
-            "1.5 'GENCLS' 1 0 0 /",
-        ] {
-            assert!(
-                matches!(parse(text), Err(DyrError::BadBusNumber { line: 1, .. })),
-                "{text}"
-            );
+        for text in ["-5 'GENCLS' 1 0 0 /", "x 'GENCLS' 1 0 0 /", "0 'GENCLS' 1 0 0 /", "1.5 'GENCLS' 1 0 0 /"] {
+            assert!(matches!(parse(text), Err(DyrError::BadBusNumber { line: 1, .. })), "{text}");
         }
-        assert!(matches!(
-            parse("1 'GENCLS' /"),
-            Err(DyrError::Syntax { .. })
-        ));
-        assert!(matches!(
-            parse("1 'GENCLS 1 0 0 /"),
-            Err(DyrError::Syntax { .. })
-        ));
+        assert!(matches!(parse("1 'GENCLS' /"), Err(DyrError::Syntax { .. })));
+        assert!(matches!(parse("1 'GENCLS 1 0 0 /"), Err(DyrError::Syntax { .. })));
     }
 
     #[test]
     fn never_panics_on_mangled_input() {
         let base = "  1048 'GENROU' 1  6.52 0.05 1.26 0.08 5.0 0.0 2.12\n 1.98 0.17 0.44 0.10 0.07 0.14 0.66 /\n\
                     1048 'IEEEST' 1  1  0  1.013  0.013  0  0  1.013  0.113  0  0.02  0  0  1.65  1.65  3  0.1  -0.1  0  0  /\n";
-        let junk = [
-            "",
-            "/",
-            "'",
-            "\"",
-            ",",
-            "é",
-            "\u{0}",
-            "1 'X'",
-            "//",
-            "@!",
-            "9999999999999",
-            "1e400",
-        ];
+        let junk = ["", "/", "'", "\"", ",", "é", "\u{0}", "1 'X'", "//", "@!", "9999999999999", "1e400"];
         for cut in 0..=base.len() {
             if !base.is_char_boundary(cut) {
                 continue;
@@ -1064,13 +781,7 @@ mod tests {
             for j in junk {
                 let text = format!("{}{j}{}", &base[..cut], &base[cut..]);
                 let _ = parse(&text);
-                let _ = parse_dyr(
-                    &text,
-                    "t.dyr",
-                    &DyrOptions {
-                        skip_unknown_models: true,
-                    },
-                );
+                let _ = parse_dyr(&text, "t.dyr", &DyrOptions { skip_unknown_models: true });
             }
         }
     }
@@ -1109,53 +820,22 @@ mod tests {
     #[test]
     fn check_against_finds_unknown_machines_and_duplicates() {
         let net = network_with(&[(1, "1"), (2, "G1")]);
-        let ok =
-            parse("1 'GENCLS' '1 ' 3 0 /\n2 'GENCLS' g1 3 0 /\n2 'SEXS' 'G1' 0.4 5 20 1 -50 50 /")
-                .unwrap();
+        let ok = parse("1 'GENCLS' '1 ' 3 0 /\n2 'GENCLS' g1 3 0 /\n2 'SEXS' 'G1' 0.4 5 20 1 -50 50 /").unwrap();
         ok.check_against(&net).unwrap();
 
-        let e = parse("1 'GENCLS' 1 3 0 /\n3 'GENCLS' 1 3 0 /")
-            .unwrap()
-            .check_against(&net)
-            .unwrap_err();
-        assert!(
-            matches!(
-                &e,
-                DyrError::UnknownMachine {
-                    line: 2,
-                    bus: 3,
-                    ..
-                }
-            ),
-            "{e:?}"
-        );
-        assert_eq!(
-            e.to_string(),
-            "t.dyr:2: GENCLS at bus 3 id 1: no such generator in case.raw"
-        );
+        let e = parse("1 'GENCLS' 1 3 0 /\n3 'GENCLS' 1 3 0 /").unwrap().check_against(&net).unwrap_err();
+        assert!(matches!(&e, DyrError::UnknownMachine { line: 2, bus: 3, .. }), "{e:?}");
+        assert_eq!(e.to_string(), "t.dyr:2: GENCLS at bus 3 id 1: no such generator in case.raw");
 
         let dup = parse("1 'GENCLS' 1 3 0 /\n1 'SEXS' 1 0.4 5 20 1 -50 50 /\n1 'GENROU' 1 6.0 0.03 0.535 0.05 3.3333 0.0 1.72 1.66 0.23 0.378 0.161 0.1 0.09 0.38 /").unwrap();
         let e = dup.check_against(&net).unwrap_err();
         match &e {
-            DyrError::DuplicateModel {
-                line,
-                first_line,
-                model,
-                first_model,
-                family,
-                ..
-            } => {
-                assert_eq!(
-                    (*line, *first_line, *model, *first_model, *family),
-                    (3, 1, "GENROU", "GENCLS", ModelFamily::Machine)
-                );
+            DyrError::DuplicateModel { line, first_line, model, first_model, family, .. } => {
+                assert_eq!((*line, *first_line, *model, *first_model, *family), (3, 1, "GENROU", "GENCLS", ModelFamily::Machine));
             }
             other => panic!("{other:?}"),
         }
-        assert!(
-            e.to_string().contains("line 1") && e.to_string().starts_with("t.dyr:3:"),
-            "{e}"
-        );
+        assert!(e.to_string().contains("line 1") && e.to_string().starts_with("t.dyr:3:"), "{e}");
     }
 
     #[test]
@@ -1169,12 +849,11 @@ mod tests {
         assert_eq!(data.location(&data.records[2]), "b.dyr:3");
         assert_eq!(data.location(&data.records[0]), "a.dyr:1");
 
-        data.append(parse_dyr("2 'GENROU' G1 6.0 0.03 0.535 0.05 3.3333 0.0 1.72 1.66 0.23 0.378 0.161 0.1 0.09 0.38 /", "c.dyr", &opts).unwrap());
-        let e = data.check_against(&net).unwrap_err();
-        assert_eq!(
-            e.to_string(),
-            "c.dyr:1: GENROU at bus 2 id G1: the machine already has machine model GENCLS (b.dyr:2)"
+        data.append(
+            parse_dyr("2 'GENROU' G1 6.0 0.03 0.535 0.05 3.3333 0.0 1.72 1.66 0.23 0.378 0.161 0.1 0.09 0.38 /", "c.dyr", &opts).unwrap(),
         );
+        let e = data.check_against(&net).unwrap_err();
+        assert_eq!(e.to_string(), "c.dyr:1: GENROU at bus 2 id G1: the machine already has machine model GENCLS (b.dyr:2)");
         let mut unknown = parse_dyr("1 'GENCLS' 1 3 0 /", "a.dyr", &opts).unwrap();
         unknown.append(parse_dyr("3 'GENCLS' 1 3 0 /", "b.dyr", &opts).unwrap());
         assert!(unknown.check_against(&net).unwrap_err().to_string().starts_with("b.dyr:1: GENCLS at bus 3"));

@@ -17,10 +17,7 @@
 use std::collections::{HashMap, HashSet};
 use std::path::Path;
 
-use crate::network::{
-    normalize_id, Area, Bus, BusType, FixedShunt, Generator, Line, Load, Network, SwitchedShunt,
-    Transformer, Winding,
-};
+use crate::network::{normalize_id, Area, Bus, BusType, FixedShunt, Generator, Line, Load, Network, SwitchedShunt, Transformer, Winding};
 
 /// Where in the file something went wrong.
 #[derive(Debug, Clone, PartialEq)]
@@ -730,10 +727,8 @@ fn skip_substations(reader: &mut RecordReader, net: &mut Network) {
         }
     }
     if records > 0 {
-        net.warnings.push(format!(
-            "{}: substation data ({records} records) skipped: the bus and branch data describe the network",
-            net.source
-        ));
+        net.warnings
+            .push(format!("{}: substation data ({records} records) skipped: the bus and branch data describe the network", net.source));
     }
 }
 
@@ -827,7 +822,11 @@ fn read_transformers(reader: &mut RecordReader, net: &mut Network) -> Result<Vec
                 2 if kv > 0.0 => w.windv / kv,
                 3 => {
                     let nomv = if w.nomv > 0.0 { w.nomv } else { kv };
-                    if kv > 0.0 { w.windv * nomv / kv } else { w.windv }
+                    if kv > 0.0 {
+                        w.windv * nomv / kv
+                    } else {
+                        w.windv
+                    }
                 }
                 _ => w.windv,
             }
@@ -883,7 +882,14 @@ fn read_transformers(reader: &mut RecordReader, net: &mut Network) -> Result<Vec
             }
             net.transformers.push(Transformer {
                 line: record_line,
-                w1: Winding { bus: i, ratio: ratio(&w1, i), angle_deg: w1.angle_deg, control_mode: w1.cod, controlled_bus: w1.cont, rate_a_mva: w1.rate_a },
+                w1: Winding {
+                    bus: i,
+                    ratio: ratio(&w1, i),
+                    angle_deg: w1.angle_deg,
+                    control_mode: w1.cod,
+                    controlled_bus: w1.cont,
+                    rate_a_mva: w1.rate_a,
+                },
                 w2: Winding { bus: j, ratio: ratio(&w2, j), angle_deg: 0.0, control_mode: 0, controlled_bus: 0, rate_a_mva: 0.0 },
                 circuit,
                 name,
@@ -944,7 +950,15 @@ fn read_transformers(reader: &mut RecordReader, net: &mut Network) -> Result<Vec
                 if wd[w].table != 0 {
                     const TAB: [&str; 3] = ["TAB1", "TAB2", "TAB3"];
                     let t = net.transformers.len();
-                    corrections.push(PendingCorrection::new(rec, TAB[w], wd[w].table, t, ratio(&wd[w], buses[w]), wd[w].angle_deg, winding_in(w)));
+                    corrections.push(PendingCorrection::new(
+                        rec,
+                        TAB[w],
+                        wd[w].table,
+                        t,
+                        ratio(&wd[w], buses[w]),
+                        wd[w].angle_deg,
+                        winding_in(w),
+                    ));
                 }
                 let (rw, xw) = zw[w];
                 if rw == 0.0 && xw == 0.0 {
@@ -952,7 +966,14 @@ fn read_transformers(reader: &mut RecordReader, net: &mut Network) -> Result<Vec
                 }
                 net.transformers.push(Transformer {
                     line: record_line,
-                    w1: Winding { bus: buses[w], ratio: ratio(&wd[w], buses[w]), angle_deg: wd[w].angle_deg, control_mode: wd[w].cod, controlled_bus: wd[w].cont, rate_a_mva: wd[w].rate_a },
+                    w1: Winding {
+                        bus: buses[w],
+                        ratio: ratio(&wd[w], buses[w]),
+                        angle_deg: wd[w].angle_deg,
+                        control_mode: wd[w].cod,
+                        controlled_bus: wd[w].cont,
+                        rate_a_mva: wd[w].rate_a,
+                    },
                     w2: Winding { bus: star, ratio: 1.0, angle_deg: 0.0, control_mode: 0, controlled_bus: 0, rate_a_mva: 0.0 },
                     circuit: circuit.clone(),
                     name: name.clone(),
@@ -1026,7 +1047,11 @@ impl CorrectionTable {
 
 /// Multiplies each corrected winding's series impedance by its table's factor at the winding's
 /// ratio or angle (taps are held, so this is the impedance at the solved tap).
-fn apply_impedance_corrections(net: &mut Network, pending: &[PendingCorrection], tables: &HashMap<i64, CorrectionTable>) -> Result<(), RawError> {
+fn apply_impedance_corrections(
+    net: &mut Network,
+    pending: &[PendingCorrection],
+    tables: &HashMap<i64, CorrectionTable>,
+) -> Result<(), RawError> {
     for c in pending {
         let Some(table) = tables.get(&c.table) else {
             if c.in_service {
@@ -1061,7 +1086,12 @@ fn read_areas(reader: &mut RecordReader, net: &mut Network) -> Result<(), RawErr
     Ok(())
 }
 
-fn read_named_list(reader: &mut RecordReader, section: &'static str, _field: &'static str, out: &mut Vec<(u32, String)>) -> Result<(), RawError> {
+fn read_named_list(
+    reader: &mut RecordReader,
+    section: &'static str,
+    _field: &'static str,
+    out: &mut Vec<(u32, String)>,
+) -> Result<(), RawError> {
     while let Some(r) = reader.next_record(section)? {
         let number = r.u32_req(0, "I")?;
         out.push((number, r.string_or(1, "").trim().to_string()));
@@ -1130,16 +1160,19 @@ fn read_impedance_tables(reader: &mut RecordReader, version: u32) -> Result<Hash
                 return Err(reader.truncated(SECTION));
             };
             if section_end_marker(line) {
-                return Err(Record::new(line_no, SECTION, vec![], reader.file).invalid(format!(
-                    "table {number} ends without its closing point 0, 0, 0"
-                )));
+                return Err(Record::new(line_no, SECTION, vec![], reader.file)
+                    .invalid(format!("table {number} ends without its closing point 0, 0, 0")));
             }
             rec = Record::new(line_no, SECTION, tokenize(line), reader.file);
             at = rec.at();
             start = 0;
         }
         if points.len() < 2 {
-            return Err(RawError::Invalid { at, record: SECTION, message: format!("table {number} has {} point(s); at least 2 are needed", points.len()) });
+            return Err(RawError::Invalid {
+                at,
+                record: SECTION,
+                message: format!("table {number} has {} point(s); at least 2 are needed", points.len()),
+            });
         }
         tables.insert(number, CorrectionTable { points });
     }
@@ -1150,8 +1183,10 @@ fn read_impedance_tables(reader: &mut RecordReader, version: u32) -> Result<Hash
 fn field_name(prefix: &str, n: usize) -> &'static str {
     const T: [&str; 12] = ["T1", "T2", "T3", "T4", "T5", "T6", "T7", "T8", "T9", "T10", "T11", "T12+"];
     const F: [&str; 12] = ["F1", "F2", "F3", "F4", "F5", "F6", "F7", "F8", "F9", "F10", "F11", "F12+"];
-    const RE: [&str; 12] = ["Re(F1)", "Re(F2)", "Re(F3)", "Re(F4)", "Re(F5)", "Re(F6)", "Re(F7)", "Re(F8)", "Re(F9)", "Re(F10)", "Re(F11)", "Re(F12+)"];
-    const IM: [&str; 12] = ["Im(F1)", "Im(F2)", "Im(F3)", "Im(F4)", "Im(F5)", "Im(F6)", "Im(F7)", "Im(F8)", "Im(F9)", "Im(F10)", "Im(F11)", "Im(F12+)"];
+    const RE: [&str; 12] =
+        ["Re(F1)", "Re(F2)", "Re(F3)", "Re(F4)", "Re(F5)", "Re(F6)", "Re(F7)", "Re(F8)", "Re(F9)", "Re(F10)", "Re(F11)", "Re(F12+)"];
+    const IM: [&str; 12] =
+        ["Im(F1)", "Im(F2)", "Im(F3)", "Im(F4)", "Im(F5)", "Im(F6)", "Im(F7)", "Im(F8)", "Im(F9)", "Im(F10)", "Im(F11)", "Im(F12+)"];
     let k = n.clamp(1, 12) - 1;
     match prefix {
         "T" => T[k],
@@ -1372,7 +1407,8 @@ fn check_islands(net: &mut Network) -> Result<(), RawError> {
     let mut listed = Vec::new();
     let mut count = 0;
     for island in &dead {
-        let numbers: Vec<String> = island.iter().filter(|&&b| !net.buses[b].is_star_point).map(|&b| net.buses[b].number.to_string()).collect();
+        let numbers: Vec<String> =
+            island.iter().filter(|&&b| !net.buses[b].is_star_point).map(|&b| net.buses[b].number.to_string()).collect();
         count += island.len();
         if listed.len() < 20 {
             let stars = island.len() - numbers.len();
@@ -1585,10 +1621,7 @@ Q
 
     /// Three-winding record 1-2-3 with the given codes, MAG1/MAG2, STAT and line 2.
     fn three_winding(cw: u8, cz: u8, cm: u8, mag: &str, stat: u8, line2: &str, windings: [&str; 3]) -> String {
-        format!(
-            "1,2,3,'1 ',{cw},{cz},{cm},{mag},2,'T3W',{stat},1,1.0\n{line2}\n{}{}{}",
-            windings[0], windings[1], windings[2]
-        )
+        format!("1,2,3,'1 ',{cw},{cz},{cm},{mag},2,'T3W',{stat},1,1.0\n{line2}\n{}{}{}", windings[0], windings[1], windings[2])
     }
 
     const Z_PAIRS: &str = "0.01,0.10,100.0,0.02,0.20,100.0,0.015,0.12,100.0,1.02,-3.5";
@@ -1806,10 +1839,8 @@ Q
     #[test]
     fn switched_shunt_fields_v33() {
         // I, MODSW, ADJM, STAT, VSWHI, VSWLO, SWREM, RMPCT, 'RMIDNT', BINIT, N1, B1, N2, B2
-        let text = case("").replace(
-            "0 / END OF SWITCHED SHUNT DATA",
-            "4,1,0,1,1.05,0.95,2,80.0,'',35.0,2,15.0,1,-10.0\n0 / END OF SWITCHED SHUNT DATA",
-        );
+        let text = case("")
+            .replace("0 / END OF SWITCHED SHUNT DATA", "4,1,0,1,1.05,0.95,2,80.0,'',35.0,2,15.0,1,-10.0\n0 / END OF SWITCHED SHUNT DATA");
         let s = &parse(&text).switched_shunts[0];
         assert_eq!((s.bus, s.mode, s.in_service, s.remote_bus), (4, 1, true, 2));
         assert_eq!((s.v_high_pu, s.v_low_pu, s.rmpct, s.binit_mvar), (1.05, 0.95, 80.0, 35.0));
@@ -1826,10 +1857,7 @@ Q
             .replace(", 33, 0, 0, 60.00", ", 32, 0, 0, 60.00")
             .replace(",1.1,0.9,1.1,0.9\n", "\n")
             .replace("0 / END OF INDUCTION MACHINE DATA\n", "");
-        text = text.replace(
-            "0 / END OF SWITCHED SHUNT DATA",
-            "4,1,0,1,1.05,0.95,0,100.0,'',12.5,1,12.5\n0 / END OF SWITCHED SHUNT DATA",
-        );
+        text = text.replace("0 / END OF SWITCHED SHUNT DATA", "4,1,0,1,1.05,0.95,0,100.0,'',12.5,1,12.5\n0 / END OF SWITCHED SHUNT DATA");
         let net = parse(&text);
         assert_eq!(net.version, 32);
         assert_eq!(net.raw_buses().count(), 4);
@@ -1856,10 +1884,8 @@ Q
 
     #[test]
     fn in_service_induction_machine_is_refused_in_v33() {
-        let text = case("").replace(
-            "0 / END OF INDUCTION MACHINE DATA",
-            "4,'1 ',1,1,1,1,1,1,1,1,100,13.8,1,5.0\n0 / END OF INDUCTION MACHINE DATA",
-        );
+        let text = case("")
+            .replace("0 / END OF INDUCTION MACHINE DATA", "4,'1 ',1,1,1,1,1,1,1,1,100,13.8,1,5.0\n0 / END OF INDUCTION MACHINE DATA");
         let e = parse_raw(&text, "t.raw").unwrap_err().to_string();
         assert!(e.contains("induction machine") && e.contains("not supported"), "{e}");
     }

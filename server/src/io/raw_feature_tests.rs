@@ -121,12 +121,21 @@ fn impedance_table_errors_name_the_line_and_field() {
     let text = set_fields(&v33(), "1.000000, 18.000", &[(13, " 7")]);
     let line = text.lines().position(|l| l.starts_with("1.000000, 18.000")).unwrap() + 1;
     let e = err(&text);
-    assert!(e.contains(&format!("t.raw:{line}:")) && e.contains("transformer record") && e.contains("field TAB1") && e.contains("table 7"), "{e}");
+    assert!(
+        e.contains(&format!("t.raw:{line}:")) && e.contains("transformer record") && e.contains("field TAB1") && e.contains("table 7"),
+        "{e}"
+    );
     // T not ascending, a bad number, a single point.
     let t = with_tables(&v33(), "1, 1.0, 1.0, 0.9, 1.1\n");
     let line = t.lines().position(|l| l.starts_with("1, 1.0, 1.0")).unwrap() + 1;
     let e = err(&t);
-    assert!(e.contains(&format!("t.raw:{line}:")) && e.contains("impedance correction table record") && e.contains("field T2") && e.contains("ascending"), "{e}");
+    assert!(
+        e.contains(&format!("t.raw:{line}:"))
+            && e.contains("impedance correction table record")
+            && e.contains("field T2")
+            && e.contains("ascending"),
+        "{e}"
+    );
     let e = err(&with_tables(&v33(), "1, 0.9, 1.1, 1.0, x\n"));
     assert!(e.contains("field F2") && e.contains("'x'"), "{e}");
     let e = err(&with_tables(&v33(), "1, 0.9, 1.1\n"));
@@ -206,7 +215,11 @@ fn jumpers_follow_thrshz_and_switching_devices() {
             "    10,'BUS 10', 230.0000,1,   1,   1,   1,1.00000,   0.0000,1.10000,0.90000,1.10000,0.90000\n0 / END OF BUS DATA",
             1,
         )
-        .replacen("0 / END OF SYSTEM SWITCHING DEVICE DATA", "     5,    10,'1 ',,,,,,,,,,,,,,1,1,1,2,'BRK 5-10'\n0 / END OF SYSTEM SWITCHING DEVICE DATA", 1);
+        .replacen(
+            "0 / END OF SYSTEM SWITCHING DEVICE DATA",
+            "     5,    10,'1 ',,,,,,,,,,,,,,1,1,1,2,'BRK 5-10'\n0 / END OF SYSTEM SWITCHING DEVICE DATA",
+            1,
+        );
     let net = parse(&base);
     assert_eq!(net.merged_buses, vec![(10, 5)]);
     assert_eq!(net.jumpers[0].name, "BRK 5-10");

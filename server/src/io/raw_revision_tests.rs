@@ -69,20 +69,40 @@ fn every_revision_solves_to_the_revision_33_power_flow() {
         assert_eq!(net.buses.len(), v33.buses.len(), "v{rev} buses");
         assert_eq!((net.lines.len(), net.transformers.len(), net.generators.len(), net.loads.len()), (6, 3, 3, 3), "v{rev}");
         for (a, b) in net.buses.iter().zip(&v33.buses) {
-            assert_eq!((a.number, &a.name, a.kind, a.area, a.zone, a.owner), (b.number, &b.name, b.kind, b.area, b.zone, b.owner), "v{rev}");
+            assert_eq!(
+                (a.number, &a.name, a.kind, a.area, a.zone, a.owner),
+                (b.number, &b.name, b.kind, b.area, b.zone, b.owner),
+                "v{rev}"
+            );
             assert_eq!((a.base_kv, a.vm, a.va_deg), (b.base_kv, b.vm, b.va_deg), "v{rev} bus {}", a.number);
         }
         for (a, b) in net.lines.iter().zip(&v33.lines) {
-            assert_eq!((a.from_bus, a.to_bus, a.r_pu, a.x_pu, a.b_pu, a.in_service), (b.from_bus, b.to_bus, b.r_pu, b.x_pu, b.b_pu, b.in_service), "v{rev}");
+            assert_eq!(
+                (a.from_bus, a.to_bus, a.r_pu, a.x_pu, a.b_pu, a.in_service),
+                (b.from_bus, b.to_bus, b.r_pu, b.x_pu, b.b_pu, b.in_service),
+                "v{rev}"
+            );
         }
         for (a, b) in net.transformers.iter().zip(&v33.transformers) {
-            assert_eq!((a.w1.bus, a.w2.bus, a.w1.ratio, a.w2.ratio, a.x_pu, a.name.as_str()), (b.w1.bus, b.w2.bus, b.w1.ratio, b.w2.ratio, b.x_pu, b.name.as_str()), "v{rev}");
+            assert_eq!(
+                (a.w1.bus, a.w2.bus, a.w1.ratio, a.w2.ratio, a.x_pu, a.name.as_str()),
+                (b.w1.bus, b.w2.bus, b.w1.ratio, b.w2.ratio, b.x_pu, b.name.as_str()),
+                "v{rev}"
+            );
         }
         for (a, b) in net.generators.iter().zip(&v33.generators) {
-            assert_eq!((a.bus, a.pg_mw, a.qmax_mvar, a.vs_pu, a.mbase_mva, a.zx_pu, a.in_service, a.pmax_mw), (b.bus, b.pg_mw, b.qmax_mvar, b.vs_pu, b.mbase_mva, b.zx_pu, b.in_service, b.pmax_mw), "v{rev}");
+            assert_eq!(
+                (a.bus, a.pg_mw, a.qmax_mvar, a.vs_pu, a.mbase_mva, a.zx_pu, a.in_service, a.pmax_mw),
+                (b.bus, b.pg_mw, b.qmax_mvar, b.vs_pu, b.mbase_mva, b.zx_pu, b.in_service, b.pmax_mw),
+                "v{rev}"
+            );
         }
         for (a, b) in net.loads.iter().zip(&v33.loads) {
-            assert_eq!((a.bus, a.pl_mw, a.ql_mvar, a.in_service), (b.bus, b.pl_mw, b.ql_mvar, b.in_service), "v{rev} load (DGEN netted in 35)");
+            assert_eq!(
+                (a.bus, a.pl_mw, a.ql_mvar, a.in_service),
+                (b.bus, b.pl_mw, b.ql_mvar, b.in_service),
+                "v{rev} load (DGEN netted in 35)"
+            );
         }
         // The switched shunt at bus 5 (BINIT = 0, one block of 10 Mvar), in the revision's layout.
         let sh = &net.switched_shunts[..];
@@ -242,7 +262,11 @@ fn revision_34_file_without_system_wide_data_is_read() {
 
 #[test]
 fn revision_from_the_header_comment_when_rev_is_left_out() {
-    let t = revision_text(30).replacen("0,   100.00, 30, 0, 0, 60.00     / PSS(R)E-30 RAW", "0,   100.00     / PSS/E-30.3    WED, SEP 15 2021", 1);
+    let t = revision_text(30).replacen(
+        "0,   100.00, 30, 0, 0, 60.00     / PSS(R)E-30 RAW",
+        "0,   100.00     / PSS/E-30.3    WED, SEP 15 2021",
+        1,
+    );
     assert_eq!(parse(&t).version, 30);
     assert_eq!(revision_from_comment("0, 100 / PSS(tm)E-31 RAW"), Some(31));
     assert_eq!(revision_from_comment("0, 100 / no revision here"), None);

@@ -436,7 +436,7 @@ mod tests {
         let mut short = DeadTime::new(0.004, h, 0.0);
         short.push(1.0);
         assert!((short.read(h, 2.0) - 1.6).abs() < 1e-12); // 1 + (2 − 1)·(0.01 − 0.004)/0.01
-        // A whole-step dead time: exactly the sample TD/h steps back.
+                                                           // A whole-step dead time: exactly the sample TD/h steps back.
         let mut whole = DeadTime::new(3.0 * h, h, 0.0);
         for k in 1..=10 {
             whole.push(k as f64);

@@ -378,7 +378,13 @@ pub struct PlantReferences {
 pub trait ElectricalControlModel: DynamicModel {
     /// Sets the states at equilibrium for the converter's initial commands `cmd0` and returns
     /// the references that hold them. `inputs.pref` and `inputs.qext` are ignored.
-    fn init(&self, inputs: &ElectricalControlInputs, cmd0: &CurrentCommands, x: &mut [f64], violations: &mut Vec<LimitViolation>) -> PlantReferences;
+    fn init(
+        &self,
+        inputs: &ElectricalControlInputs,
+        cmd0: &CurrentCommands,
+        x: &mut [f64],
+        violations: &mut Vec<LimitViolation>,
+    ) -> PlantReferences;
     /// The current commands and the derivatives in one evaluation.
     fn commands_and_derivatives(&self, x: &[f64], inputs: &ElectricalControlInputs, dx: &mut [f64]) -> CurrentCommands;
 }

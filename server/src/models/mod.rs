@@ -166,8 +166,7 @@ impl ModelEntry {
 
     /// True if `name` is this model's name or one of its aliases (case-insensitive).
     pub fn matches(&self, name: &str) -> bool {
-        self.name.eq_ignore_ascii_case(name)
-            || self.aliases.iter().any(|a| a.eq_ignore_ascii_case(name))
+        self.name.eq_ignore_ascii_case(name) || self.aliases.iter().any(|a| a.eq_ignore_ascii_case(name))
     }
 }
 
@@ -349,10 +348,7 @@ mod tests {
     #[test]
     fn lookup_is_case_insensitive() {
         assert_eq!(lookup("genrou").map(|e| e.name), Some("GENROU"));
-        assert_eq!(
-            lookup(" Ggov1 ").map(|e| (e.family, e.icon_count, e.con_count)),
-            Some((ModelFamily::Governor, 2, 33))
-        );
+        assert_eq!(lookup(" Ggov1 ").map(|e| (e.family, e.icon_count, e.con_count)), Some((ModelFamily::Governor, 2, 33)));
         assert!(lookup("TGOV5").is_none());
         assert!(lookup("").is_none());
     }

@@ -30,30 +30,15 @@
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ParamError {
     #[error("{model}: expected {} values ({icons} ICONs + {cons} CONs), found {found}", icons + cons)]
-    WrongCount {
-        model: &'static str,
-        icons: usize,
-        cons: usize,
-        found: usize,
-    },
+    WrongCount { model: &'static str, icons: usize, cons: usize, found: usize },
     /// An ICON that is not an integer (e.g. 1.5). `index` is its 0-based position in DYR order.
     #[error("{model}: ICON {field} must be an integer, found {value}")]
-    NotInteger {
-        model: &'static str,
-        field: &'static str,
-        index: usize,
-        value: f64,
-    },
+    NotInteger { model: &'static str, field: &'static str, index: usize, value: f64 },
     /// A value the model cannot run with: a time constant it divides by that is not positive,
     /// limits given the wrong way round, a droop of zero. `field` is the PSS/E symbol; `rule`
     /// says what the value must be and why.
     #[error("{model}: {field} = {value} {rule}")]
-    Invalid {
-        model: &'static str,
-        field: &'static str,
-        value: f64,
-        rule: String,
-    },
+    Invalid { model: &'static str, field: &'static str, value: f64, rule: String },
 }
 
 /// A model's own check of its parameter values, run once when a DYR record is read (every model
@@ -88,7 +73,12 @@ pub fn limits_ordered(model: &'static str, low: (&'static str, f64), high: (&'st
     if low.1 <= high.1 {
         Ok(())
     } else {
-        Err(ParamError::Invalid { model, field: high.0, value: high.1, rule: format!("is below {} = {} (the limits are the wrong way round)", low.0, low.1) })
+        Err(ParamError::Invalid {
+            model,
+            field: high.0,
+            value: high.1,
+            rule: format!("is below {} = {} (the limits are the wrong way round)", low.0, low.1),
+        })
     }
 }
 
@@ -126,22 +116,12 @@ pub trait DyrParams: Sized {
 }
 
 /// Converts an ICON read as a number to an integer, rejecting fractions and non-finite values.
-pub fn icon_value(
-    model: &'static str,
-    field: &'static str,
-    index: usize,
-    value: f64,
-) -> Result<i64, ParamError> {
+pub fn icon_value(model: &'static str, field: &'static str, index: usize, value: f64) -> Result<i64, ParamError> {
     // 2^53: beyond that an f64 no longer holds every integer exactly.
     if value.is_finite() && value.fract() == 0.0 && value.abs() <= 9_007_199_254_740_992.0 {
         Ok(value as i64)
     } else {
-        Err(ParamError::NotInteger {
-            model,
-            field,
-            index,
-            value,
-        })
+        Err(ParamError::NotInteger { model, field, index, value })
     }
 }
 
@@ -284,8 +264,7 @@ pub(crate) mod test_util {
 
     /// Parses a single-record DYR text and returns its model.
     pub(crate) fn parse_one(text: &str) -> ModelParams {
-        let data = parse_dyr(text, "test.dyr", &DyrOptions::default())
-            .unwrap_or_else(|e| panic!("record failed to parse: {e}"));
+        let data = parse_dyr(text, "test.dyr", &DyrOptions::default()).unwrap_or_else(|e| panic!("record failed to parse: {e}"));
         assert_eq!(data.records.len(), 1, "expected exactly one record");
         data.records.into_iter().next().map(|r| r.model).unwrap()
     }
@@ -325,60 +304,23 @@ mod tests {
     #[test]
     fn from_values_fills_fields_in_order_and_round_trips() {
         let p = DemoParams::from_values(&[1.0, 0.0, 3.5, 0.25]).unwrap();
-        assert_eq!(
-            p,
-            DemoParams {
-                mode: 1,
-                bus: 0,
-                k: 3.5,
-                t: 0.25
-            }
-        );
+        assert_eq!(p, DemoParams { mode: 1, bus: 0, k: 3.5, t: 0.25 });
         assert_eq!(p.to_values(), vec![1.0, 0.0, 3.5, 0.25]);
     }
 
     #[test]
     fn from_values_rejects_wrong_count() {
         let e = DemoParams::from_values(&[1.0, 0.0, 3.5]).unwrap_err();
-        assert_eq!(
-            e,
-            ParamError::WrongCount {
-                model: "DEMO",
-                icons: 2,
-                cons: 2,
-                found: 3
-            }
-        );
-        assert_eq!(
-            e.to_string(),
-            "DEMO: expected 4 values (2 ICONs + 2 CONs), found 3"
-        );
+        assert_eq!(e, ParamError::WrongCount { model: "DEMO", icons: 2, cons: 2, found: 3 });
+        assert_eq!(e.to_string(), "DEMO: expected 4 values (2 ICONs + 2 CONs), found 3");
     }
 
     #[test]
     fn from_values_rejects_fractional_or_non_finite_icons() {
         let e = DemoParams::from_values(&[1.5, 0.0, 3.5, 0.25]).unwrap_err();
-        assert_eq!(
-            e,
-            ParamError::NotInteger {
-                model: "DEMO",
-                field: "MODE",
-                index: 0,
-                value: 1.5
-            }
-        );
+        assert_eq!(e, ParamError::NotInteger { model: "DEMO", field: "MODE", index: 0, value: 1.5 });
         assert!(e.to_string().contains("MODE"), "{e}");
         let e = DemoParams::from_values(&[1.0, f64::NAN, 3.5, 0.25]).unwrap_err();
-        assert!(
-            matches!(
-                e,
-                ParamError::NotInteger {
-                    field: "BUSR",
-                    index: 1,
-                    ..
-                }
-            ),
-            "{e:?}"
-        );
+        assert!(matches!(e, ParamError::NotInteger { field: "BUSR", index: 1, .. }), "{e:?}");
     }
 }

@@ -187,15 +187,40 @@ mod tests {
         let mut net = Network { sbase_mva: 100.0, ..Network::default() };
         for n in [1, 2] {
             net.buses.push(crate::network::Bus {
-                line: n as usize, number: n, name: String::new(), base_kv: 100.0, kind: BusType::Load,
-                area: 1, zone: 1, owner: 1, vm: 1.0, va_deg: 0.0, is_star_point: false,
+                line: n as usize,
+                number: n,
+                name: String::new(),
+                base_kv: 100.0,
+                kind: BusType::Load,
+                area: 1,
+                zone: 1,
+                owner: 1,
+                vm: 1.0,
+                va_deg: 0.0,
+                is_star_point: false,
             });
         }
         net.index_buses();
-        let w = |bus, ratio, angle| crate::network::Winding { bus, ratio, angle_deg: angle, control_mode: 0, controlled_bus: 0, rate_a_mva: 0.0 };
+        let w = |bus, ratio, angle| crate::network::Winding {
+            bus,
+            ratio,
+            angle_deg: angle,
+            control_mode: 0,
+            controlled_bus: 0,
+            rate_a_mva: 0.0,
+        };
         net.transformers.push(crate::network::Transformer {
-            line: 1, w1: w(1, 1.05, 0.0), w2: w(2, 1.0, 0.0), circuit: "1".into(), name: String::new(),
-            r_pu: 0.0, x_pu: 0.1, g_mag_pu: 0.0, b_mag_pu: 0.0, in_service: true, three_winding_of: None,
+            line: 1,
+            w1: w(1, 1.05, 0.0),
+            w2: w(2, 1.0, 0.0),
+            circuit: "1".into(),
+            name: String::new(),
+            r_pu: 0.0,
+            x_pu: 0.1,
+            g_mag_pu: 0.0,
+            b_mag_pu: 0.0,
+            in_service: true,
+            three_winding_of: None,
         });
         let b = branch_admittances(&net)[0];
         let y = c64::new(0.0, -10.0);

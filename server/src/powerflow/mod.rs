@@ -371,8 +371,7 @@ impl<'a> PowerFlow<'a> {
         }
         // While limits may still switch, rounds converge only to a loose tolerance; the last round
         // (no switch) tightens to the requested one and checks the limits once more.
-        let mut round_tol =
-            if opts.enforce_q_limits { opts.tolerance_mva.max(SWITCHING_TOLERANCE_MVA) } else { opts.tolerance_mva };
+        let mut round_tol = if opts.enforce_q_limits { opts.tolerance_mva.max(SWITCHING_TOLERANCE_MVA) } else { opts.tolerance_mva };
 
         'outer: for _round in 0..opts.max_outer_rounds.max(1) {
             let mut inner_ok = false;
@@ -410,9 +409,8 @@ impl<'a> PowerFlow<'a> {
                 }
             }
             if !inner_ok {
-                message.get_or_insert_with(|| {
-                    format!("no convergence in {} iterations (mismatch {mismatch:.3e} MVA)", opts.max_iterations)
-                });
+                message
+                    .get_or_insert_with(|| format!("no convergence in {} iterations (mismatch {mismatch:.3e} MVA)", opts.max_iterations));
                 break;
             }
             if opts.enforce_q_limits && self.update_limits(&vm, &va, &mut ws) {
@@ -492,10 +490,7 @@ impl<'a> PowerFlow<'a> {
             let vm_m = ws.v[m];
             let (ds_dth, ds_dv) = if m == k {
                 let yv = y * vk;
-                (
-                    c64::new(0.0, 1.0) * (vk * ws.i[k].conj() - vk * yv.conj()),
-                    vk * (y * vk / vm[k]).conj() + ws.i[k].conj() * vk / vm[k],
-                )
+                (c64::new(0.0, 1.0) * (vk * ws.i[k].conj() - vk * yv.conj()), vk * (y * vk / vm[k]).conj() + ws.i[k].conj() * vk / vm[k])
             } else {
                 let yv = y * vm_m;
                 (-c64::new(0.0, 1.0) * vk * yv.conj(), vk * (y * vm_m / vm[m]).conj())
@@ -534,7 +529,6 @@ impl<'a> PowerFlow<'a> {
             }
         }
     }
-
 
     /// Applies generator reactive limits; returns true if any bus switched.
     fn update_limits(&mut self, vm: &[f64], va: &[f64], ws: &mut Workspace) -> bool {
@@ -576,8 +570,7 @@ impl<'a> PowerFlow<'a> {
                     }
                     None => {
                         let v = vm[g.regulated];
-                        (g.state[m] == MemberState::AtMax && v > g.v_set + 1e-5)
-                            || (g.state[m] == MemberState::AtMin && v < g.v_set - 1e-5)
+                        (g.state[m] == MemberState::AtMax && v > g.v_set + 1e-5) || (g.state[m] == MemberState::AtMin && v < g.v_set - 1e-5)
                     }
                 };
                 if release {

@@ -23,25 +23,30 @@ const BUILTIN_SCENARIOS: &[(&str, &str, &str)] = &[
 ];
 /// The project's own DYR files, by case name and file name: used when a scenario file names one
 /// (`dyr`, `[variants.NAME]`) that the case folder does not hold.
-const BUILTIN_DYR: &[(&str, &str, &str, &str)] = &[(
-    "ACTIVSg2000",
-    "renewables.dyr",
-    "cases/ACTIVSg2000/renewables.dyr",
-    include_str!("../../../cases/ACTIVSg2000/renewables.dyr"),
-)];
+const BUILTIN_DYR: &[(&str, &str, &str, &str)] =
+    &[("ACTIVSg2000", "renewables.dyr", "cases/ACTIVSg2000/renewables.dyr", include_str!("../../../cases/ACTIVSg2000/renewables.dyr"))];
 
 enum CaseSource {
-    Embedded { raw: &'static str, dyr: &'static str },
+    Embedded {
+        raw: &'static str,
+        dyr: &'static str,
+    },
     /// A case folder's RAW file and its DYR files, read in order (a later file's records add to
     /// the earlier ones', as `gridsim simulate --dyr A --dyr B`).
-    Files { raw: PathBuf, dyr: Vec<DyrSource> },
+    Files {
+        raw: PathBuf,
+        dyr: Vec<DyrSource>,
+    },
 }
 
 #[derive(Clone)]
 enum DyrSource {
     File(PathBuf),
     /// The project's file (BUILTIN_DYR): its repository path and text.
-    Builtin { source: &'static str, text: &'static str },
+    Builtin {
+        source: &'static str,
+        text: &'static str,
+    },
 }
 
 impl DyrSource {
@@ -241,7 +246,8 @@ fn default_scenario(scenarios: &mut ScenarioFile, net: &Network, dyr: &DyrData) 
     if monitored.is_empty() {
         monitored = net.raw_buses().map(|b| b.number).collect();
     }
-    let has_exciter = |bus: u32, id: &str| dyr.records.iter().any(|r| r.bus == bus && r.machine_id == id && r.model.family() == ModelFamily::Exciter);
+    let has_exciter =
+        |bus: u32, id: &str| dyr.records.iter().any(|r| r.bus == bus && r.machine_id == id && r.model.family() == ModelFamily::Exciter);
     let controlled = net
         .generators
         .iter()
@@ -288,7 +294,11 @@ impl CaseEntry {
         };
         let dyr = if file.dyr.is_empty() {
             let found = find_file(dir, &name, "dyr")?.ok_or_else(|| {
-                format!("case folder {}: no DYR file (a case needs the dynamic data of its generators beside {})", dir.display(), raw.display())
+                format!(
+                    "case folder {}: no DYR file (a case needs the dynamic data of its generators beside {})",
+                    dir.display(),
+                    raw.display()
+                )
             })?;
             vec![DyrSource::File(found)]
         } else {
@@ -305,7 +315,9 @@ impl CaseEntry {
         }];
         for (v, variant) in &file.variants {
             if variant.dyr.is_empty() {
-                return Err(format!("{scenario_source}: variants.{v}.dyr is empty (a variant names the DYR files it reads after the case's)"));
+                return Err(format!(
+                    "{scenario_source}: variants.{v}.dyr is empty (a variant names the DYR files it reads after the case's)"
+                ));
             }
             let mut files = dyr.clone();
             for f in &variant.dyr {
@@ -380,11 +392,15 @@ impl CaseEntry {
         let scenario = scenarios.scenario();
         // The engine must be able to build the case's simulation.
         let sim = Simulation::new(&net, &dyr, &pf, SimOptions::default()).map_err(|e| match e {
-            SimError::UnsupportedModel { .. } | SimError::ControllerWithoutMachine { .. } | SimError::StepUpTransformer { .. } => LoadError::Unsupported(e.to_string()),
+            SimError::UnsupportedModel { .. } | SimError::ControllerWithoutMachine { .. } | SimError::StepUpTransformer { .. } => {
+                LoadError::Unsupported(e.to_string())
+            }
             other => failed(other.to_string()),
         })?;
         // Disturbance errors name the file's line (`file:line: field …`).
-        let at = |preset: Option<&str>, e: &str| match crate::scenario::disturbance_line(&self.scenario_text, preset, e).filter(|_| e.starts_with("disturbance")) {
+        let at = |preset: Option<&str>, e: &str| match crate::scenario::disturbance_line(&self.scenario_text, preset, e)
+            .filter(|_| e.starts_with("disturbance"))
+        {
             Some(line) => format!("{}:{line}", self.scenario_source),
             None => self.scenario_source.clone(),
         };
@@ -392,10 +408,7 @@ impl CaseEntry {
         for p in scenarios.presets.keys() {
             scenarios.with_preset(p).and_then(|s| s.validate(&net)).map_err(|e| failed(format!("{}: preset {p}: {e}", at(Some(p), &e))))?;
         }
-        let initial_vref = sim
-            .unit_ids()
-            .map(|(unit, b, id)| ((b, id.to_string()), sim.signals(unit).vref))
-            .collect();
+        let initial_vref = sim.unit_ids().map(|(unit, b, id)| ((b, id.to_string()), sim.signals(unit).vref)).collect();
         let n_generators = sim.units().count();
         Ok(Arc::new(LoadedCase {
             name: self.name.clone(),

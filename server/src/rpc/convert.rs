@@ -3,9 +3,12 @@
 
 use super::error::SessionError;
 use super::pb;
-use crate::reward::{RewardKind, RewardOverride, RewardParams};
 use crate::dynamics::events::{Event, EventKind};
-use crate::scenario::{BranchRef, BranchTrip, BusFault, Contingency, ControlledGenerator, Disturbance, GeneratorTrip, LoadChange, LoadStepRange, ScenarioOverride, ScenarioParams};
+use crate::reward::{RewardKind, RewardOverride, RewardParams};
+use crate::scenario::{
+    BranchRef, BranchTrip, BusFault, Contingency, ControlledGenerator, Disturbance, GeneratorTrip, LoadChange, LoadStepRange,
+    ScenarioOverride, ScenarioParams,
+};
 
 fn invalid(msg: impl Into<String>) -> SessionError {
     SessionError::InvalidArgument(msg.into())
@@ -232,7 +235,13 @@ pub fn reward_to_pb(r: &RewardParams) -> pb::RewardConfig {
 pub fn action_bounds(s: &ScenarioParams, aref: impl Fn(u32, &str) -> f64) -> Vec<pb::ControlledGenerator> {
     s.controlled_generators
         .iter()
-        .map(|g| pb::ControlledGenerator { bus: g.bus, id: g.id.clone(), vref_min: Some(g.vref_min), vref_max: Some(g.vref_max), initial_vref: aref(g.bus, &g.id) })
+        .map(|g| pb::ControlledGenerator {
+            bus: g.bus,
+            id: g.id.clone(),
+            vref_min: Some(g.vref_min),
+            vref_max: Some(g.vref_max),
+            initial_vref: aref(g.bus, &g.id),
+        })
         .collect()
 }
 
@@ -245,7 +254,9 @@ pub fn scenario_to_pb(s: &ScenarioParams, aref: impl Fn(u32, &str) -> f64) -> pb
             bus: *bus,
             time_s: Some(time_s.unwrap_or(s.warmup_s)),
         }),
-        Disturbance::Schedule { changes } => Kind::Schedule(pb::LoadSchedule { changes: changes.iter().map(pb::LoadChange::from).collect() }),
+        Disturbance::Schedule { changes } => {
+            Kind::Schedule(pb::LoadSchedule { changes: changes.iter().map(pb::LoadChange::from).collect() })
+        }
         Disturbance::BusFault(f) => Kind::BusFault(bus_fault_to_pb(f, s.warmup_s)),
         Disturbance::BranchTrip(b) => Kind::BranchTrip(branch_trip_to_pb(b, s.warmup_s)),
         Disturbance::GeneratorTrip(g) => Kind::GeneratorTrip(generator_trip_to_pb(g, s.warmup_s)),

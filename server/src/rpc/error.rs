@@ -86,11 +86,19 @@ impl SessionError {
     /// client can read it as "no server".
     pub fn code(&self) -> Code {
         match self {
-            SessionError::CaseNotFound { .. } | SessionError::SessionNotFound(_) | SessionError::SessionClosed { .. } | SessionError::SnapshotNotFound(_) => Code::NotFound,
-            SessionError::TooManySessions(_) | SessionError::TooManySnapshots(_) | SessionError::SnapshotMemoryFull { .. } | SessionError::MessageTooLarge(_) => Code::ResourceExhausted,
+            SessionError::CaseNotFound { .. }
+            | SessionError::SessionNotFound(_)
+            | SessionError::SessionClosed { .. }
+            | SessionError::SnapshotNotFound(_) => Code::NotFound,
+            SessionError::TooManySessions(_)
+            | SessionError::TooManySnapshots(_)
+            | SessionError::SnapshotMemoryFull { .. }
+            | SessionError::MessageTooLarge(_) => Code::ResourceExhausted,
             SessionError::LimitExceeded(_) => Code::InvalidArgument,
             SessionError::Stopped { why: StopReason::Deadline, .. } => Code::DeadlineExceeded,
-            SessionError::Stopped { why: StopReason::Cancelled, .. } | SessionError::Episode(EpisodeError::Interrupted(_)) => Code::Cancelled,
+            SessionError::Stopped { why: StopReason::Cancelled, .. } | SessionError::Episode(EpisodeError::Interrupted(_)) => {
+                Code::Cancelled
+            }
             SessionError::CaseUnsupported { .. } | SessionError::CaseLoadFailed { .. } => Code::FailedPrecondition,
             SessionError::InvalidArgument(_) => Code::InvalidArgument,
             SessionError::Episode(EpisodeError::InvalidScenario(_) | EpisodeError::InvalidAction(_)) => Code::InvalidArgument,

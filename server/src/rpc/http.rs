@@ -71,12 +71,18 @@ pub fn warn_if_exposed(addr: SocketAddr, has_token: bool) {
 async fn require_token(State(state): State<HttpState>, request: Request, next: Next) -> Response {
     let Some(expected) = &state.bearer else { return next.run(request).await };
     let from_header = request.headers().get(header::AUTHORIZATION).map(|v| v.as_bytes().to_vec());
-    let from_query = Query::<HashMap<String, String>>::try_from_uri(request.uri()).ok().and_then(|q| q.0.get("token").map(|t| format!("Bearer {t}").into_bytes()));
+    let from_query = Query::<HashMap<String, String>>::try_from_uri(request.uri())
+        .ok()
+        .and_then(|q| q.0.get("token").map(|t| format!("Bearer {t}").into_bytes()));
     let presented = from_header.or(from_query);
     match presented {
         Some(got) if super::token_matches(expected.as_bytes(), &got) => next.run(request).await,
         other => {
-            let message = if other.is_some() { "wrong bearer token" } else { "this server requires 'Authorization: Bearer <token>' (or ?token=<token> in a browser)" };
+            let message = if other.is_some() {
+                "wrong bearer token"
+            } else {
+                "this server requires 'Authorization: Bearer <token>' (or ?token=<token> in a browser)"
+            };
             tracing::debug!(path = %request.uri().path(), "HTTP request refused: {message}");
             let mut r = (StatusCode::UNAUTHORIZED, format!("{message}\n")).into_response();
             r.headers_mut().insert(header::WWW_AUTHENTICATE, HeaderValue::from_static("Bearer"));
@@ -98,7 +104,9 @@ async fn metrics(State(state): State<HttpState>) -> impl IntoResponse {
 async fn dashboard() -> Html<&'static str> {
     static PAGE: OnceLock<String> = OnceLock::new();
     Html(PAGE.get_or_init(|| {
-        include_str!("dashboard/index.html").replace("/*DASHBOARD_CSS*/", include_str!("dashboard/dashboard.css")).replace("/*DASHBOARD_JS*/", include_str!("dashboard/dashboard.js"))
+        include_str!("dashboard/index.html")
+            .replace("/*DASHBOARD_CSS*/", include_str!("dashboard/dashboard.css"))
+            .replace("/*DASHBOARD_JS*/", include_str!("dashboard/dashboard.js"))
     }))
 }
 
@@ -117,8 +125,12 @@ struct SessionList {
 }
 
 async fn list_sessions(State(state): State<HttpState>) -> Json<SessionList> {
-    let mut sessions: Vec<SessionSummary> =
-        state.sessions.list().iter().map(|s| SessionSummary { id: s.id.clone(), case: lock(&s.case).name.clone(), episode: s.live.view() }).collect();
+    let mut sessions: Vec<SessionSummary> = state
+        .sessions
+        .list()
+        .iter()
+        .map(|s| SessionSummary { id: s.id.clone(), case: lock(&s.case).name.clone(), episode: s.live.view() })
+        .collect();
     sessions.sort_by(|a, b| (&a.case, &a.id).cmp(&(&b.case, &b.id)));
     Json(SessionList { sessions, max_sessions: state.sessions.max_sessions() })
 }

@@ -116,14 +116,24 @@ impl Limits {
             let limit = self.max_integration_steps as f64;
             if s.warmup_s.is_finite() && steps(s.warmup_s) > limit {
                 return Err(over(
-                    format!("the warm-up of {} s at integration_step_s = {} s is {} integration steps", s.warmup_s, s.integration_step_s, steps(s.warmup_s)),
+                    format!(
+                        "the warm-up of {} s at integration_step_s = {} s is {} integration steps",
+                        s.warmup_s,
+                        s.integration_step_s,
+                        steps(s.warmup_s)
+                    ),
                     format!("{} steps per request", self.max_integration_steps),
                     "max-integration-steps",
                 ));
             }
             if finite_pos(s.agent_step_s) && steps(s.agent_step_s) > limit {
                 return Err(over(
-                    format!("an agent step of {} s at integration_step_s = {} s is {} integration steps", s.agent_step_s, s.integration_step_s, steps(s.agent_step_s)),
+                    format!(
+                        "an agent step of {} s at integration_step_s = {} s is {} integration steps",
+                        s.agent_step_s,
+                        s.integration_step_s,
+                        steps(s.agent_step_s)
+                    ),
                     format!("{} steps per request", self.max_integration_steps),
                     "max-integration-steps",
                 ));
@@ -136,19 +146,36 @@ impl Limits {
             let samples = |t: f64| if t.is_finite() && t >= 0.0 { (t / s.agent_step_s).round() } else { 0.0 };
             let limit = self.max_history_steps as f64;
             if samples(s.observation_history_s) > limit {
-                return Err(over(format!("observation_history_s = {} s is {} agent steps", s.observation_history_s, samples(s.observation_history_s)), format!("{} agent steps", self.max_history_steps), "max-history-steps"));
+                return Err(over(
+                    format!("observation_history_s = {} s is {} agent steps", s.observation_history_s, samples(s.observation_history_s)),
+                    format!("{} agent steps", self.max_history_steps),
+                    "max-history-steps",
+                ));
             }
             if samples(s.reward.window_s) > limit {
-                return Err(over(format!("reward.window_s = {} s is {} agent steps", s.reward.window_s, samples(s.reward.window_s)), format!("{} agent steps", self.max_history_steps), "max-history-steps"));
+                return Err(over(
+                    format!("reward.window_s = {} s is {} agent steps", s.reward.window_s, samples(s.reward.window_s)),
+                    format!("{} agent steps", self.max_history_steps),
+                    "max-history-steps",
+                ));
             }
         }
         if s.monitored_buses.len() > self.max_monitored_buses {
-            return Err(over(format!("monitored_buses has {} buses", s.monitored_buses.len()), self.max_monitored_buses, "max-monitored-buses"));
+            return Err(over(
+                format!("monitored_buses has {} buses", s.monitored_buses.len()),
+                self.max_monitored_buses,
+                "max-monitored-buses",
+            ));
         }
         // Within the limits above the product cannot overflow (each factor is bounded).
         if finite_pos(s.agent_step_s) && s.observation_size() > self.max_observation_size {
             return Err(over(
-                format!("the observation would hold {} values ({} buses x {} samples)", s.observation_size(), s.monitored_buses.len(), s.observation_samples()),
+                format!(
+                    "the observation would hold {} values ({} buses x {} samples)",
+                    s.observation_size(),
+                    s.monitored_buses.len(),
+                    s.observation_samples()
+                ),
                 format!("{} values", self.max_observation_size),
                 "max-observation-size",
             ));
@@ -167,7 +194,11 @@ impl Limits {
         // cannot be valid (the scenario's validation names the duplicate or unknown one).
         let n_gen = case.net.generators.len();
         if s.controlled_generators.len() > n_gen {
-            return Err(SessionError::LimitExceeded(format!("controlled_generators has {} entries, more than the {n_gen} generators of case '{}'", s.controlled_generators.len(), case.name)));
+            return Err(SessionError::LimitExceeded(format!(
+                "controlled_generators has {} entries, more than the {n_gen} generators of case '{}'",
+                s.controlled_generators.len(),
+                case.name
+            )));
         }
         Ok(())
     }
@@ -359,8 +390,10 @@ mod tests {
             s.observation_history_s = 500.0;
         })
         .contains("--max-observation-size"));
-        assert!(with(&|s| s.disturbance = Disturbance::Schedule { changes: vec![crate::scenario::LoadChange { time_s: 1.0, bus: 5, delta_p_mw: 0.0, delta_q_mvar: 1.0 }; 1001] })
-            .contains("--max-disturbance-changes"));
+        assert!(with(&|s| s.disturbance = Disturbance::Schedule {
+            changes: vec![crate::scenario::LoadChange { time_s: 1.0, bus: 5, delta_p_mw: 0.0, delta_q_mvar: 1.0 }; 1001]
+        })
+        .contains("--max-disturbance-changes"));
         assert!(with(&|s| s.controlled_generators = vec![s.controlled_generators[0].clone(); 4]).contains("generators"));
         // Non-finite values are left to the scenario's validation.
         let mut s = base.clone();

@@ -100,7 +100,13 @@ impl LiveStats {
         g.view.step = info.step;
         g.view.time_s = info.time_s;
         g.view.return_so_far += r.reward;
-        g.view.last_reward = Some(RewardTerms { voltage: c.voltage, action: c.action, window_voltage: c.window_voltage, window_rate: c.window_rate, divergence: c.divergence });
+        g.view.last_reward = Some(RewardTerms {
+            voltage: c.voltage,
+            action: c.action,
+            window_voltage: c.window_voltage,
+            window_rate: c.window_rate,
+            divergence: c.divergence,
+        });
         g.view.done = r.terminated || r.truncated;
         g.view.termination_reason = info.termination_reason;
         if g.points.len() == RING_CAPACITY {

@@ -63,9 +63,12 @@ impl Metrics {
         }
         let gauge = |name: &str, help: &str| reg(&registry, IntGauge::new(name, help).unwrap());
         let counter = |name: &str, help: &str| reg(&registry, IntCounter::new(name, help).unwrap());
-        let counter_vec = |name: &str, help: &str, labels: &[&str]| reg(&registry, IntCounterVec::new(Opts::new(name, help), labels).unwrap());
+        let counter_vec =
+            |name: &str, help: &str, labels: &[&str]| reg(&registry, IntCounterVec::new(Opts::new(name, help), labels).unwrap());
         let seconds_vec = |name: &str, help: &str| reg(&registry, prometheus::CounterVec::new(Opts::new(name, help), &["case"]).unwrap());
-        let histogram_vec = |name: &str, help: &str, label: &str| reg(&registry, HistogramVec::new(HistogramOpts::new(name, help).buckets(latency_buckets()), &[label]).unwrap());
+        let histogram_vec = |name: &str, help: &str, label: &str| {
+            reg(&registry, HistogramVec::new(HistogramOpts::new(name, help).buckets(latency_buckets()), &[label]).unwrap())
+        };
         Self {
             sessions_open: gauge("gridsim_sessions_open", "Sessions held now."),
             snapshots: gauge("gridsim_snapshots", "Snapshots held now (Snapshot RPC; bounded by --max-snapshots)."),
@@ -75,13 +78,35 @@ impl Metrics {
             sessions_reaped: counter("gridsim_sessions_reaped_total", "Sessions closed for being idle longer than --session-idle-timeout."),
             steps: counter_vec("gridsim_steps_total", "Agent steps made, by case.", &["case"]),
             resets: counter_vec("gridsim_resets_total", "Episodes started (successful Resets), by case.", &["case"]),
-            step_seconds: histogram_vec("gridsim_step_duration_seconds", "Wall time of a successful agent step (StepInfo.wall_ms), by case.", "case"),
-            reset_seconds: histogram_vec("gridsim_reset_duration_seconds", "Wall time of a successful Reset (ResetResponse.wall_ms), by case.", "case"),
-            simulation_wall_seconds: seconds_vec("gridsim_simulation_wall_seconds_total", "Wall time spent in successful steps and resets, by case."),
+            step_seconds: histogram_vec(
+                "gridsim_step_duration_seconds",
+                "Wall time of a successful agent step (StepInfo.wall_ms), by case.",
+                "case",
+            ),
+            reset_seconds: histogram_vec(
+                "gridsim_reset_duration_seconds",
+                "Wall time of a successful Reset (ResetResponse.wall_ms), by case.",
+                "case",
+            ),
+            simulation_wall_seconds: seconds_vec(
+                "gridsim_simulation_wall_seconds_total",
+                "Wall time spent in successful steps and resets, by case.",
+            ),
             simulated_seconds: seconds_vec("gridsim_simulated_seconds_total", "Simulated time advanced by agent steps, by case."),
-            rpc_seconds: histogram_vec("gridsim_rpc_duration_seconds", "Time from a GridSim request to its response, every status, by method.", "method"),
-            rpc_errors: counter_vec("gridsim_rpc_errors_total", "GridSim calls answered with a status other than OK, by method and gRPC code.", &["method", "code"]),
-            resident_memory_bytes: gauge("process_resident_memory_bytes", "Resident memory of the server process (VmRSS of /proc/self/status)."),
+            rpc_seconds: histogram_vec(
+                "gridsim_rpc_duration_seconds",
+                "Time from a GridSim request to its response, every status, by method.",
+                "method",
+            ),
+            rpc_errors: counter_vec(
+                "gridsim_rpc_errors_total",
+                "GridSim calls answered with a status other than OK, by method and gRPC code.",
+                &["method", "code"],
+            ),
+            resident_memory_bytes: gauge(
+                "process_resident_memory_bytes",
+                "Resident memory of the server process (VmRSS of /proc/self/status).",
+            ),
             registry,
         }
     }
@@ -186,7 +211,12 @@ where
             if let (Some(method), Ok(r)) = (method, &result) {
                 // A unary call that fails is answered "trailers-only": its grpc-status is in the
                 // headers. A successful one carries grpc-status 0 in the trailers, after the body.
-                let code = r.headers().get("grpc-status").and_then(|v| v.to_str().ok()?.parse::<i32>().ok()).map(tonic::Code::from_i32).unwrap_or(tonic::Code::Ok);
+                let code = r
+                    .headers()
+                    .get("grpc-status")
+                    .and_then(|v| v.to_str().ok()?.parse::<i32>().ok())
+                    .map(tonic::Code::from_i32)
+                    .unwrap_or(tonic::Code::Ok);
                 metrics.rpc_done(method, code, started.elapsed());
             }
             result

@@ -131,7 +131,11 @@ fn token_matches(expected: &[u8], got: &[u8]) -> bool {
 
 /// Serves until `shutdown` completes: then health goes NOT_SERVING, new connections are refused
 /// and in-flight calls finish. `on_bound` gets the bound addresses (useful with port 0).
-pub async fn serve(config: ServerConfig, on_bound: impl FnOnce(BoundAddrs), shutdown: impl std::future::Future<Output = ()>) -> Result<(), ServeError> {
+pub async fn serve(
+    config: ServerConfig,
+    on_bound: impl FnOnce(BoundAddrs),
+    shutdown: impl std::future::Future<Output = ()>,
+) -> Result<(), ServeError> {
     use tonic::transport::{Identity, Server, ServerTlsConfig};
     use tonic_health::ServingStatus;
 
@@ -195,7 +199,14 @@ pub async fn serve(config: ServerConfig, on_bound: impl FnOnce(BoundAddrs), shut
             None => Err(tonic::Status::unauthenticated("this server requires 'authorization: Bearer <token>'")),
         }
     };
-    let service = service::GridSimService { cases: cases.clone(), sessions: sessions.clone(), metrics: metrics.clone(), snapshots: snapshots.clone(), pool, limits: limits.clone() };
+    let service = service::GridSimService {
+        cases: cases.clone(),
+        sessions: sessions.clone(),
+        metrics: metrics.clone(),
+        snapshots: snapshots.clone(),
+        pool,
+        limits: limits.clone(),
+    };
     let grid = tonic::service::interceptor::InterceptedService::new(
         pb::grid_sim_server::GridSimServer::new(service).max_decoding_message_size(limits.max_message_bytes),
         check,
@@ -209,7 +220,12 @@ pub async fn serve(config: ServerConfig, on_bound: impl FnOnce(BoundAddrs), shut
             let listener = tokio::net::TcpListener::bind(at).await.map_err(|source| ServeError::Bind { addr: at, source })?;
             let bound = listener.local_addr().map_err(|source| ServeError::Bind { addr: at, source })?;
             http::warn_if_exposed(bound, config.auth_token.is_some());
-            let state = http::HttpState { sessions: sessions.clone(), metrics: metrics.clone(), snapshots: snapshots.clone(), bearer: token_header(&config.auth_token) };
+            let state = http::HttpState {
+                sessions: sessions.clone(),
+                metrics: metrics.clone(),
+                snapshots: snapshots.clone(),
+                bearer: token_header(&config.auth_token),
+            };
             Some((bound, tokio::spawn(http::serve(listener, state))))
         }
         None => None,

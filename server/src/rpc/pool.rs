@@ -106,7 +106,6 @@ impl Drop for CancelOnDrop {
     }
 }
 
-
 /// N simulation threads.
 pub struct SimPool {
     pool: rayon::ThreadPool,
@@ -201,7 +200,13 @@ impl SimPool {
 /// by it give DEADLINE_EXCEEDED or CANCELLED; so do all items when the batch is still running at
 /// the deadline.
 impl SimPool {
-    pub async fn map_until<I, T, F>(&self, items: Vec<I>, stop: &Arc<StopSignal>, deadline: Option<&Deadline>, f: F) -> Vec<Result<T, SessionError>>
+    pub async fn map_until<I, T, F>(
+        &self,
+        items: Vec<I>,
+        stop: &Arc<StopSignal>,
+        deadline: Option<&Deadline>,
+        f: F,
+    ) -> Vec<Result<T, SessionError>>
     where
         I: Send + 'static,
         T: Send + 'static,
@@ -209,7 +214,8 @@ impl SimPool {
     {
         use rayon::prelude::*;
         let n = items.len();
-        let out = self.run_until(stop, deadline, move || Ok(items.into_par_iter().map(|item| catch_panic(|| f(item))).collect::<Vec<_>>())).await;
+        let out =
+            self.run_until(stop, deadline, move || Ok(items.into_par_iter().map(|item| catch_panic(|| f(item))).collect::<Vec<_>>())).await;
         match out {
             Ok(v) => v
                 .into_iter()
@@ -279,7 +285,9 @@ mod tests {
         }
         // The pool survives the panic.
         assert_eq!(pool.run(|| Ok(5)).await.unwrap(), 5);
-        assert!(matches!(pool.run(|| -> Result<(), SessionError> { panic!("job") }).await, Err(SessionError::Internal(m)) if m.contains("job")));
+        assert!(
+            matches!(pool.run(|| -> Result<(), SessionError> { panic!("job") }).await, Err(SessionError::Internal(m)) if m.contains("job"))
+        );
     }
 
     fn deadline_in(ms: u64) -> Deadline {
@@ -305,7 +313,10 @@ mod tests {
         let d = deadline_in(200);
         let r = pool.run_until(&stop, Some(&d), spin(stop.clone())).await;
         let took = t.elapsed();
-        assert!(matches!(&r, Err(SessionError::Stopped { why: StopReason::Deadline, message }) if message.contains("spun") && message.contains("0.200 s")), "{r:?}");
+        assert!(
+            matches!(&r, Err(SessionError::Stopped { why: StopReason::Deadline, message }) if message.contains("spun") && message.contains("0.200 s")),
+            "{r:?}"
+        );
         // Asked to stop at 160 ms (a fifth of the time before the deadline); a loaded machine may be late.
         assert!(took >= Duration::from_millis(130) && took < Duration::from_secs(1), "{took:?}");
         // A job that finishes in time is answered as usual; a dropped call cancels its job.

@@ -47,13 +47,20 @@ pub struct GridSimService {
 }
 
 /// Waits for a session's episode lock until the call's deadline.
-async fn lock_episode(session: &super::session::Session, deadline: Option<&Deadline>) -> Result<tokio::sync::OwnedMutexGuard<Episode>, SessionError> {
+async fn lock_episode(
+    session: &super::session::Session,
+    deadline: Option<&Deadline>,
+) -> Result<tokio::sync::OwnedMutexGuard<Episode>, SessionError> {
     let locking = session.episode.clone().lock_owned();
     match deadline {
         None => Ok(locking.await),
         Some(d) => tokio::time::timeout_at(d.answer_by(), locking).await.map_err(|_| SessionError::Stopped {
             why: super::error::StopReason::Deadline,
-            message: format!("stopped at {}: session '{}' was busy with another call all along (the session is unchanged)", d.describe(), session.id),
+            message: format!(
+                "stopped at {}: session '{}' was busy with another call all along (the session is unchanged)",
+                d.describe(),
+                session.id
+            ),
         }),
     }
 }
@@ -81,7 +88,13 @@ fn fields_set_beside_snapshot(req: &pb::ResetRequest) -> Vec<&'static str> {
 /// unknown, so it is ended and its session closed, and this step is INTERNAL. A step stopped in
 /// its middle closes its session too (see the module's documentation). Other sessions are not
 /// touched.
-fn step_episode(sessions: &SessionSet, session_id: &str, ep: &mut Episode, action: &[f64], stop: &StopSignal) -> Result<pb::StepResponse, SessionError> {
+fn step_episode(
+    sessions: &SessionSet,
+    session_id: &str,
+    ep: &mut Episode,
+    action: &[f64],
+    stop: &StopSignal,
+) -> Result<pb::StepResponse, SessionError> {
     let t0 = Instant::now();
     let o = match catch_panic(|| {
         super::fault::before_step(action);
@@ -131,7 +144,13 @@ fn step_episode(sessions: &SessionSet, session_id: &str, ep: &mut Episode, actio
         info: Some(pb::StepInfo {
             time_s,
             step,
-            reward_components: Some(pb::RewardComponents { voltage: r.voltage, action: r.action, window_voltage: r.window_voltage, window_rate: r.window_rate, divergence: r.divergence }),
+            reward_components: Some(pb::RewardComponents {
+                voltage: r.voltage,
+                action: r.action,
+                window_voltage: r.window_voltage,
+                window_rate: r.window_rate,
+                divergence: r.divergence,
+            }),
             applied_action: o.applied_action,
             action_clipped: o.action_clipped,
             termination_reason: o.termination_reason.unwrap_or_default(),
@@ -194,7 +213,12 @@ impl GridSimService {
         self.pool.run(move || cases.find(&name)?.load()).await
     }
 
-    async fn reset_inner(&self, req: pb::ResetRequest, deadline: Option<Deadline>, stop: &Arc<StopSignal>) -> Result<pb::ResetResponse, SessionError> {
+    async fn reset_inner(
+        &self,
+        req: pb::ResetRequest,
+        deadline: Option<Deadline>,
+        stop: &Arc<StopSignal>,
+    ) -> Result<pb::ResetResponse, SessionError> {
         let t0 = Instant::now();
         let deadline = deadline.as_ref();
         let existing = if req.session_id.trim().is_empty() { None } else { Some(self.sessions.get(&req.session_id)?) };
@@ -209,16 +233,28 @@ impl GridSimService {
             let seed = req.seed;
             let c = case.clone();
             let stop = stop.clone();
-            (case, Box::new(move || Episode::new_interruptible(&c.net, &c.dyr, &c.pf, params, seed, Some(&c.warmup_cache), stop.flag()).map_err(SessionError::from)))
+            (
+                case,
+                Box::new(move || {
+                    Episode::new_interruptible(&c.net, &c.dyr, &c.pf, params, seed, Some(&c.warmup_cache), stop.flag())
+                        .map_err(SessionError::from)
+                }),
+            )
         } else {
             let set = fields_set_beside_snapshot(&req);
             if !set.is_empty() {
-                return Err(SessionError::InvalidArgument(format!("{} must be unset with snapshot_id (the snapshot fixes the episode)", set.join(", "))));
+                return Err(SessionError::InvalidArgument(format!(
+                    "{} must be unset with snapshot_id (the snapshot fixes the episode)",
+                    set.join(", ")
+                )));
             }
             let snap = self.snapshots.get(&req.snapshot_id)?;
             let name = req.case.trim();
             if !name.is_empty() && !name.eq_ignore_ascii_case(&snap.case.name) {
-                return Err(SessionError::InvalidArgument(format!("case '{name}' is not the case of snapshot '{}' ('{}')", snap.id, snap.case.name)));
+                return Err(SessionError::InvalidArgument(format!(
+                    "case '{name}' is not the case of snapshot '{}' ('{}')",
+                    snap.id, snap.case.name
+                )));
             }
             (snap.case.clone(), Box::new(move || Ok(snap.episode.clone())))
         };
@@ -227,7 +263,8 @@ impl GridSimService {
             Some(s) => {
                 let mut guard = lock_episode(&s, deadline).await?;
                 // Built aside: a stopped or failed build leaves the session's episode as it was.
-                *guard = self.pool.run_until(stop, deadline, build).await.map_err(|e| keep_note(e, "the session keeps its previous episode"))?;
+                *guard =
+                    self.pool.run_until(stop, deadline, build).await.map_err(|e| keep_note(e, "the session keeps its previous episode"))?;
                 *lock(&s.case) = case.clone();
                 self.sessions.touch(&s);
                 (s, guard)
@@ -244,7 +281,12 @@ impl GridSimService {
         let ep = &*guard;
         let aref = |b: u32, id: &str| {
             let id = crate::network::normalize_id(id);
-            ep.params().controlled_generators.iter().position(|g| g.bus == b && crate::network::normalize_id(&g.id) == id).map(|k| ep.aref()[k]).unwrap_or(f64::NAN)
+            ep.params()
+                .controlled_generators
+                .iter()
+                .position(|g| g.bus == b && crate::network::normalize_id(&g.id) == id)
+                .map(|k| ep.aref()[k])
+                .unwrap_or(f64::NAN)
         };
         let (terminated, reason) = match ep.status() {
             EpisodeStatus::Terminated(r) => (true, r.clone()),
@@ -274,17 +316,24 @@ impl pb::grid_sim_server::GridSim for GridSimService {
     #[instrument(name = "ListCases", skip_all)]
     async fn list_cases(&self, _request: Request<pb::ListCasesRequest>) -> Result<Response<pb::ListCasesResponse>, Status> {
         let cases = self.cases.clone();
-        let out = self.pool.run(move || {
-            Ok(cases
-                .entries()
-                .iter()
-                .map(|e| match e.load() {
-                    Ok(c) => case_info(&c),
-                    Err(err) => pb::CaseInfo { name: e.name.clone(), available: false, unavailable_reason: err.to_string(), ..Default::default() },
-                })
-                .collect())
-        })
-        .await?;
+        let out = self
+            .pool
+            .run(move || {
+                Ok(cases
+                    .entries()
+                    .iter()
+                    .map(|e| match e.load() {
+                        Ok(c) => case_info(&c),
+                        Err(err) => pb::CaseInfo {
+                            name: e.name.clone(),
+                            available: false,
+                            unavailable_reason: err.to_string(),
+                            ..Default::default()
+                        },
+                    })
+                    .collect())
+            })
+            .await?;
         Ok(Response::new(pb::ListCasesResponse {
             cases: out,
             sessions: self.sessions.len() as u32,
@@ -322,7 +371,8 @@ impl pb::grid_sim_server::GridSim for GridSimService {
         let mut guard = lock_episode(&session, deadline.as_ref()).await?;
         let id = session.id.clone();
         let (sessions, job_stop) = (self.sessions.clone(), stop.clone());
-        let out = self.pool.run_until(&stop, deadline.as_ref(), move || step_episode(&sessions, &id, &mut guard, &req.action, &job_stop)).await;
+        let out =
+            self.pool.run_until(&stop, deadline.as_ref(), move || step_episode(&sessions, &id, &mut guard, &req.action, &job_stop)).await;
         on_drop.disarm();
         self.sessions.touch(&session);
         let response = out?;
@@ -392,7 +442,11 @@ impl pb::grid_sim_server::GridSim for GridSimService {
         // A batch names each session at most once, so more items than sessions can never succeed.
         let limit = self.sessions.max_sessions();
         if steps.len() > limit {
-            return Err(SessionError::InvalidArgument(format!("steps has {} items, more than the server's --max-sessions {limit}", steps.len())).into());
+            return Err(SessionError::InvalidArgument(format!(
+                "steps has {} items, more than the server's --max-sessions {limit}",
+                steps.len()
+            ))
+            .into());
         }
         let stop = StopSignal::new();
         let on_drop = stop.cancel_on_drop();
@@ -403,7 +457,9 @@ impl pb::grid_sim_server::GridSim for GridSimService {
         for (k, item) in steps.iter().enumerate() {
             let key = item.session_id.trim();
             if let Some(&first) = first_index.get(key) {
-                results[k] = Some(Err(SessionError::InvalidArgument(format!("steps[{k}]: session '{key}' is already steps[{first}] of this batch (a session steps once per batch)"))));
+                results[k] = Some(Err(SessionError::InvalidArgument(format!(
+                    "steps[{k}]: session '{key}' is already steps[{first}] of this batch (a session steps once per batch)"
+                ))));
                 continue;
             }
             first_index.insert(key, k);
@@ -425,7 +481,12 @@ impl pb::grid_sim_server::GridSim for GridSimService {
         }
         let indices: Vec<usize> = jobs.iter().map(|j| j.0).collect();
         let (sessions, job_stop) = (self.sessions.clone(), stop.clone());
-        let stepped = self.pool.map_until(jobs, &stop, deadline.as_ref(), move |(_, id, mut guard, action)| step_episode(&sessions, &id, &mut guard, &action, &job_stop)).await;
+        let stepped = self
+            .pool
+            .map_until(jobs, &stop, deadline.as_ref(), move |(_, id, mut guard, action)| {
+                step_episode(&sessions, &id, &mut guard, &action, &job_stop)
+            })
+            .await;
         on_drop.disarm();
         // `touched` is in the same order as `indices` and `stepped`.
         for ((k, r), s) in indices.into_iter().zip(stepped).zip(&touched) {
@@ -436,8 +497,10 @@ impl pb::grid_sim_server::GridSim for GridSimService {
             }
             results[k] = Some(r);
         }
-        let results: Vec<pb::StepBatchResult> =
-            results.into_iter().map(|r| batch_result(r.unwrap_or_else(|| Err(SessionError::Internal("a batch item got no result".into()))))).collect();
+        let results: Vec<pb::StepBatchResult> = results
+            .into_iter()
+            .map(|r| batch_result(r.unwrap_or_else(|| Err(SessionError::Internal("a batch item got no result".into())))))
+            .collect();
         tracing::debug!(failed = results.iter().filter(|r| r.code != 0).count(), "step batch");
         Ok(Response::new(pb::StepBatchResponse { results }))
     }

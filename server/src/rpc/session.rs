@@ -41,7 +41,13 @@ pub struct SessionSet {
 
 impl SessionSet {
     pub fn new(max_sessions: usize, idle_timeout: Duration) -> Self {
-        Self { sessions: Mutex::new(HashMap::new()), closed: Mutex::new(VecDeque::new()), max_sessions, idle_timeout, epoch: Instant::now() }
+        Self {
+            sessions: Mutex::new(HashMap::new()),
+            closed: Mutex::new(VecDeque::new()),
+            max_sessions,
+            idle_timeout,
+            epoch: Instant::now(),
+        }
     }
 
     fn now_ms(&self) -> u64 {
@@ -161,7 +167,13 @@ impl SessionSet {
         }
         drop(map);
         for id in &idle {
-            self.remember_closed(id, format!("reaped after more than {} s without a request (gridsim-server --session-idle-timeout)", self.idle_timeout.as_secs_f64()));
+            self.remember_closed(
+                id,
+                format!(
+                    "reaped after more than {} s without a request (gridsim-server --session-idle-timeout)",
+                    self.idle_timeout.as_secs_f64()
+                ),
+            );
         }
         idle
     }

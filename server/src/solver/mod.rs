@@ -642,7 +642,9 @@ impl<T: LuScalar> SparseLu<T> {
     pub fn heap_bytes(&self) -> usize {
         use crate::heap::vec_bytes;
         let faer = if self.pivoting_factorisations > 0 {
-            let factor = |m: faer::sparse::SparseColMatRef<'_, usize, T>| (m.ncols() + 1 + m.compute_nnz()) * std::mem::size_of::<usize>() + m.compute_nnz() * std::mem::size_of::<T>();
+            let factor = |m: faer::sparse::SparseColMatRef<'_, usize, T>| {
+                (m.ncols() + 1 + m.compute_nnz()) * std::mem::size_of::<usize>() + m.compute_nnz() * std::mem::size_of::<T>()
+            };
             factor(self.faer_lu.l_factor_unsorted()) + factor(self.faer_lu.u_factor_unsorted())
         } else {
             0
@@ -720,7 +722,13 @@ struct Run {
 impl<T: LuScalar> RowFactor<T> {
     fn heap_bytes(&self) -> usize {
         use crate::heap::vec_bytes;
-        vec_bytes(&self.row) + vec_bytes(&self.ptr) + vec_bytes(&self.idx) + vec_bytes(&self.val) + vec_bytes(&self.to_row) + vec_bytes(&self.runs) + vec_bytes(&self.scale)
+        vec_bytes(&self.row)
+            + vec_bytes(&self.ptr)
+            + vec_bytes(&self.idx)
+            + vec_bytes(&self.val)
+            + vec_bytes(&self.to_row)
+            + vec_bytes(&self.runs)
+            + vec_bytes(&self.scale)
     }
 
     fn empty() -> Self {

@@ -207,11 +207,7 @@ pub(crate) mod test_util {
 
     /// Initialises `m` at `efd0` and checks that it is at rest and gives back `efd0`. Returns the
     /// states, the inputs with VREF set, and the initial limit violations.
-    pub fn init_at_rest(
-        m: &dyn ExciterModel,
-        efd0: f64,
-        inp: ExciterInputs,
-    ) -> (Vec<f64>, ExciterInputs, Vec<LimitViolation>) {
+    pub fn init_at_rest(m: &dyn ExciterModel, efd0: f64, inp: ExciterInputs) -> (Vec<f64>, ExciterInputs, Vec<LimitViolation>) {
         let mut x = vec![f64::NAN; m.n_states()];
         let mut viol = Vec::new();
         let mut inp = inp;

@@ -2,13 +2,13 @@
 //! Note the PSS/E order: VRMAX and VRMIN come last, after the saturation data.
 
 use crate::models::blocks::{
-    integrator_nonwindup, inverse_fex, rectified_voltage, lag, lag_nonwindup, lead_lag, washout, QuadraticSaturation,
+    integrator_nonwindup, inverse_fex, lag, lag_nonwindup, lead_lag, rectified_voltage, washout, QuadraticSaturation,
 };
-use crate::models::interface::{check_limit_fields, LimitField, DynamicModel, ExciterInputs, ExciterModel, LimitViolation};
+use crate::models::interface::{check_limit_fields, DynamicModel, ExciterInputs, ExciterModel, LimitField, LimitViolation};
 use crate::models::params::dyr_params;
 
 use super::common::{ac_vfe, div_or_zero, exciter_saturation, hv_gate, lv_gate};
-use crate::models::params::{CheckParams, ParamError, limits_ordered, positive};
+use crate::models::params::{limits_ordered, positive, CheckParams, ParamError};
 
 dyr_params! {
     /// ESAC1A: IEEE 421.5 (1992) AC1A excitation system (psse-models.md §2.6).
@@ -187,10 +187,7 @@ mod tests {
         assert_eq!((Esac1aParams::ICON_COUNT, Esac1aParams::CON_COUNT), (0, 19));
         for n in [Esac1aParams::VALUE_COUNT - 1, Esac1aParams::VALUE_COUNT + 1] {
             let e = Esac1aParams::from_values(&vec![0.0; n]).unwrap_err();
-            assert!(
-                matches!(e, ParamError::WrongCount { found, .. } if found == n),
-                "{e}"
-            );
+            assert!(matches!(e, ParamError::WrongCount { found, .. } if found == n), "{e}");
         }
     }
 
@@ -198,7 +195,8 @@ mod tests {
     use crate::models::interface::DynamicModel;
 
     /// ACTIVSg2000 record (psse-models.md §2.6): KC, KD and saturation active.
-    const ACTIVSG_RECORD: &str = r#"4026 'ESAC1A' 1 0 0 0 325.988 0.1 15.2173 -15.2173 0.9361 0.0243 1 0.2 1 1 4.181 0.0615 5.5747 0.5533 9 -9 /"#;
+    const ACTIVSG_RECORD: &str =
+        r#"4026 'ESAC1A' 1 0 0 0 325.988 0.1 15.2173 -15.2173 0.9361 0.0243 1 0.2 1 1 4.181 0.0615 5.5747 0.5533 9 -9 /"#;
 
     fn record(r: &str) -> Esac1aParams {
         let ModelParams::Exciter(ExciterParams::Esac1a(p)) = parse_one(r) else {

@@ -1,14 +1,12 @@
 //! ESAC6A: IEEE 421.5 (1992) AC6A excitation system, regulator limits proportional to the
 //! terminal voltage (psse-models.md §2.7).
 
-use crate::models::blocks::{
-    integrator_nonwindup, inverse_fex, rectified_voltage, lag, lead_lag, BlockOut, QuadraticSaturation,
-};
-use crate::models::interface::{check_limit_fields, LimitField, DynamicModel, ExciterInputs, ExciterModel, LimitViolation};
+use crate::models::blocks::{integrator_nonwindup, inverse_fex, lag, lead_lag, rectified_voltage, BlockOut, QuadraticSaturation};
+use crate::models::interface::{check_limit_fields, DynamicModel, ExciterInputs, ExciterModel, LimitField, LimitViolation};
 use crate::models::params::dyr_params;
 
 use super::common::{ac_vfe, div_or_zero, exciter_saturation, summed_signals};
-use crate::models::params::{CheckParams, ParamError, limits_ordered, positive};
+use crate::models::params::{limits_ordered, positive, CheckParams, ParamError};
 
 dyr_params! {
     /// ESAC6A: IEEE 421.5 (1992) AC6A excitation system, regulator limits proportional to the
@@ -211,10 +209,7 @@ mod tests {
         assert_eq!((Esac6aParams::ICON_COUNT, Esac6aParams::CON_COUNT), (0, 23));
         for n in [Esac6aParams::VALUE_COUNT - 1, Esac6aParams::VALUE_COUNT + 1] {
             let e = Esac6aParams::from_values(&vec![0.0; n]).unwrap_err();
-            assert!(
-                matches!(e, ParamError::WrongCount { found, .. } if found == n),
-                "{e}"
-            );
+            assert!(matches!(e, ParamError::WrongCount { found, .. } if found == n), "{e}");
         }
     }
 

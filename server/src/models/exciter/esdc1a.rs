@@ -5,7 +5,7 @@ use crate::models::interface::{DynamicModel, ExciterInputs, ExciterModel, LimitV
 use crate::models::params::dyr_params;
 
 use super::common::DcCore;
-use crate::models::params::{CheckParams, ParamError, limits_ordered, positive};
+use crate::models::params::{limits_ordered, positive, CheckParams, ParamError};
 
 dyr_params! {
     /// ESDC1A: IEEE 421.5 (1992) DC1A excitation system (psse-models.md §2.2).
@@ -153,10 +153,7 @@ mod tests {
         assert_eq!((Esdc1aParams::ICON_COUNT, Esdc1aParams::CON_COUNT), (0, 16));
         for n in [Esdc1aParams::VALUE_COUNT - 1, Esdc1aParams::VALUE_COUNT + 1] {
             let e = Esdc1aParams::from_values(&vec![0.0; n]).unwrap_err();
-            assert!(
-                matches!(e, ParamError::WrongCount { found, .. } if found == n),
-                "{e}"
-            );
+            assert!(matches!(e, ParamError::WrongCount { found, .. } if found == n), "{e}");
         }
     }
 

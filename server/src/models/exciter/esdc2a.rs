@@ -5,7 +5,7 @@ use crate::models::interface::{DynamicModel, ExciterInputs, ExciterModel, LimitV
 use crate::models::params::dyr_params;
 
 use super::common::DcCore;
-use crate::models::params::{CheckParams, ParamError, limits_ordered, positive};
+use crate::models::params::{limits_ordered, positive, CheckParams, ParamError};
 
 dyr_params! {
     /// ESDC2A: IEEE 421.5 (1992) DC2A excitation system, regulator limits proportional to the
@@ -159,10 +159,7 @@ mod tests {
         assert_eq!((Esdc2aParams::ICON_COUNT, Esdc2aParams::CON_COUNT), (0, 16));
         for n in [Esdc2aParams::VALUE_COUNT - 1, Esdc2aParams::VALUE_COUNT + 1] {
             let e = Esdc2aParams::from_values(&vec![0.0; n]).unwrap_err();
-            assert!(
-                matches!(e, ParamError::WrongCount { found, .. } if found == n),
-                "{e}"
-            );
+            assert!(matches!(e, ParamError::WrongCount { found, .. } if found == n), "{e}");
         }
     }
 
@@ -225,7 +222,8 @@ mod tests {
         use faer::c64;
         let rec = "  6216 'ESDC2A' 1  0.025  9.3  0.05  0.11  0.75  1.17  -1.17  1  1  0  1  0  0.2246  2.36  2.36 3.1467  /";
         let ModelParams::Exciter(e) = parse_one(rec) else { panic!() };
-        let (v, i, ifd) = (c64::new(0.7753100536159688, -0.6931769765088881), c64::new(1.6020006672577882, -1.771536846384444), 4.176505025861481);
+        let (v, i, ifd) =
+            (c64::new(0.7753100536159688, -0.6931769765088881), c64::new(1.6020006672577882, -1.771536846384444), 4.176505025861481);
         let (viol, dx, _) = widened_at_rest(&e, ifd, inputs_at(v, i, ifd));
         assert_eq!(viol[0].quantity, "VR");
         assert!((viol[0].high - 1.17 * v.norm()).abs() < 1e-12);

@@ -4,11 +4,11 @@
 use faer::c64;
 
 use crate::models::blocks::{integrator_nonwindup, lag, rectified_voltage, BlockOut};
-use crate::models::interface::{check_limit, check_limit_fields, LimitField, DynamicModel, ExciterInputs, ExciterModel, LimitViolation};
+use crate::models::interface::{check_limit, check_limit_fields, DynamicModel, ExciterInputs, ExciterModel, LimitField, LimitViolation};
 use crate::models::params::dyr_params;
 
 use super::common::{div_or_zero, lv_gate, summing};
-use crate::models::params::{CheckParams, ParamError, limits_ordered};
+use crate::models::params::{limits_ordered, CheckParams, ParamError};
 
 dyr_params! {
     /// ESST4B: IEEE 421.5 ST4B static excitation system, potential/compound source and
@@ -164,11 +164,7 @@ impl ExciterModel for Esst4bParams {
             check_limit(violations, "VB", vb0, f64::MIN_POSITIVE, self.vbmax);
         }
         let vm0 = div_or_zero(efd0, vb0);
-        let (xm0, vr0) = if self.kim != 0.0 {
-            (vm0, self.kg * efd0)
-        } else {
-            (0.0, div_or_zero(vm0, self.kpm) + self.kg * efd0)
-        };
+        let (xm0, vr0) = if self.kim != 0.0 { (vm0, self.kg * efd0) } else { (0.0, div_or_zero(vm0, self.kpm) + self.kg * efd0) };
         let vmeas0 = inputs.ecomp;
         x[0] = vmeas0;
         x[2] = vr0;
@@ -236,10 +232,7 @@ mod tests {
         assert_eq!((Esst4bParams::ICON_COUNT, Esst4bParams::CON_COUNT), (0, 17));
         for n in [Esst4bParams::VALUE_COUNT - 1, Esst4bParams::VALUE_COUNT + 1] {
             let e = Esst4bParams::from_values(&vec![0.0; n]).unwrap_err();
-            assert!(
-                matches!(e, ParamError::WrongCount { found, .. } if found == n),
-                "{e}"
-            );
+            assert!(matches!(e, ParamError::WrongCount { found, .. } if found == n), "{e}");
         }
     }
 

@@ -1,13 +1,13 @@
 //! EXAC1: IEEE 1981 type AC1 excitation system (psse-models.md §2.4).
 
 use crate::models::blocks::{
-    integrator_nonwindup, inverse_fex, rectified_voltage, lag, lag_nonwindup, lead_lag, washout, QuadraticSaturation,
+    integrator_nonwindup, inverse_fex, lag, lag_nonwindup, lead_lag, rectified_voltage, washout, QuadraticSaturation,
 };
-use crate::models::interface::{check_limit_fields, LimitField, DynamicModel, ExciterInputs, ExciterModel, LimitViolation};
+use crate::models::interface::{check_limit_fields, DynamicModel, ExciterInputs, ExciterModel, LimitField, LimitViolation};
 use crate::models::params::dyr_params;
 
 use super::common::{ac_vfe, div_or_zero, exciter_saturation, summed_signals};
-use crate::models::params::{CheckParams, ParamError, limits_ordered, positive};
+use crate::models::params::{limits_ordered, positive, CheckParams, ParamError};
 
 dyr_params! {
     /// EXAC1: IEEE 1981 type AC1 excitation system (psse-models.md §2.4).
@@ -115,7 +115,13 @@ impl ExciterModel for Exac1Params {
         x[2] = vfe0;
         x[3] = ve0;
         x[4] = vfe0;
-        check_limit_fields(violations, "VR", vfe0, (self.vrmin, Some(LimitField::of("vrmin"))), (self.vrmax, Some(LimitField::of("vrmax"))));
+        check_limit_fields(
+            violations,
+            "VR",
+            vfe0,
+            (self.vrmin, Some(LimitField::of("vrmin"))),
+            (self.vrmax, Some(LimitField::of("vrmax"))),
+        );
         inputs.ecomp - summed_signals(inputs) + vll0
     }
 
@@ -151,7 +157,8 @@ mod tests {
     use crate::models::{ExciterParams, ModelParams};
 
     /// From shared/cases/ACTIVSg2000/ACTIVSg2000.dyr.
-    const RECORD: &str = r#"  2057 'EXAC1' 1  0  0  0  400  0.05  5.2477  -5.2477  1.1  0.035  1  0.2469  0.5  1  2.7077  0.0366  3.6102  0.1831  /"#;
+    const RECORD: &str =
+        r#"  2057 'EXAC1' 1  0  0  0  400  0.05  5.2477  -5.2477  1.1  0.035  1  0.2469  0.5  1  2.7077  0.0366  3.6102  0.1831  /"#;
 
     #[test]
     fn parses_a_real_record() {
@@ -172,10 +179,7 @@ mod tests {
         assert_eq!((Exac1Params::ICON_COUNT, Exac1Params::CON_COUNT), (0, 17));
         for n in [Exac1Params::VALUE_COUNT - 1, Exac1Params::VALUE_COUNT + 1] {
             let e = Exac1Params::from_values(&vec![0.0; n]).unwrap_err();
-            assert!(
-                matches!(e, ParamError::WrongCount { found, .. } if found == n),
-                "{e}"
-            );
+            assert!(matches!(e, ParamError::WrongCount { found, .. } if found == n), "{e}");
         }
     }
 

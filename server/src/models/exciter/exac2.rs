@@ -2,13 +2,13 @@
 //! limiter (psse-models.md §2.5).
 
 use crate::models::blocks::{
-    integrator_nonwindup, inverse_fex, rectified_voltage, lag, lag_nonwindup, lead_lag, washout, QuadraticSaturation,
+    integrator_nonwindup, inverse_fex, lag, lag_nonwindup, lead_lag, rectified_voltage, washout, QuadraticSaturation,
 };
-use crate::models::interface::{check_limit_fields, LimitField, DynamicModel, ExciterInputs, ExciterModel, LimitViolation};
+use crate::models::interface::{check_limit_fields, DynamicModel, ExciterInputs, ExciterModel, LimitField, LimitViolation};
 use crate::models::params::dyr_params;
 
 use super::common::{ac_vfe, div_or_zero, exciter_saturation, summed_signals};
-use crate::models::params::{CheckParams, ParamError, limits_ordered, positive};
+use crate::models::params::{limits_ordered, positive, CheckParams, ParamError};
 
 dyr_params! {
     /// EXAC2: IEEE 1981 type AC2 excitation system, high initial response with field current
@@ -142,7 +142,13 @@ impl ExciterModel for Exac2Params {
         let vh0 = va0 - self.kh * vfe0;
         let vl0 = self.kl * (self.vlr - vfe0);
         // VL = KL·(VLR − VFE0) = KL·VLR − KL·VFE0: affine in VLR.
-        check_limit_fields(violations, "VH", vh0, (f64::NEG_INFINITY, None), (vl0, Some(LimitField::scaled("vlr", self.kl, -self.kl * vfe0))));
+        check_limit_fields(
+            violations,
+            "VH",
+            vh0,
+            (f64::NEG_INFINITY, None),
+            (vl0, Some(LimitField::scaled("vlr", self.kl, -self.kl * vfe0))),
+        );
         inputs.ecomp - summed_signals(inputs) + vll0
     }
 
@@ -203,10 +209,7 @@ mod tests {
         assert_eq!((Exac2Params::ICON_COUNT, Exac2Params::CON_COUNT), (0, 23));
         for n in [Exac2Params::VALUE_COUNT - 1, Exac2Params::VALUE_COUNT + 1] {
             let e = Exac2Params::from_values(&vec![0.0; n]).unwrap_err();
-            assert!(
-                matches!(e, ParamError::WrongCount { found, .. } if found == n),
-                "{e}"
-            );
+            assert!(matches!(e, ParamError::WrongCount { found, .. } if found == n), "{e}");
         }
     }
 

@@ -3,13 +3,13 @@
 use faer::c64;
 
 use crate::models::blocks::{
-    integrator_nonwindup, lag, rectified_voltage, lead_lag, saturation_excess, washout, BlockOut, QuadraticSaturation,
+    integrator_nonwindup, lag, lead_lag, rectified_voltage, saturation_excess, washout, BlockOut, QuadraticSaturation,
 };
-use crate::models::interface::{check_limit, check_limit_fields, LimitField, DynamicModel, ExciterInputs, ExciterModel, LimitViolation};
+use crate::models::interface::{check_limit, check_limit_fields, DynamicModel, ExciterInputs, ExciterModel, LimitField, LimitViolation};
 use crate::models::params::dyr_params;
 
 use super::common::{div_or_zero, exciter_saturation, summed_signals};
-use crate::models::params::{CheckParams, ParamError, limits_ordered};
+use crate::models::params::{limits_ordered, CheckParams, ParamError};
 
 dyr_params! {
     /// EXPIC1: proportional/integral excitation system (psse-models.md §2.9).
@@ -197,7 +197,13 @@ impl ExciterModel for Expic1Params {
         x[6] = efd0;
         check_limit_fields(violations, "VA", vr0, (self.vr2, Some(LimitField::of("vr2"))), (self.vr1, Some(LimitField::of("vr1"))));
         check_limit_fields(violations, "VR", vr0, (self.vrmin, Some(LimitField::of("vrmin"))), (self.vrmax, Some(LimitField::of("vrmax"))));
-        check_limit_fields(violations, "E0", e0, (self.efdmin, Some(LimitField::of("efdmin"))), (self.efdmax, Some(LimitField::of("efdmax"))));
+        check_limit_fields(
+            violations,
+            "E0",
+            e0,
+            (self.efdmin, Some(LimitField::of("efdmin"))),
+            (self.efdmax, Some(LimitField::of("efdmax"))),
+        );
         inputs.ecomp - summed_signals(inputs)
     }
 
@@ -234,7 +240,8 @@ mod tests {
     use crate::models::{ExciterParams, ModelParams};
 
     /// From shared/cases/ACTIVSg2000/ACTIVSg2000.dyr.
-    const RECORD: &str = r#"  1051 'EXPIC1' 1  0  3  1  1  -0.87  0  0  0  1  -0.87  0  1  0  7.4304  0  0  0  1  0  1.2  0  6.4388  0  0.08  /"#;
+    const RECORD: &str =
+        r#"  1051 'EXPIC1' 1  0  3  1  1  -0.87  0  0  0  1  -0.87  0  1  0  7.4304  0  0  0  1  0  1.2  0  6.4388  0  0.08  /"#;
 
     #[test]
     fn parses_a_real_record() {
@@ -255,10 +262,7 @@ mod tests {
         assert_eq!((Expic1Params::ICON_COUNT, Expic1Params::CON_COUNT), (0, 24));
         for n in [Expic1Params::VALUE_COUNT - 1, Expic1Params::VALUE_COUNT + 1] {
             let e = Expic1Params::from_values(&vec![0.0; n]).unwrap_err();
-            assert!(
-                matches!(e, ParamError::WrongCount { found, .. } if found == n),
-                "{e}"
-            );
+            assert!(matches!(e, ParamError::WrongCount { found, .. } if found == n), "{e}");
         }
     }
 

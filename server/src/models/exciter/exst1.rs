@@ -2,11 +2,11 @@
 //! layout from the PSS/E data sheet and the EXST1 validation case: 12 CONs).
 
 use crate::models::blocks::{lag, lead_lag, washout, BlockOut};
-use crate::models::interface::{check_limit_fields, LimitField, DynamicModel, ExciterInputs, ExciterModel, LimitViolation};
+use crate::models::interface::{check_limit_fields, DynamicModel, ExciterInputs, ExciterModel, LimitField, LimitViolation};
 use crate::models::params::dyr_params;
 
 use super::common::{div_or_zero, summed_signals};
-use crate::models::params::{CheckParams, ParamError, limits_ordered, positive};
+use crate::models::params::{limits_ordered, positive, CheckParams, ParamError};
 
 dyr_params! {
     /// EXST1: IEEE 1981 type ST1 static excitation system (not described in psse-models.md;
@@ -145,7 +145,13 @@ impl ExciterModel for Exst1Params {
         x[1] = vll0;
         x[2] = efd0;
         x[3] = efd0;
-        check_limit_fields(violations, "VI", vll0, (self.vimin, Some(LimitField::of("vimin"))), (self.vimax, Some(LimitField::of("vimax"))));
+        check_limit_fields(
+            violations,
+            "VI",
+            vll0,
+            (self.vimin, Some(LimitField::of("vimin"))),
+            (self.vimax, Some(LimitField::of("vimax"))),
+        );
         let (lo, hi) = self.output_limits(inputs);
         check_limit_fields(
             violations,
@@ -200,10 +206,7 @@ mod tests {
         assert_eq!((Exst1Params::ICON_COUNT, Exst1Params::CON_COUNT), (0, 12));
         for n in [Exst1Params::VALUE_COUNT - 1, Exst1Params::VALUE_COUNT + 1] {
             let e = Exst1Params::from_values(&vec![0.0; n]).unwrap_err();
-            assert!(
-                matches!(e, ParamError::WrongCount { found, .. } if found == n),
-                "{e}"
-            );
+            assert!(matches!(e, ParamError::WrongCount { found, .. } if found == n), "{e}");
         }
     }
 

@@ -6,7 +6,7 @@ use crate::models::interface::{check_limit_fields, DynamicModel, ExciterInputs, 
 use crate::models::params::dyr_params;
 
 use super::common::{dc_effective_ke, dc_limit_fields, dc_regulator_limits, div_or_zero, exciter_saturation, summed_signals, summing};
-use crate::models::params::{CheckParams, ParamError, limits_ordered, positive};
+use crate::models::params::{limits_ordered, positive, CheckParams, ParamError};
 
 dyr_params! {
     /// IEEET1: IEEE 1968 type 1 excitation system, DC exciter (psse-models.md §2.1).
@@ -181,10 +181,7 @@ mod tests {
         assert_eq!((Ieeet1Params::ICON_COUNT, Ieeet1Params::CON_COUNT), (0, 14));
         for n in [Ieeet1Params::VALUE_COUNT - 1, Ieeet1Params::VALUE_COUNT + 1] {
             let e = Ieeet1Params::from_values(&vec![0.0; n]).unwrap_err();
-            assert!(
-                matches!(e, ParamError::WrongCount { found, .. } if found == n),
-                "{e}"
-            );
+            assert!(matches!(e, ParamError::WrongCount { found, .. } if found == n), "{e}");
         }
     }
 

@@ -1,11 +1,11 @@
 //! SCRX: bus-fed or solid-fed static exciter (psse-models.md §2.10).
 
 use crate::models::blocks::{lag_nonwindup, lead_lag, BlockOut};
-use crate::models::interface::{check_limit_fields, LimitField, DynamicModel, ExciterInputs, ExciterModel, LimitViolation};
+use crate::models::interface::{check_limit_fields, DynamicModel, ExciterInputs, ExciterModel, LimitField, LimitViolation};
 use crate::models::params::dyr_params;
 
 use super::common::{div_or_zero, summed_signals, summing};
-use crate::models::params::{CheckParams, ParamError, limits_ordered, positive};
+use crate::models::params::{limits_ordered, positive, CheckParams, ParamError};
 
 dyr_params! {
     /// SCRX: bus-fed or solid-fed static exciter (psse-models.md §2.10).
@@ -143,10 +143,7 @@ mod tests {
         assert_eq!((ScrxParams::ICON_COUNT, ScrxParams::CON_COUNT), (0, 8));
         for n in [ScrxParams::VALUE_COUNT - 1, ScrxParams::VALUE_COUNT + 1] {
             let e = ScrxParams::from_values(&vec![0.0; n]).unwrap_err();
-            assert!(
-                matches!(e, ParamError::WrongCount { found, .. } if found == n),
-                "{e}"
-            );
+            assert!(matches!(e, ParamError::WrongCount { found, .. } if found == n), "{e}");
         }
     }
 
@@ -213,7 +210,12 @@ mod tests {
         use faer::c64;
         let rec = |bus: &str| format!("{bus} 'SCRX' 1  0.1  10.01  100  0  -4  5  0  0  /");
         let cases = [
-            ("3105", c64::new(0.7466978811454115, -0.6749085729652268), c64::new(1.8495949076103984, -1.6167132370808008), 6.4594125216811555),
+            (
+                "3105",
+                c64::new(0.7466978811454115, -0.6749085729652268),
+                c64::new(1.8495949076103984, -1.6167132370808008),
+                6.4594125216811555,
+            ),
             ("6266", c64::new(0.7895602493734839, -0.641416133566956), c64::new(1.315541019954005, -2.2782418897037733), 5.193082085109879),
         ];
         for (bus, v, i, ifd) in cases {

@@ -1,11 +1,11 @@
 //! SEXS: simplified excitation system (psse-models.md §2.11).
 
 use crate::models::blocks::{lag_nonwindup, lead_lag};
-use crate::models::interface::{check_limit_fields, LimitField, DynamicModel, ExciterInputs, ExciterModel, LimitViolation};
+use crate::models::interface::{check_limit_fields, DynamicModel, ExciterInputs, ExciterModel, LimitField, LimitViolation};
 use crate::models::params::dyr_params;
 
 use super::common::{div_or_zero, summed_signals};
-use crate::models::params::{CheckParams, ParamError, limits_ordered, positive};
+use crate::models::params::{limits_ordered, positive, CheckParams, ParamError};
 
 dyr_params! {
     /// SEXS: simplified excitation system (psse-models.md §2.11).
@@ -106,8 +106,7 @@ mod tests {
     use crate::models::{ExciterParams, ModelParams};
 
     /// From shared/validation/psse/SEXS/ThreeBus_SEXS.dyr.
-    const RECORD: &str =
-        r#"    102 'SEXS' 1    0.4    5.0      20.0     1.0     -50.0       50.0 /"#;
+    const RECORD: &str = r#"    102 'SEXS' 1    0.4    5.0      20.0     1.0     -50.0       50.0 /"#;
 
     #[test]
     fn parses_a_real_record() {
@@ -127,10 +126,7 @@ mod tests {
         assert_eq!((SexsParams::ICON_COUNT, SexsParams::CON_COUNT), (0, 6));
         for n in [SexsParams::VALUE_COUNT - 1, SexsParams::VALUE_COUNT + 1] {
             let e = SexsParams::from_values(&vec![0.0; n]).unwrap_err();
-            assert!(
-                matches!(e, ParamError::WrongCount { found, .. } if found == n),
-                "{e}"
-            );
+            assert!(matches!(e, ParamError::WrongCount { found, .. } if found == n), "{e}");
         }
     }
 

@@ -7,7 +7,7 @@ use super::clamp_state;
 use crate::models::blocks::{integrator_nonwindup, lead_lag_2nd};
 use crate::models::interface::{check_limit_fields, DynamicModel, GovernorInputs, GovernorModel, LimitField, LimitViolation};
 use crate::models::params::dyr_params;
-use crate::models::params::{CheckParams, ParamError, limits_ordered};
+use crate::models::params::{limits_ordered, CheckParams, ParamError};
 
 dyr_params! {
     /// DEGOV: Woodward diesel governor (psse-models-2.md §4).
@@ -125,7 +125,11 @@ impl DegovParams {
 
     /// PMECH, the engine torque: the actuator output at this instant (`tact`), or TD earlier.
     fn pmech_from(&self, tact: f64, inputs: &GovernorInputs) -> f64 {
-        if self.td > 0.0 { inputs.delayed } else { tact }
+        if self.td > 0.0 {
+            inputs.delayed
+        } else {
+            tact
+        }
     }
 }
 
@@ -133,7 +137,13 @@ impl GovernorModel for DegovParams {
     fn init(&self, pmech0: f64, _inputs: &GovernorInputs, x: &mut [f64], violations: &mut Vec<LimitViolation>) -> f64 {
         x[..ACTUATOR].fill(0.0);
         x[ACTUATOR] = pmech0;
-        check_limit_fields(violations, "ACTUATOR", pmech0, (self.tmin, Some(LimitField::of("tmin"))), (self.tmax, Some(LimitField::of("tmax"))));
+        check_limit_fields(
+            violations,
+            "ACTUATOR",
+            pmech0,
+            (self.tmin, Some(LimitField::of("tmin"))),
+            (self.tmax, Some(LimitField::of("tmax"))),
+        );
         0.0
     }
 

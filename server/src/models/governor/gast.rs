@@ -7,7 +7,7 @@ use super::clamp_state;
 use crate::models::blocks::{lag, lag_nonwindup, BlockOut};
 use crate::models::interface::{check_limit_fields, DynamicModel, GovernorInputs, GovernorModel, LimitField, LimitViolation};
 use crate::models::params::dyr_params;
-use crate::models::params::{CheckParams, ParamError, limits_ordered, positive};
+use crate::models::params::{limits_ordered, positive, CheckParams, ParamError};
 
 dyr_params! {
     /// GAST: gas turbine-governor (psse-models-2.md §3).
@@ -105,7 +105,13 @@ impl GovernorModel for GastParams {
         x[VALVE] = pmech0;
         x[TURBINE] = pmech0;
         x[EXHAUST] = pmech0;
-        check_limit_fields(violations, "VALVE", pmech0, (self.vmin, Some(LimitField::of("vmin"))), (self.vmax, Some(LimitField::of("vmax"))));
+        check_limit_fields(
+            violations,
+            "VALVE",
+            pmech0,
+            (self.vmin, Some(LimitField::of("vmin"))),
+            (self.vmax, Some(LimitField::of("vmax"))),
+        );
         check_limit_fields(violations, "LOAD LIMIT", pmech0, (f64::NEG_INFINITY, None), (self.at, Some(LimitField::of("at"))));
         pmech0
     }

@@ -6,12 +6,9 @@
 
 use super::clamp_state;
 use crate::models::blocks::{integrator_nonwindup, lag_tc, lead_lag_tc, washout_tc, BlockOut, TimeConstant};
-use crate::models::interface::{
-    check_limit_fields, DynamicModel, GovernorInputs, GovernorModel, LimitField,
-    LimitViolation,
-};
+use crate::models::interface::{check_limit_fields, DynamicModel, GovernorInputs, GovernorModel, LimitField, LimitViolation};
 use crate::models::params::dyr_params;
-use crate::models::params::{CheckParams, ParamError, limits_ordered, positive};
+use crate::models::params::{limits_ordered, positive, CheckParams, ParamError};
 
 dyr_params! {
     /// GGOV1: GE general governor/turbine model (psse-models.md §3.5). 2 ICONs + 33 CONs;
@@ -321,16 +318,8 @@ impl Ggov1Params {
         let acc = washout_tc(x[ACC], dw, 1.0, c.ta);
 
         let act = if self.tact == 0.0 { fsr_guess } else { x[ACT] };
-        let wf = if self.flag == 1 {
-            act * (1.0 + dw)
-        } else {
-            act
-        };
-        let m_d = if self.dm < 0.0 {
-            (1.0 + dw).powf(self.dm)
-        } else {
-            1.0
-        };
+        let wf = if self.flag == 1 { act * (1.0 + dw) } else { act };
+        let m_d = if self.dm < 0.0 { (1.0 + dw).powf(self.dm) } else { 1.0 };
         let ts = lead_lag_tc(x[TS], wf * m_d, self.tsa, c.tsb);
         let texm = lag_tc(x[TEXM], ts.y, 1.0, c.tfload);
         let load_err = c.ld + self.wfnl - texm.y;
@@ -347,37 +336,13 @@ impl Ggov1Params {
         let d = washout_tc(x[XD], err, self.kdgov, c.tdgov);
         let fsrn = self.kpgov * err + x[XI] + d.y;
 
-        let fsra = if self.ka != 0.0 {
-            x[FSRA]
-        } else {
-            f64::INFINITY
-        };
-        let fsr = fsrn
-            .min(fsrt)
-            .min(fsra)
-            .clamp(self.vmin.min(self.vmax), self.vmax.max(self.vmin));
+        let fsra = if self.ka != 0.0 { x[FSRA] } else { f64::INFINITY };
+        let fsr = fsrn.min(fsrt).min(fsra).clamp(self.vmin.min(self.vmax), self.vmax.max(self.vmin));
 
         let act = if self.tact == 0.0 { fsr } else { act };
-        let wf = if self.flag == 1 {
-            act * (1.0 + dw)
-        } else {
-            act
-        };
+        let wf = if self.flag == 1 { act * (1.0 + dw) } else { act };
         let tb = lead_lag_tc(x[TB], self.kturb * (wf - self.wfnl), self.tc, c.tb);
-        Ggov1Signals {
-            pe,
-            mw,
-            acc,
-            err,
-            d,
-            fsrn,
-            ts,
-            texm,
-            load_err,
-            fsr,
-            act,
-            tb,
-        }
+        Ggov1Signals { pe, mw, acc, err, d, fsrn, ts, texm, load_err, fsr, act, tb }
     }
 
     fn signals(&self, c: &Ggov1Consts, x: &[f64], inputs: &GovernorInputs) -> Ggov1Signals {
@@ -397,21 +362,11 @@ impl Ggov1Params {
 }
 
 impl GovernorModel for Ggov1Params {
-    fn init(
-        &self,
-        pmech0: f64,
-        inputs: &GovernorInputs,
-        x: &mut [f64],
-        violations: &mut Vec<LimitViolation>,
-    ) -> f64 {
+    fn init(&self, pmech0: f64, inputs: &GovernorInputs, x: &mut [f64], violations: &mut Vec<LimitViolation>) -> f64 {
         let k = self.base_ratio(&self.consts(), inputs.mbase_mva);
         let pmech_t0 = pmech0 * k;
         let pe0 = inputs.pelec * k;
-        let fsr0 = if self.kturb != 0.0 {
-            pmech_t0 / self.kturb + self.wfnl
-        } else {
-            self.wfnl
-        };
+        let fsr0 = if self.kturb != 0.0 { pmech_t0 / self.kturb + self.wfnl } else { self.wfnl };
         x[PE] = pe0;
         x[XD] = 0.0;
         x[XI] = fsr0;
@@ -422,26 +377,11 @@ impl GovernorModel for Ggov1Params {
         x[XL] = fsr0;
         x[MW] = 0.0;
         x[ACC] = 0.0;
-        x[FSRA] = fsr0
-            + if self.ka != 0.0 {
-                self.ka * ACC_LIMITER_T * self.aset
-            } else {
-                0.0
-            };
+        x[FSRA] = fsr0 + if self.ka != 0.0 { self.ka * ACC_LIMITER_T * self.aset } else { 0.0 };
         x[PMWSET] = pe0;
 
-        check_limit_fields(
-            violations,
-            "FSR",
-            fsr0,
-            (self.vmin, Some(LimitField::of("vmin"))),
-            (self.vmax, Some(LimitField::of("vmax"))),
-        );
-        let ld = if self.kturb != 0.0 {
-            self.ldref / self.kturb
-        } else {
-            0.0
-        };
+        check_limit_fields(violations, "FSR", fsr0, (self.vmin, Some(LimitField::of("vmin"))), (self.vmax, Some(LimitField::of("vmax"))));
+        let ld = if self.kturb != 0.0 { self.ldref / self.kturb } else { 0.0 };
         // FSRT0 = min(PI0, cap): the PI output is affine in Ldref, the cap follows VMAX
         // (see the decision on the load-limiter cap); either way the bound has a source.
         let pi0 = self.kpload * (ld + self.wfnl - fsr0) + fsr0;
@@ -490,43 +430,26 @@ impl Ggov1Params {
     }
 
     fn pmech_from(&self, c: &Ggov1Consts, s: &Ggov1Signals, inputs: &GovernorInputs) -> f64 {
-        let damping = if self.dm > 0.0 {
-            self.dm * inputs.speed_dev
-        } else {
-            0.0
-        };
+        let damping = if self.dm > 0.0 { self.dm * inputs.speed_dev } else { 0.0 };
         (s.tb.y - damping) / self.base_ratio(c, inputs.mbase_mva)
     }
 
     fn derivatives_from(&self, c: &Ggov1Consts, s: &Ggov1Signals, x: &[f64], dx: &mut [f64]) {
         dx[PE] = s.pe.dx;
         dx[XD] = s.d.dx;
-        dx[XI] = if self.kpgov != 0.0 {
-            self.kigov * s.err + c.kigov_over_kpgov * (s.fsr - s.fsrn)
-        } else {
-            self.kigov * s.err
-        };
+        dx[XI] = if self.kpgov != 0.0 { self.kigov * s.err + c.kigov_over_kpgov * (s.fsr - s.fsrn) } else { self.kigov * s.err };
         dx[ACT] = if self.tact != 0.0 {
-            ((s.fsr - s.act) * c.inv_tact)
-                .clamp(self.rclose.min(self.ropen), self.ropen.max(self.rclose))
+            ((s.fsr - s.act) * c.inv_tact).clamp(self.rclose.min(self.ropen), self.ropen.max(self.rclose))
         } else {
             0.0
         };
         dx[TB] = s.tb.dx;
         dx[TS] = s.ts.dx;
         dx[TEXM] = s.texm.dx;
-        dx[XL] = if self.kpload != 0.0 {
-            c.kiload_over_kpload * (s.fsr - x[XL])
-        } else {
-            self.kiload * s.load_err
-        };
+        dx[XL] = if self.kpload != 0.0 { c.kiload_over_kpload * (s.fsr - x[XL]) } else { self.kiload * s.load_err };
         dx[MW] = s.mw.dx;
         dx[ACC] = s.acc.dx;
-        dx[FSRA] = if self.ka != 0.0 {
-            self.ka * (self.aset - s.acc.y) + (s.fsr - x[FSRA]) / ACC_LIMITER_T
-        } else {
-            0.0
-        };
+        dx[FSRA] = if self.ka != 0.0 { self.ka * (self.aset - s.acc.y) + (s.fsr - x[FSRA]) / ACC_LIMITER_T } else { 0.0 };
         dx[PMWSET] = 0.0;
     }
 }
@@ -562,10 +485,7 @@ mod tests {
         assert_eq!((Ggov1Params::ICON_COUNT, Ggov1Params::CON_COUNT), (2, 33));
         for n in [Ggov1Params::VALUE_COUNT - 1, Ggov1Params::VALUE_COUNT + 1] {
             let e = Ggov1Params::from_values(&vec![0.0; n]).unwrap_err();
-            assert!(
-                matches!(e, ParamError::WrongCount { found, .. } if found == n),
-                "{e}"
-            );
+            assert!(matches!(e, ParamError::WrongCount { found, .. } if found == n), "{e}");
         }
     }
 
@@ -573,24 +493,12 @@ mod tests {
     use crate::models::interface::{GovernorInputs, GovernorModel};
 
     fn params() -> Ggov1Params {
-        let ModelParams::Governor(GovernorParams::Ggov1(p)) = parse_one(RECORD) else {
-            unreachable!()
-        };
+        let ModelParams::Governor(GovernorParams::Ggov1(p)) = parse_one(RECORD) else { unreachable!() };
         p
     }
 
-    fn at_equilibrium(
-        p: &Ggov1Params,
-        pmech0: f64,
-        mbase: f64,
-    ) -> (Vec<f64>, GovernorInputs, Vec<LimitViolation>) {
-        let mut inputs = GovernorInputs {
-            speed_dev: 0.0,
-            pelec: pmech0,
-            mbase_mva: mbase,
-            pref: f64::NAN,
-            delayed: 0.0,
-        };
+    fn at_equilibrium(p: &Ggov1Params, pmech0: f64, mbase: f64) -> (Vec<f64>, GovernorInputs, Vec<LimitViolation>) {
+        let mut inputs = GovernorInputs { speed_dev: 0.0, pelec: pmech0, mbase_mva: mbase, pref: f64::NAN, delayed: 0.0 };
         let mut x = vec![f64::NAN; p.n_states()];
         let mut v = Vec::new();
         inputs.pref = p.init(pmech0, &inputs, &mut x, &mut v);
@@ -605,18 +513,11 @@ mod tests {
     fn init_is_an_equilibrium_on_trate_and_other_bases() {
         let p = params();
         // Trate = MBASE (as in ACTIVSg2000), a larger MBASE, and Trate = 0 (MBASE).
-        for (p, mbase) in [
-            (p.clone(), 390.24),
-            (p.clone(), 450.0),
-            (Ggov1Params { trate: 0.0, ..p }, 450.0),
-        ] {
+        for (p, mbase) in [(p.clone(), 390.24), (p.clone(), 450.0), (Ggov1Params { trate: 0.0, ..p }, 450.0)] {
             for pm in [0.5, 0.7, 0.8] {
                 let (x, inputs, v) = at_equilibrium(&p, pm, mbase);
                 assert!(v.is_empty(), "{v:?}");
-                assert!(
-                    max_abs_derivative(&p, &x, &inputs) < 1e-10,
-                    "mbase {mbase} pm {pm}"
-                );
+                assert!(max_abs_derivative(&p, &x, &inputs) < 1e-10, "mbase {mbase} pm {pm}");
                 assert!((p.pmech(&x, &inputs) - pm).abs() < 1e-10);
                 let k = if p.trate > 0.0 { mbase / p.trate } else { 1.0 };
                 assert!((inputs.pref - p.r * pm * k).abs() < 1e-14);
@@ -629,24 +530,14 @@ mod tests {
     #[test]
     fn other_feedback_selections_start_steady() {
         for rselect in [-2, -1, 0] {
-            let p = Ggov1Params {
-                rselect,
-                ..params()
-            };
+            let p = Ggov1Params { rselect, ..params() };
             let (x, inputs, v) = at_equilibrium(&p, 0.7, 390.24);
             assert!(v.is_empty());
-            assert!(
-                max_abs_derivative(&p, &x, &inputs) < 1e-10,
-                "rselect {rselect}"
-            );
+            assert!(max_abs_derivative(&p, &x, &inputs) < 1e-10, "rselect {rselect}");
             assert!((p.pmech(&x, &inputs) - 0.7).abs() < 1e-10);
         }
         // Tact = 0 (pass-through actuator, loop solved by iteration) too.
-        let p = Ggov1Params {
-            tact: 0.0,
-            rselect: -2,
-            ..params()
-        };
+        let p = Ggov1Params { tact: 0.0, rselect: -2, ..params() };
         let (x, inputs, _) = at_equilibrium(&p, 0.7, 390.24);
         assert!(max_abs_derivative(&p, &x, &inputs) < 1e-10);
         assert!((p.pmech(&x, &inputs) - 0.7).abs() < 1e-10);
@@ -655,20 +546,13 @@ mod tests {
     #[test]
     fn speed_drop_opens_the_valve_through_the_pid_and_the_acceleration_limiter() {
         // With the acceleration limiter off, FSRN is selected: dx_act = Kpgov·|Δω|/Tact.
-        let p = Ggov1Params {
-            ka: 0.0,
-            ..params()
-        };
+        let p = Ggov1Params { ka: 0.0, ..params() };
         let (x, mut inputs, _) = at_equilibrium(&p, 0.7, 390.24);
         inputs.speed_dev = -0.001;
         let mut dx = vec![0.0; p.n_states()];
         p.derivatives(&x, &inputs, &mut dx);
         assert!((dx[3] - p.kpgov * 0.001 / p.tact).abs() < 1e-12, "{dx:?}");
-        assert!(
-            (dx[2] - p.kigov * 0.001).abs() < 1e-12,
-            "governor integral {}",
-            dx[2]
-        );
+        assert!((dx[2] - p.kigov * 0.001).abs() < 1e-12, "governor integral {}", dx[2]);
         // −0.01 asks for more than Ropen.
         inputs.speed_dev = -0.01;
         p.derivatives(&x, &inputs, &mut dx);
@@ -688,10 +572,7 @@ mod tests {
 
     #[test]
     fn pref_step_acts_like_a_speed_drop() {
-        let p = Ggov1Params {
-            ka: 0.0,
-            ..params()
-        };
+        let p = Ggov1Params { ka: 0.0, ..params() };
         let (x, mut inputs, _) = at_equilibrium(&p, 0.7, 390.24);
         inputs.pref += 0.001;
         let mut dx = vec![0.0; p.n_states()];
@@ -712,10 +593,7 @@ mod tests {
             prev = x[3];
             max_act = max_act.max(x[3]);
         });
-        assert!(
-            max_act <= p.vmax + 1e-12 && max_act > p.vmax - 1e-4,
-            "{max_act}"
-        );
+        assert!(max_act <= p.vmax + 1e-12 && max_act > p.vmax - 1e-4, "{max_act}");
         // A smaller sustained drop: the load limiter stops the valve where the temperature
         // signal wf = x_act·(1 + Δω) reaches Ldref/Kturb + Wfnl, below Vmax.
         let (mut x, mut inputs, _) = at_equilibrium(&p, 0.8, 390.24);
@@ -733,10 +611,7 @@ mod tests {
         let pm = (1.0005 - p.wfnl) * p.kturb;
         let (x, _, v) = at_equilibrium(&p, pm, 390.24);
         assert!((x[3] - 1.0005).abs() < 1e-12);
-        assert!(
-            v.iter().any(|v| v.quantity == "FSR" && v.high == 1.0),
-            "{v:?}"
-        );
+        assert!(v.iter().any(|v| v.quantity == "FSR" && v.high == 1.0), "{v:?}");
         assert!(v.iter().any(|v| v.quantity == "FSRT"), "{v:?}");
     }
 
@@ -758,11 +633,7 @@ mod tests {
             p.enforce_limits(&mut x);
             inputs.speed_dev += dt * (pm - inputs.pelec) / (2.0 * h);
         }
-        assert!(
-            (inputs.speed_dev + p.r * 0.1).abs() < 1e-5,
-            "{}",
-            inputs.speed_dev
-        );
+        assert!((inputs.speed_dev + p.r * 0.1).abs() < 1e-5, "{}", inputs.speed_dev);
         assert!((p.pmech(&x, &inputs) - 0.7).abs() < 1e-5);
     }
 

@@ -5,11 +5,9 @@
 
 use super::{clamp_state, rate_limited_integrator};
 use crate::models::blocks::{lag, BlockOut};
-use crate::models::interface::{
-    check_limit_fields, DynamicModel, GovernorInputs, GovernorModel, LimitField, LimitViolation,
-};
+use crate::models::interface::{check_limit_fields, DynamicModel, GovernorInputs, GovernorModel, LimitField, LimitViolation};
 use crate::models::params::dyr_params;
-use crate::models::params::{CheckParams, ParamError, limits_ordered, positive};
+use crate::models::params::{limits_ordered, positive, CheckParams, ParamError};
 
 dyr_params! {
     /// HYGOV: hydro turbine-governor (psse-models.md §3.4). No ICONs: 12 CONs.
@@ -115,12 +113,7 @@ struct HygovSignals {
 impl HygovParams {
     fn signals(&self, x: &[f64], inputs: &GovernorInputs) -> HygovSignals {
         let c_out = x[C].clamp(self.gmin.min(self.gmax), self.gmax.max(self.gmin));
-        let e = lag(
-            x[E],
-            inputs.pref - inputs.speed_dev - self.r * c_out,
-            1.0,
-            self.tf,
-        );
+        let e = lag(x[E], inputs.pref - inputs.speed_dev - self.r * c_out, 1.0, self.tf);
         let lead = e.y + self.tr * e.dx;
         let rtr = self.r_temp * self.tr;
         let rate = if rtr != 0.0 {
@@ -135,11 +128,7 @@ impl HygovParams {
         let (q, dq, h) = if self.tw == 0.0 {
             (g.y, 0.0, 1.0)
         } else {
-            let gg = if g.y.abs() < G_FLOOR {
-                G_FLOOR.copysign(g.y)
-            } else {
-                g.y
-            };
+            let gg = if g.y.abs() < G_FLOOR { G_FLOOR.copysign(g.y) } else { g.y };
             let h = (x[Q] / gg).powi(2);
             (x[Q], (1.0 - h) / self.tw, h)
         };
@@ -148,29 +137,13 @@ impl HygovParams {
 }
 
 impl GovernorModel for HygovParams {
-    fn init(
-        &self,
-        pmech0: f64,
-        _inputs: &GovernorInputs,
-        x: &mut [f64],
-        violations: &mut Vec<LimitViolation>,
-    ) -> f64 {
-        let q0 = if self.at != 0.0 {
-            pmech0 / self.at + self.qnl
-        } else {
-            self.qnl
-        };
+    fn init(&self, pmech0: f64, _inputs: &GovernorInputs, x: &mut [f64], violations: &mut Vec<LimitViolation>) -> f64 {
+        let q0 = if self.at != 0.0 { pmech0 / self.at + self.qnl } else { self.qnl };
         x[E] = 0.0;
         x[C] = q0;
         x[G] = q0;
         x[Q] = q0;
-        check_limit_fields(
-            violations,
-            "GATE",
-            q0,
-            (self.gmin, Some(LimitField::of("gmin"))),
-            (self.gmax, Some(LimitField::of("gmax"))),
-        );
+        check_limit_fields(violations, "GATE", q0, (self.gmin, Some(LimitField::of("gmin"))), (self.gmax, Some(LimitField::of("gmax"))));
         self.r * q0
     }
 
@@ -217,10 +190,7 @@ mod tests {
         assert_eq!((HygovParams::ICON_COUNT, HygovParams::CON_COUNT), (0, 12));
         for n in [HygovParams::VALUE_COUNT - 1, HygovParams::VALUE_COUNT + 1] {
             let e = HygovParams::from_values(&vec![0.0; n]).unwrap_err();
-            assert!(
-                matches!(e, ParamError::WrongCount { found, .. } if found == n),
-                "{e}"
-            );
+            assert!(matches!(e, ParamError::WrongCount { found, .. } if found == n), "{e}");
         }
     }
 
@@ -228,33 +198,17 @@ mod tests {
     use crate::models::interface::{GovernorInputs, GovernorModel};
 
     fn params() -> HygovParams {
-        let ModelParams::Governor(GovernorParams::Hygov(p)) = parse_one(RECORD) else {
-            unreachable!()
-        };
+        let ModelParams::Governor(GovernorParams::Hygov(p)) = parse_one(RECORD) else { unreachable!() };
         p
     }
 
     /// The record with a non-zero no-load flow and turbine gain, to exercise them.
     fn params_with_qnl() -> HygovParams {
-        HygovParams {
-            at: 1.2,
-            qnl: 0.08,
-            dturb: 0.5,
-            ..params()
-        }
+        HygovParams { at: 1.2, qnl: 0.08, dturb: 0.5, ..params() }
     }
 
-    fn at_equilibrium(
-        p: &HygovParams,
-        pmech0: f64,
-    ) -> (Vec<f64>, GovernorInputs, Vec<LimitViolation>) {
-        let mut inputs = GovernorInputs {
-            speed_dev: 0.0,
-            pelec: pmech0,
-            mbase_mva: 100.0,
-            pref: f64::NAN,
-            delayed: 0.0,
-        };
+    fn at_equilibrium(p: &HygovParams, pmech0: f64) -> (Vec<f64>, GovernorInputs, Vec<LimitViolation>) {
+        let mut inputs = GovernorInputs { speed_dev: 0.0, pelec: pmech0, mbase_mva: 100.0, pref: f64::NAN, delayed: 0.0 };
         let mut x = vec![f64::NAN; p.n_states()];
         let mut v = Vec::new();
         inputs.pref = p.init(pmech0, &inputs, &mut x, &mut v);
@@ -285,10 +239,7 @@ mod tests {
         p.derivatives(&x, &inputs, &mut dx);
         let de = 1e-4 / p.tf;
         assert!((dx[0] - de).abs() < 1e-12, "{dx:?}");
-        assert!(
-            (dx[1] - p.tr * de / (p.r_temp * p.tr)).abs() < 1e-12,
-            "{dx:?}"
-        );
+        assert!((dx[1] - p.tr * de / (p.r_temp * p.tr)).abs() < 1e-12, "{dx:?}");
         assert_eq!((dx[2], dx[3]), (0.0, 0.0));
         // The −0.01 step of the brief asks for 0.4 pu/s: held at VELM.
         inputs.speed_dev = -0.01;

@@ -6,11 +6,9 @@
 
 use super::{clamp_state, rate_limited_integrator};
 use crate::models::blocks::{lag, lead_lag, BlockOut};
-use crate::models::interface::{
-    check_limit_fields, DynamicModel, GovernorInputs, GovernorModel, LimitField, LimitViolation,
-};
+use crate::models::interface::{check_limit_fields, DynamicModel, GovernorInputs, GovernorModel, LimitField, LimitViolation};
 use crate::models::params::dyr_params;
-use crate::models::params::{CheckParams, ParamError, limits_ordered, positive};
+use crate::models::params::{limits_ordered, positive, CheckParams, ParamError};
 
 dyr_params! {
     /// IEEEG1: IEEE type 1 speed governor, steam turbine with up to four stages and two shafts
@@ -118,14 +116,7 @@ impl DynamicModel for Ieeeg1Params {
 }
 
 /// States of IEEEG1, in slice order.
-pub const STATES: &[&str] = &[
-    "speed_leadlag",
-    "valve_position",
-    "stage1",
-    "stage2",
-    "stage3",
-    "stage4",
-];
+pub const STATES: &[&str] = &["speed_leadlag", "valve_position", "stage1", "stage2", "stage3", "stage4"];
 const XLL: usize = 0;
 const GV: usize = 1;
 const Y4: usize = 2;
@@ -158,13 +149,7 @@ impl Ieeeg1Params {
 }
 
 impl GovernorModel for Ieeeg1Params {
-    fn init(
-        &self,
-        pmech0: f64,
-        _inputs: &GovernorInputs,
-        x: &mut [f64],
-        violations: &mut Vec<LimitViolation>,
-    ) -> f64 {
+    fn init(&self, pmech0: f64, _inputs: &GovernorInputs, x: &mut [f64], violations: &mut Vec<LimitViolation>) -> f64 {
         let ksum = self.hp_fraction();
         let gv0 = if ksum != 0.0 {
             pmech0 / ksum
@@ -181,13 +166,7 @@ impl GovernorModel for Ieeeg1Params {
         };
         x[XLL] = 0.0;
         x[GV..].fill(gv0);
-        check_limit_fields(
-            violations,
-            "GV",
-            gv0,
-            (self.pmin, Some(LimitField::of("pmin"))),
-            (self.pmax, Some(LimitField::of("pmax"))),
-        );
+        check_limit_fields(violations, "GV", gv0, (self.pmin, Some(LimitField::of("pmin"))), (self.pmax, Some(LimitField::of("pmax"))));
         gv0
     }
 
@@ -211,7 +190,8 @@ mod tests {
     use crate::models::{GovernorParams, ModelParams};
 
     /// From shared/cases/ACTIVSg2000/ACTIVSg2000.dyr.
-    const RECORD: &str = r#"  2056 'IEEEG1' 1 0 0  20  0.2511  0  0.2  2  -2  1.1911  0  0.4242  1  0  8.5669  0.3471  0  0.5  0.3093  0  0  0  0  /"#;
+    const RECORD: &str =
+        r#"  2056 'IEEEG1' 1 0 0  20  0.2511  0  0.2  2  -2  1.1911  0  0.4242  1  0  8.5669  0.3471  0  0.5  0.3093  0  0  0  0  /"#;
 
     #[test]
     fn parses_a_real_record() {
@@ -234,10 +214,7 @@ mod tests {
         assert_eq!((Ieeeg1Params::ICON_COUNT, Ieeeg1Params::CON_COUNT), (2, 20));
         for n in [Ieeeg1Params::VALUE_COUNT - 1, Ieeeg1Params::VALUE_COUNT + 1] {
             let e = Ieeeg1Params::from_values(&vec![0.0; n]).unwrap_err();
-            assert!(
-                matches!(e, ParamError::WrongCount { found, .. } if found == n),
-                "{e}"
-            );
+            assert!(matches!(e, ParamError::WrongCount { found, .. } if found == n), "{e}");
         }
     }
 
@@ -245,23 +222,12 @@ mod tests {
     use crate::models::interface::{GovernorInputs, GovernorModel};
 
     fn params() -> Ieeeg1Params {
-        let ModelParams::Governor(GovernorParams::Ieeeg1(p)) = parse_one(RECORD) else {
-            unreachable!()
-        };
+        let ModelParams::Governor(GovernorParams::Ieeeg1(p)) = parse_one(RECORD) else { unreachable!() };
         p
     }
 
-    fn at_equilibrium(
-        p: &Ieeeg1Params,
-        pmech0: f64,
-    ) -> (Vec<f64>, GovernorInputs, Vec<LimitViolation>) {
-        let mut inputs = GovernorInputs {
-            speed_dev: 0.0,
-            pelec: pmech0,
-            mbase_mva: 100.0,
-            pref: f64::NAN,
-            delayed: 0.0,
-        };
+    fn at_equilibrium(p: &Ieeeg1Params, pmech0: f64) -> (Vec<f64>, GovernorInputs, Vec<LimitViolation>) {
+        let mut inputs = GovernorInputs { speed_dev: 0.0, pelec: pmech0, mbase_mva: 100.0, pref: f64::NAN, delayed: 0.0 };
         let mut x = vec![f64::NAN; p.n_states()];
         let mut v = Vec::new();
         inputs.pref = p.init(pmech0, &inputs, &mut x, &mut v);
@@ -323,13 +289,8 @@ mod tests {
         let (mut x, mut inputs, _) = at_equilibrium(&p, 1.5);
         inputs.speed_dev = -0.05;
         let mut max_gv = f64::MIN;
-        simulate(&p, &mut x, &inputs, 1e-3, 20.0, |x, _| {
-            max_gv = max_gv.max(x[1])
-        });
-        assert!(
-            max_gv <= p.pmax + 1e-12 && max_gv > p.pmax - 1e-6,
-            "{max_gv}"
-        );
+        simulate(&p, &mut x, &inputs, 1e-3, 20.0, |x, _| max_gv = max_gv.max(x[1]));
+        assert!(max_gv <= p.pmax + 1e-12 && max_gv > p.pmax - 1e-6, "{max_gv}");
         // ... and it comes off PMAX at once when the speed recovers.
         inputs.speed_dev = 0.0;
         let mut dx = vec![0.0; 6];
@@ -342,22 +303,13 @@ mod tests {
     #[test]
     fn valve_above_pmax_at_init_is_reported_not_moved() {
         // ACTIVSg2000 bus 2057 in §3.2: PMECH0 = 0.664, ΣK = 0.341, PMAX = 0.52.
-        let p = Ieeeg1Params {
-            k1: 0.341,
-            k3: 0.0,
-            k5: 0.0,
-            pmax: 0.52,
-            ..params()
-        };
+        let p = Ieeeg1Params { k1: 0.341, k3: 0.0, k5: 0.0, pmax: 0.52, ..params() };
         let (x, _, v) = at_equilibrium(&p, 0.664);
         assert!((x[1] - 0.664 / 0.341).abs() < 1e-12);
         assert_eq!(v.len(), 1);
         assert_eq!((v[0].quantity, v[0].high), ("GV", 0.52));
         // Tied to the PMAX parameter, for the "widen the limit" policy.
-        assert_eq!(
-            v[0].high_from,
-            Some(crate::models::interface::LimitField::of("pmax"))
-        );
+        assert_eq!(v[0].high_from, Some(crate::models::interface::LimitField::of("pmax")));
         assert!(Ieeeg1Params::FIELD_NAMES.contains(&"pmax"));
     }
 }

@@ -4,11 +4,9 @@
 //! the `DynamicModel` implementation).
 
 use crate::models::blocks::{lag, lead_lag, BlockOut};
-use crate::models::interface::{
-    check_limit_fields, DynamicModel, GovernorInputs, GovernorModel, LimitField, LimitViolation,
-};
+use crate::models::interface::{check_limit_fields, DynamicModel, GovernorInputs, GovernorModel, LimitField, LimitViolation};
 use crate::models::params::dyr_params;
-use crate::models::params::{CheckParams, ParamError, limits_ordered};
+use crate::models::params::{limits_ordered, CheckParams, ParamError};
 
 dyr_params! {
     /// IEESGO: IEEE standard turbine-governor (psse-models.md §3.3).
@@ -77,13 +75,7 @@ impl DynamicModel for IeesgoParams {
 }
 
 /// States of IEESGO, in slice order.
-pub const STATES: &[&str] = &[
-    "speed_lag",
-    "speed_leadlag",
-    "steam_inlet",
-    "reheater",
-    "crossover",
-];
+pub const STATES: &[&str] = &["speed_lag", "speed_leadlag", "steam_inlet", "reheater", "crossover"];
 const U1: usize = 0;
 const U2: usize = 1;
 const Y1: usize = 2;
@@ -103,25 +95,13 @@ impl IeesgoParams {
 }
 
 impl GovernorModel for IeesgoParams {
-    fn init(
-        &self,
-        pmech0: f64,
-        _inputs: &GovernorInputs,
-        x: &mut [f64],
-        violations: &mut Vec<LimitViolation>,
-    ) -> f64 {
+    fn init(&self, pmech0: f64, _inputs: &GovernorInputs, x: &mut [f64], violations: &mut Vec<LimitViolation>) -> f64 {
         x[U1] = 0.0;
         x[U2] = 0.0;
         x[Y1] = pmech0;
         x[Y2] = self.k2 * pmech0;
         x[Y3] = self.k3 * self.k2 * pmech0;
-        check_limit_fields(
-            violations,
-            "P1",
-            pmech0,
-            (self.pmin, Some(LimitField::of("pmin"))),
-            (self.pmax, Some(LimitField::of("pmax"))),
-        );
+        check_limit_fields(violations, "P1", pmech0, (self.pmin, Some(LimitField::of("pmin"))), (self.pmax, Some(LimitField::of("pmax"))));
         pmech0
     }
 
@@ -145,8 +125,7 @@ mod tests {
     use crate::models::{GovernorParams, ModelParams};
 
     /// From no shared DYR file has an IEESGO record: values from a psspy `add_plant_model` call for IEESGO in a public PSS/E model-test script.
-    const RECORD: &str =
-        r#"1 'IEESGO' 1  0.01  0.0  0.15  0.3  8.0  0.4  0.1  0.7  0.43  1.0  0.0 /"#;
+    const RECORD: &str = r#"1 'IEESGO' 1  0.01  0.0  0.15  0.3  8.0  0.4  0.1  0.7  0.43  1.0  0.0 /"#;
 
     #[test]
     fn parses_a_real_record() {
@@ -167,10 +146,7 @@ mod tests {
         assert_eq!((IeesgoParams::ICON_COUNT, IeesgoParams::CON_COUNT), (0, 11));
         for n in [IeesgoParams::VALUE_COUNT - 1, IeesgoParams::VALUE_COUNT + 1] {
             let e = IeesgoParams::from_values(&vec![0.0; n]).unwrap_err();
-            assert!(
-                matches!(e, ParamError::WrongCount { found, .. } if found == n),
-                "{e}"
-            );
+            assert!(matches!(e, ParamError::WrongCount { found, .. } if found == n), "{e}");
         }
     }
 
@@ -178,23 +154,12 @@ mod tests {
     use crate::models::interface::{GovernorInputs, GovernorModel};
 
     fn params() -> IeesgoParams {
-        let ModelParams::Governor(GovernorParams::Ieesgo(p)) = parse_one(RECORD) else {
-            unreachable!()
-        };
+        let ModelParams::Governor(GovernorParams::Ieesgo(p)) = parse_one(RECORD) else { unreachable!() };
         p
     }
 
-    fn at_equilibrium(
-        p: &IeesgoParams,
-        pmech0: f64,
-    ) -> (Vec<f64>, GovernorInputs, Vec<LimitViolation>) {
-        let mut inputs = GovernorInputs {
-            speed_dev: 0.0,
-            pelec: pmech0,
-            mbase_mva: 100.0,
-            pref: f64::NAN,
-            delayed: 0.0,
-        };
+    fn at_equilibrium(p: &IeesgoParams, pmech0: f64) -> (Vec<f64>, GovernorInputs, Vec<LimitViolation>) {
+        let mut inputs = GovernorInputs { speed_dev: 0.0, pelec: pmech0, mbase_mva: 100.0, pref: f64::NAN, delayed: 0.0 };
         let mut x = vec![f64::NAN; p.n_states()];
         let mut v = Vec::new();
         inputs.pref = p.init(pmech0, &inputs, &mut x, &mut v);
@@ -245,12 +210,7 @@ mod tests {
         let (mut x, mut inputs, _) = at_equilibrium(&p, 0.9);
         inputs.speed_dev = -5.0; // K1·Δω = −0.5 would ask for 1.4 pu
         let mut max_pm = f64::MIN;
-        simulate(&p, &mut x, &inputs, 1e-3, 60.0, |_, pm| {
-            max_pm = max_pm.max(pm)
-        });
-        assert!(
-            max_pm <= p.pmax + 1e-9 && max_pm > p.pmax - 1e-3,
-            "{max_pm}"
-        );
+        simulate(&p, &mut x, &inputs, 1e-3, 60.0, |_, pm| max_pm = max_pm.max(pm));
+        assert!(max_pm <= p.pmax + 1e-9 && max_pm > p.pmax - 1e-3, "{max_pm}");
     }
 }

@@ -110,14 +110,7 @@ pub enum GovernorConsts {
 /// `dy/dt = clamp(rate, rmin, rmax)`, frozen at [lo, hi] when pushed outward; the output is the
 /// state clamped to [lo, hi]. Used by HYGOV (VELM, GMAX/GMIN) and IEEEG1 (UO/UC, PMAX/PMIN).
 /// Rate limits given in the wrong order are swapped.
-pub(crate) fn rate_limited_integrator(
-    x: f64,
-    rate: f64,
-    rmin: f64,
-    rmax: f64,
-    lo: f64,
-    hi: f64,
-) -> BlockOut {
+pub(crate) fn rate_limited_integrator(x: f64, rate: f64, rmin: f64, rmax: f64, lo: f64, hi: f64) -> BlockOut {
     integrator_nonwindup(x, rate.clamp(rmin.min(rmax), rmax.max(rmin)), 1.0, lo, hi)
 }
 
@@ -153,19 +146,9 @@ pub(crate) mod test_support {
     }
 
     /// Largest |dx| at the given states.
-    pub(crate) fn max_abs_derivative(
-        m: &dyn GovernorModel,
-        x: &[f64],
-        inputs: &GovernorInputs,
-    ) -> f64 {
+    pub(crate) fn max_abs_derivative(m: &dyn GovernorModel, x: &[f64], inputs: &GovernorInputs) -> f64 {
         let mut dx = vec![f64::NAN; x.len()];
         m.derivatives(x, inputs, &mut dx);
-        dx.iter().fold(0.0f64, |a, d| {
-            if d.is_nan() {
-                f64::INFINITY
-            } else {
-                a.max(d.abs())
-            }
-        })
+        dx.iter().fold(0.0f64, |a, d| if d.is_nan() { f64::INFINITY } else { a.max(d.abs()) })
     }
 }

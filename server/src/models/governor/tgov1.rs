@@ -5,11 +5,9 @@
 
 use super::clamp_state;
 use crate::models::blocks::{lag_nonwindup, lead_lag, BlockOut};
-use crate::models::interface::{
-    check_limit_fields, DynamicModel, GovernorInputs, GovernorModel, LimitField, LimitViolation,
-};
+use crate::models::interface::{check_limit_fields, DynamicModel, GovernorInputs, GovernorModel, LimitField, LimitViolation};
 use crate::models::params::dyr_params;
-use crate::models::params::{CheckParams, ParamError, limits_ordered, positive};
+use crate::models::params::{limits_ordered, positive, CheckParams, ParamError};
 
 dyr_params! {
     /// TGOV1: steam turbine-governor (psse-models.md §3.1).
@@ -81,27 +79,14 @@ const REHEAT: usize = 1;
 
 impl Tgov1Params {
     fn blocks(&self, x: &[f64], inputs: &GovernorInputs) -> (BlockOut, BlockOut) {
-        let valve = lag_nonwindup(
-            x[VALVE],
-            (inputs.pref - inputs.speed_dev) / self.r,
-            1.0,
-            self.t1,
-            self.vmin,
-            self.vmax,
-        );
+        let valve = lag_nonwindup(x[VALVE], (inputs.pref - inputs.speed_dev) / self.r, 1.0, self.t1, self.vmin, self.vmax);
         let reheat = lead_lag(x[REHEAT], valve.y, self.t2, self.t3);
         (valve, reheat)
     }
 }
 
 impl GovernorModel for Tgov1Params {
-    fn init(
-        &self,
-        pmech0: f64,
-        _inputs: &GovernorInputs,
-        x: &mut [f64],
-        violations: &mut Vec<LimitViolation>,
-    ) -> f64 {
+    fn init(&self, pmech0: f64, _inputs: &GovernorInputs, x: &mut [f64], violations: &mut Vec<LimitViolation>) -> f64 {
         x[VALVE] = pmech0;
         x[REHEAT] = pmech0;
         check_limit_fields(
@@ -154,10 +139,7 @@ mod tests {
         assert_eq!((Tgov1Params::ICON_COUNT, Tgov1Params::CON_COUNT), (0, 7));
         for n in [Tgov1Params::VALUE_COUNT - 1, Tgov1Params::VALUE_COUNT + 1] {
             let e = Tgov1Params::from_values(&vec![0.0; n]).unwrap_err();
-            assert!(
-                matches!(e, ParamError::WrongCount { found, .. } if found == n),
-                "{e}"
-            );
+            assert!(matches!(e, ParamError::WrongCount { found, .. } if found == n), "{e}");
         }
     }
 
@@ -165,23 +147,12 @@ mod tests {
     use crate::models::interface::{GovernorInputs, GovernorModel};
 
     fn params() -> Tgov1Params {
-        let ModelParams::Governor(GovernorParams::Tgov1(p)) = parse_one(RECORD) else {
-            unreachable!()
-        };
+        let ModelParams::Governor(GovernorParams::Tgov1(p)) = parse_one(RECORD) else { unreachable!() };
         p
     }
 
-    fn at_equilibrium(
-        p: &Tgov1Params,
-        pmech0: f64,
-    ) -> (Vec<f64>, GovernorInputs, Vec<LimitViolation>) {
-        let mut inputs = GovernorInputs {
-            speed_dev: 0.0,
-            pelec: pmech0,
-            mbase_mva: 100.0,
-            pref: f64::NAN,
-            delayed: 0.0,
-        };
+    fn at_equilibrium(p: &Tgov1Params, pmech0: f64) -> (Vec<f64>, GovernorInputs, Vec<LimitViolation>) {
+        let mut inputs = GovernorInputs { speed_dev: 0.0, pelec: pmech0, mbase_mva: 100.0, pref: f64::NAN, delayed: 0.0 };
         let mut x = vec![f64::NAN; p.n_states()];
         let mut v = Vec::new();
         inputs.pref = p.init(pmech0, &inputs, &mut x, &mut v);
@@ -196,10 +167,7 @@ mod tests {
         assert!(max_abs_derivative(&p, &x, &inputs) < 1e-10);
         assert!((p.pmech(&x, &inputs) - 0.7).abs() < 1e-10);
         assert!((inputs.pref - p.r * 0.7).abs() < 1e-15);
-        assert_eq!(
-            GovernorParams::Tgov1(p.clone()).model().unwrap().n_states(),
-            2
-        );
+        assert_eq!(GovernorParams::Tgov1(p.clone()).model().unwrap().n_states(), 2);
     }
 
     #[test]
@@ -235,19 +203,12 @@ mod tests {
         let (mut x, mut inputs, _) = at_equilibrium(&p, 0.7);
         inputs.speed_dev = -0.1;
         let mut max_valve = f64::MIN;
-        simulate(&p, &mut x, &inputs, 1e-3, 10.0, |x, _| {
-            max_valve = max_valve.max(x[0])
-        });
-        assert!(
-            max_valve <= p.vmax + 1e-12 && max_valve > p.vmax - 1e-6,
-            "{max_valve}"
-        );
+        simulate(&p, &mut x, &inputs, 1e-3, 10.0, |x, _| max_valve = max_valve.max(x[0]));
+        assert!(max_valve <= p.vmax + 1e-12 && max_valve > p.vmax - 1e-6, "{max_valve}");
         // A large speed rise closes it to VMIN, and it leaves VMIN as soon as the speed recovers.
         inputs.speed_dev = 0.1;
         let mut min_valve = f64::MAX;
-        simulate(&p, &mut x, &inputs, 1e-3, 10.0, |x, _| {
-            min_valve = min_valve.min(x[0])
-        });
+        simulate(&p, &mut x, &inputs, 1e-3, 10.0, |x, _| min_valve = min_valve.min(x[0]));
         assert!(min_valve >= p.vmin - 1e-12);
         inputs.speed_dev = 0.0;
         let mut dx = vec![0.0; 2];

@@ -8,7 +8,7 @@ use crate::models::interface::{DynamicModel, MachineInit, MachineModel, MachineO
 use crate::models::params::dyr_params;
 
 use super::{stator_outputs, DELTA, SPEED_DEV};
-use crate::models::params::{CheckParams, ParamError, at_least};
+use crate::models::params::{at_least, CheckParams, ParamError};
 
 dyr_params! {
     /// GENCLS: classical machine, constant voltage behind the RAW source reactance ZSORCE
@@ -76,10 +76,7 @@ impl MachineModel for GenclsParams {
         x[DELTA] = e.arg();
         x[SPEED_DEV] = 0.0;
         x[E_MAG] = e.norm();
-        MachineInit {
-            efd0: 0.0,
-            pmech0: (v * i.conj()).re,
-        }
+        MachineInit { efd0: 0.0, pmech0: (v * i.conj()).re }
     }
 
     fn norton_source(&self, _zsorce: c64, x: &[f64]) -> NortonSource {
@@ -93,15 +90,7 @@ impl MachineModel for GenclsParams {
         out
     }
 
-    fn derivatives(
-        &self,
-        x: &[f64],
-        out: &MachineOutputs,
-        _efd: f64,
-        pmech: f64,
-        omega0: f64,
-        dx: &mut [f64],
-    ) {
+    fn derivatives(&self, x: &[f64], out: &MachineOutputs, _efd: f64, pmech: f64, omega0: f64, dx: &mut [f64]) {
         dx[E_MAG] = 0.0;
         if self.is_infinite_bus() {
             dx[DELTA] = 0.0;
@@ -117,9 +106,7 @@ impl MachineModel for GenclsParams {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::models::machine::test_support::{
-        check_equilibrium, delta0_deg, operating_point, psse_case, validation_dir,
-    };
+    use crate::models::machine::test_support::{check_equilibrium, delta0_deg, operating_point, psse_case, validation_dir};
     use crate::models::params::test_util::parse_one;
     use crate::models::params::ParamError;
     use crate::models::{MachineParams, ModelParams};
@@ -141,10 +128,7 @@ mod tests {
         assert_eq!((GenclsParams::ICON_COUNT, GenclsParams::CON_COUNT), (0, 2));
         for n in [GenclsParams::VALUE_COUNT - 1, GenclsParams::VALUE_COUNT + 1] {
             let e = GenclsParams::from_values(&vec![0.0; n]).unwrap_err();
-            assert!(
-                matches!(e, ParamError::WrongCount { found, .. } if found == n),
-                "{e}"
-            );
+            assert!(matches!(e, ParamError::WrongCount { found, .. } if found == n), "{e}");
         }
     }
 
@@ -209,23 +193,10 @@ mod tests {
     #[test]
     fn delta0_matches_psse() {
         let Some(dir) = validation_dir() else { return };
-        let case = psse_case(
-            &dir.join("Test01"),
-            "OMIB.raw",
-            "OMIB.dyr",
-            "Test01_delta.csv",
-            102,
-        );
+        let case = psse_case(&dir.join("Test01"), "OMIB.raw", "OMIB.dyr", "Test01_delta.csv", 102);
         assert!(matches!(case.model, MachineParams::Gencls(_)));
         let d = delta0_deg(&case);
-        eprintln!(
-            "GENCLS: delta0 {d:.5} deg, PSS/E {:.5} deg",
-            case.delta0_deg
-        );
-        assert!(
-            (d - case.delta0_deg).abs() < 1e-3,
-            "{d} vs PSS/E {}",
-            case.delta0_deg
-        );
+        eprintln!("GENCLS: delta0 {d:.5} deg, PSS/E {:.5} deg", case.delta0_deg);
+        assert!((d - case.delta0_deg).abs() < 1e-3, "{d} vs PSS/E {}", case.delta0_deg);
     }
 }

@@ -14,7 +14,7 @@ use crate::models::interface::{DynamicModel, MachineInit, MachineModel, MachineO
 use crate::models::params::dyr_params;
 
 use super::genrou::{GenrouConsts, GenrouParams, STATES};
-use crate::models::params::{CheckParams, ParamError, at_least, greater, positive};
+use crate::models::params::{at_least, greater, positive, CheckParams, ParamError};
 
 dyr_params! {
     /// GENROE: round-rotor synchronous machine with exponential saturation (psse-models-2.md §1).

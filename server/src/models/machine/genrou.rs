@@ -9,7 +9,7 @@ use crate::models::interface::{DynamicModel, MachineInit, MachineModel, MachineO
 use crate::models::params::dyr_params;
 
 use super::{rotor_frame, stator_outputs, to_dq, DELTA, SPEED_DEV};
-use crate::models::params::{CheckParams, ParamError, at_least, greater, positive};
+use crate::models::params::{at_least, greater, positive, CheckParams, ParamError};
 
 dyr_params! {
     /// GENROU: round-rotor synchronous machine with quadratic saturation (psse-models.md §1.3).
@@ -177,17 +177,9 @@ impl GenrouParams {
     fn air(&self, c: &GenrouConsts, epp: c64, x: &[f64], i_dq: c64) -> Air {
         let (id, iq) = (i_dq.re, i_dq.im);
         let sat = c.sat.as_ref().map_or(0.0, |s| s.factor(epp.norm_sqr().sqrt()));
-        let xadifd = x[EPQ]
-            + (self.xd - self.xpd) * (id + c.gd2 * (x[EPQ] - x[PSIKD] - (self.xpd - self.xl) * id))
-            + sat * epp.im;
-        let xaqi1q = x[EPD]
-            - (self.xq - self.xpq) * (iq - c.gq2 * (x[EPD] - x[PSIKQ] + (self.xpq - self.xl) * iq))
-            + sat * c.gqd * epp.re;
-        Air {
-            xadifd,
-            xaqi1q,
-            telec: epp.im * iq + epp.re * id,
-        }
+        let xadifd = x[EPQ] + (self.xd - self.xpd) * (id + c.gd2 * (x[EPQ] - x[PSIKD] - (self.xpd - self.xl) * id)) + sat * epp.im;
+        let xaqi1q = x[EPD] - (self.xq - self.xpq) * (iq - c.gq2 * (x[EPD] - x[PSIKQ] + (self.xpq - self.xl) * iq)) + sat * c.gqd * epp.re;
+        Air { xadifd, xaqi1q, telec: epp.im * iq + epp.re * id }
     }
 }
 
@@ -247,15 +239,7 @@ impl MachineModel for GenrouParams {
         self.outputs_at_with(&self.consts(), zsorce, source, x, v)
     }
 
-    fn derivatives(
-        &self,
-        x: &[f64],
-        out: &MachineOutputs,
-        efd: f64,
-        pmech: f64,
-        omega0: f64,
-        dx: &mut [f64],
-    ) {
+    fn derivatives(&self, x: &[f64], out: &MachineOutputs, efd: f64, pmech: f64, omega0: f64, dx: &mut [f64]) {
         self.derivatives_with(&self.consts(), x, out, efd, pmech, omega0, dx);
     }
 }
@@ -280,19 +264,14 @@ impl GenrouParams {
         x[PSIKQ] = psikq;
         x[EPD] = psikq - (self.xpq - self.xl) * iq;
         let a = self.air(c, Self::epp_dq(&(c.gd1, c.gq1), x), x, i_dq);
-        MachineInit {
-            efd0: a.xadifd,
-            pmech0: a.telec,
-        }
+        MachineInit { efd0: a.xadifd, pmech0: a.telec }
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::models::machine::test_support::{
-        check_equilibrium, delta0_deg, operating_point, psse_case, validation_dir,
-    };
+    use crate::models::machine::test_support::{check_equilibrium, delta0_deg, operating_point, psse_case, validation_dir};
     use crate::models::params::test_util::parse_one;
     use crate::models::params::ParamError;
     use crate::models::{MachineParams, ModelParams};
@@ -317,10 +296,7 @@ mod tests {
         assert_eq!((GenrouParams::ICON_COUNT, GenrouParams::CON_COUNT), (0, 14));
         for n in [GenrouParams::VALUE_COUNT - 1, GenrouParams::VALUE_COUNT + 1] {
             let e = GenrouParams::from_values(&vec![0.0; n]).unwrap_err();
-            assert!(
-                matches!(e, ParamError::WrongCount { found, .. } if found == n),
-                "{e}"
-            );
+            assert!(matches!(e, ParamError::WrongCount { found, .. } if found == n), "{e}");
         }
     }
 
@@ -337,19 +313,12 @@ mod tests {
     fn initialises_at_equilibrium() {
         let (v, i) = operating_point();
         let sat = record();
-        let no_sat = GenrouParams {
-            s10: 0.0,
-            ..sat.clone()
-        };
+        let no_sat = GenrouParams { s10: 0.0, ..sat.clone() };
         for p in [&sat, &no_sat] {
             for zsorce in [c64::new(0.0, p.xppd), c64::new(0.003, p.xppd)] {
                 let (x, init, out) = check_equilibrium(p, zsorce, v, i);
                 let loss = zsorce.re * i.norm_sqr();
-                assert!(
-                    (init.pmech0 - (0.8 + loss)).abs() < 1e-12,
-                    "{}",
-                    init.pmech0
-                );
+                assert!((init.pmech0 - (0.8 + loss)).abs() < 1e-12, "{}", init.pmech0);
                 assert!((out.telec - init.pmech0).abs() < 1e-12);
                 assert!((out.xadifd - init.efd0).abs() < 1e-12);
                 assert!(init.efd0 > 1.5 && init.efd0 < 4.0, "efd0 {}", init.efd0);
@@ -358,12 +327,8 @@ mod tests {
             }
         }
         // Saturation needs more field current at the same operating point.
-        let e_sat = check_equilibrium(&sat, c64::new(0.0, sat.xppd), v, i)
-            .1
-            .efd0;
-        let e_lin = check_equilibrium(&no_sat, c64::new(0.0, sat.xppd), v, i)
-            .1
-            .efd0;
+        let e_sat = check_equilibrium(&sat, c64::new(0.0, sat.xppd), v, i).1.efd0;
+        let e_lin = check_equilibrium(&no_sat, c64::new(0.0, sat.xppd), v, i).1.efd0;
         assert!(e_sat > e_lin + 0.05, "{e_sat} vs {e_lin}");
     }
 
@@ -380,11 +345,7 @@ mod tests {
             assert!(dx[k].abs() < 1e-10, "{}: {}", STATES[k], dx[k]);
         }
         p.derivatives(&x, &out, init.efd0, init.pmech0 + 0.1, OMEGA0, &mut dx);
-        assert!(
-            (dx[SPEED_DEV] - 0.1 / (2.0 * p.h)).abs() < 1e-12,
-            "{}",
-            dx[SPEED_DEV]
-        );
+        assert!((dx[SPEED_DEV] - 0.1 / (2.0 * p.h)).abs() < 1e-12, "{}", dx[SPEED_DEV]);
         // A speed deviation moves δ at ω0·Δω, and the mechanical torque falls as PMECH/(1 + Δω).
         let mut x2 = x.clone();
         x2[SPEED_DEV] = 0.01;
@@ -399,10 +360,7 @@ mod tests {
         let m = MachineParams::Genrou(record());
         assert_eq!(m.model().model_name(), "GENROU");
         assert_eq!(m.model().n_states(), 6);
-        assert_eq!(
-            m.model().source_impedance(c64::new(0.01, 0.3)),
-            c64::new(0.01, 0.1017)
-        );
+        assert_eq!(m.model().source_impedance(c64::new(0.01, 0.3)), c64::new(0.01, 0.1017));
         assert!(!m.model().is_infinite_bus());
     }
 
@@ -420,11 +378,7 @@ mod tests {
             assert!(matches!(case.model, MachineParams::Genrou(_)));
             let d = delta0_deg(&case);
             eprintln!("{dyr}: delta0 {d:.5} deg, PSS/E {:.4} deg", case.delta0_deg);
-            assert!(
-                (d - case.delta0_deg).abs() < 1e-3,
-                "{dyr}: {d} vs PSS/E {}",
-                case.delta0_deg
-            );
+            assert!((d - case.delta0_deg).abs() < 1e-3, "{dyr}: {d} vs PSS/E {}", case.delta0_deg);
         }
     }
 }

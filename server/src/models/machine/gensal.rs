@@ -9,7 +9,7 @@ use crate::models::interface::{DynamicModel, MachineInit, MachineModel, MachineO
 use crate::models::params::dyr_params;
 
 use super::{rotor_frame, stator_outputs, to_dq, DELTA, SPEED_DEV};
-use crate::models::params::{CheckParams, ParamError, at_least, greater, positive};
+use crate::models::params::{at_least, greater, positive, CheckParams, ParamError};
 
 dyr_params! {
     /// GENSAL: salient-pole synchronous machine, quadratic saturation on the d axis
@@ -90,10 +90,7 @@ impl GensalParams {
     /// γd1 = (X''−Xl)/(X'd−Xl), γd2 = (X'd−X'')/(X'd−Xl)².
     fn gammas(&self) -> (f64, f64) {
         let xpp = self.xppd;
-        (
-            (xpp - self.xl) / (self.xpd - self.xl),
-            (self.xpd - xpp) / (self.xpd - self.xl).powi(2),
-        )
+        ((xpp - self.xl) / (self.xpd - self.xl), (self.xpd - xpp) / (self.xpd - self.xl).powi(2))
     }
 
     fn sat(&self) -> Option<QuadraticSaturation> {
@@ -122,14 +119,8 @@ impl GensalParams {
                 (f * epp.im, f * self.gamma_qd() * epp.re)
             }
         };
-        let xadifd = x[EPQ]
-            + (self.xd - self.xpd) * (id + gd2 * (x[EPQ] - x[PSIKD] - (self.xpd - self.xl) * id))
-            + d_sat;
-        Air {
-            xadifd,
-            telec: epp.im * iq + epp.re * id,
-            q_sat,
-        }
+        let xadifd = x[EPQ] + (self.xd - self.xpd) * (id + gd2 * (x[EPQ] - x[PSIKD] - (self.xpd - self.xl) * id)) + d_sat;
+        Air { xadifd, telec: epp.im * iq + epp.re * id, q_sat }
     }
 
     /// [`MachineModel::init`] with saturation `sat`. The q-axis steady state is
@@ -155,10 +146,7 @@ impl GensalParams {
         x[EPQ] = psikd + (self.xpd - self.xl) * id;
         x[EPPD] = epp.re;
         let a = self.air(sat, x, i_dq);
-        MachineInit {
-            efd0: a.xadifd,
-            pmech0: a.telec,
-        }
+        MachineInit { efd0: a.xadifd, pmech0: a.telec }
     }
 
     /// [`MachineModel::outputs_at`] with saturation `sat`.
@@ -236,15 +224,7 @@ impl MachineModel for GensalParams {
         self.outputs_at_with(&SalientSaturation::Field(self.sat()), zsorce, source, x, v)
     }
 
-    fn derivatives(
-        &self,
-        x: &[f64],
-        out: &MachineOutputs,
-        efd: f64,
-        pmech: f64,
-        omega0: f64,
-        dx: &mut [f64],
-    ) {
+    fn derivatives(&self, x: &[f64], out: &MachineOutputs, efd: f64, pmech: f64, omega0: f64, dx: &mut [f64]) {
         self.derivatives_of(x, out, efd, pmech, omega0, dx);
     }
 }
@@ -252,9 +232,7 @@ impl MachineModel for GensalParams {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::models::machine::test_support::{
-        check_equilibrium, delta0_deg, operating_point, psse_case, validation_dir,
-    };
+    use crate::models::machine::test_support::{check_equilibrium, delta0_deg, operating_point, psse_case, validation_dir};
     use crate::models::params::test_util::parse_one;
     use crate::models::params::ParamError;
     use crate::models::{MachineParams, ModelParams};
@@ -281,10 +259,7 @@ mod tests {
         assert_eq!((GensalParams::ICON_COUNT, GensalParams::CON_COUNT), (0, 12));
         for n in [GensalParams::VALUE_COUNT - 1, GensalParams::VALUE_COUNT + 1] {
             let e = GensalParams::from_values(&vec![0.0; n]).unwrap_err();
-            assert!(
-                matches!(e, ParamError::WrongCount { found, .. } if found == n),
-                "{e}"
-            );
+            assert!(matches!(e, ParamError::WrongCount { found, .. } if found == n), "{e}");
         }
     }
 
@@ -301,19 +276,12 @@ mod tests {
     fn initialises_at_equilibrium() {
         let (v, i) = operating_point();
         let sat = record();
-        let no_sat = GensalParams {
-            s10: 0.0,
-            ..sat.clone()
-        };
+        let no_sat = GensalParams { s10: 0.0, ..sat.clone() };
         for p in [&sat, &no_sat] {
             for zsorce in [c64::new(0.0, p.xppd), c64::new(0.003, p.xppd)] {
                 let (x, init, out) = check_equilibrium(p, zsorce, v, i);
                 let loss = zsorce.re * i.norm_sqr();
-                assert!(
-                    (init.pmech0 - (0.8 + loss)).abs() < 1e-12,
-                    "{}",
-                    init.pmech0
-                );
+                assert!((init.pmech0 - (0.8 + loss)).abs() < 1e-12, "{}", init.pmech0);
                 assert!((out.telec - init.pmech0).abs() < 1e-12);
                 assert!((out.xadifd - init.efd0).abs() < 1e-12);
                 assert!(init.efd0 > 1.0 && init.efd0 < 3.0, "efd0 {}", init.efd0);
@@ -324,12 +292,8 @@ mod tests {
                 assert!((x[EPPD] - (p.xq - p.xppd) * iq).abs() < 1e-12);
             }
         }
-        let e_sat = check_equilibrium(&sat, c64::new(0.0, sat.xppd), v, i)
-            .1
-            .efd0;
-        let e_lin = check_equilibrium(&no_sat, c64::new(0.0, sat.xppd), v, i)
-            .1
-            .efd0;
+        let e_sat = check_equilibrium(&sat, c64::new(0.0, sat.xppd), v, i).1.efd0;
+        let e_lin = check_equilibrium(&no_sat, c64::new(0.0, sat.xppd), v, i).1.efd0;
         assert!(e_sat > e_lin + 0.01, "{e_sat} vs {e_lin}");
     }
 
@@ -345,11 +309,7 @@ mod tests {
             assert!(dx[k].abs() < 1e-10, "{}: {}", STATES[k], dx[k]);
         }
         p.derivatives(&x, &out, init.efd0, init.pmech0 + 0.1, OMEGA0, &mut dx);
-        assert!(
-            (dx[SPEED_DEV] - 0.1 / (2.0 * p.h)).abs() < 1e-12,
-            "{}",
-            dx[SPEED_DEV]
-        );
+        assert!((dx[SPEED_DEV] - 0.1 / (2.0 * p.h)).abs() < 1e-12, "{}", dx[SPEED_DEV]);
     }
 
     #[test]
@@ -364,23 +324,10 @@ mod tests {
     #[test]
     fn delta0_matches_psse() {
         let Some(dir) = validation_dir() else { return };
-        let case = psse_case(
-            &dir.join("GENSAL"),
-            "ThreeBusMulti.raw",
-            "ThreeBus_GENSAL.dyr",
-            "TEST_GENSAL.csv",
-            102,
-        );
+        let case = psse_case(&dir.join("GENSAL"), "ThreeBusMulti.raw", "ThreeBus_GENSAL.dyr", "TEST_GENSAL.csv", 102);
         assert!(matches!(case.model, MachineParams::Gensal(_)));
         let d = delta0_deg(&case);
-        eprintln!(
-            "GENSAL: delta0 {d:.5} deg, PSS/E {:.4} deg",
-            case.delta0_deg
-        );
-        assert!(
-            (d - case.delta0_deg).abs() < 1e-3,
-            "{d} vs PSS/E {}",
-            case.delta0_deg
-        );
+        eprintln!("GENSAL: delta0 {d:.5} deg, PSS/E {:.4} deg", case.delta0_deg);
+        assert!((d - case.delta0_deg).abs() < 1e-3, "{d} vs PSS/E {}", case.delta0_deg);
     }
 }

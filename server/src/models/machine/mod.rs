@@ -192,18 +192,9 @@ pub(crate) mod test_support {
 
     /// Initialises `m` at (V, I) and checks the steady state, the outputs and the Norton source.
     /// Returns the states, the init result and the outputs at t = 0.
-    pub fn check_equilibrium(
-        m: &dyn MachineModel,
-        zsorce: c64,
-        v: c64,
-        i: c64,
-    ) -> (Vec<f64>, MachineInit, MachineOutputs) {
+    pub fn check_equilibrium(m: &dyn MachineModel, zsorce: c64, v: c64, i: c64) -> (Vec<f64>, MachineInit, MachineOutputs) {
         let n = m.n_states();
-        assert!(
-            n >= 2
-                && m.state_names()[DELTA] == "delta"
-                && m.state_names()[SPEED_DEV] == "speed_dev"
-        );
+        assert!(n >= 2 && m.state_names()[DELTA] == "delta" && m.state_names()[SPEED_DEV] == "speed_dev");
         let mut x = vec![f64::NAN; n];
         let init = m.init(zsorce, v, i, &mut x);
         assert!(x.iter().all(|s| s.is_finite()), "{x:?}");
@@ -211,32 +202,15 @@ pub(crate) mod test_support {
         let s = v * i.conj();
         // I = (E'' − V)/Zs amplifies rounding by 1/|Zs| (1e5 for an infinite bus behind 1e-5).
         let tol = 1e-12 * (1.0 + 1e-2 / m.source_impedance(zsorce).norm());
-        assert!(
-            (out.pelec - s.re).abs() < tol,
-            "P {} vs {}",
-            out.pelec,
-            s.re
-        );
-        assert!(
-            (out.qelec - s.im).abs() < tol,
-            "Q {} vs {}",
-            out.qelec,
-            s.im
-        );
+        assert!((out.pelec - s.re).abs() < tol, "P {} vs {}", out.pelec, s.re);
+        assert!((out.qelec - s.im).abs() < tol, "Q {} vs {}", out.qelec, s.im);
         assert!((out.i - i).norm() < tol, "I {} vs {}", out.i, i);
         // The Norton source reproduces the terminal current.
         let i_norton = (m.norton_voltage(zsorce, &x) - v) / m.source_impedance(zsorce);
         assert!((i_norton - i).norm() < tol);
         assert_eq!((out.speed_dev, out.angle), (0.0, x[DELTA]));
         let mut dx = vec![f64::NAN; n];
-        m.derivatives(
-            &x,
-            &out,
-            init.efd0,
-            init.pmech0,
-            2.0 * std::f64::consts::PI * 60.0,
-            &mut dx,
-        );
+        m.derivatives(&x, &out, init.efd0, init.pmech0, 2.0 * std::f64::consts::PI * 60.0, &mut dx);
         for (k, d) in dx.iter().enumerate() {
             assert!(d.abs() < 1e-10, "d{}/dt = {d:e}", m.state_names()[k]);
         }
@@ -247,22 +221,14 @@ pub(crate) mod test_support {
     pub fn validation_dir() -> Option<PathBuf> {
         let dir = std::env::var_os("GRIDSIM_SHARED_DIR")
             .map(|d| PathBuf::from(d).join("validation/psse"))
-            .unwrap_or_else(|| {
-                PathBuf::from(concat!(
-                    env!("CARGO_MANIFEST_DIR"),
-                    "/../../shared/validation/psse"
-                ))
-            });
+            .unwrap_or_else(|| PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../shared/validation/psse")));
         if dir.is_dir() {
             return Some(dir);
         }
         if std::env::var("CI").is_ok_and(|v| v == "true") {
             panic!("{} not found (set GRIDSIM_SHARED_DIR)", dir.display());
         }
-        eprintln!(
-            "SKIPPED: {} not found (set GRIDSIM_SHARED_DIR)",
-            dir.display()
-        );
+        eprintln!("SKIPPED: {} not found (set GRIDSIM_SHARED_DIR)", dir.display());
         None
     }
 
@@ -283,22 +249,13 @@ pub(crate) mod test_support {
         let v = c64::from_polar(b.vm, b.va_deg.to_radians());
         let s_sys = c64::new(g.pg_mw, g.qg_mvar) / net.sbase_mva;
         let i = (s_sys / v).conj() * (net.sbase_mva / g.mbase_mva);
-        let data =
-            read_dyr(&dir.join(dyr), &DyrOptions::default()).unwrap_or_else(|e| panic!("{e}"));
+        let data = read_dyr(&dir.join(dyr), &DyrOptions::default()).unwrap_or_else(|e| panic!("{e}"));
         let rec = data.records.iter().find(|r| r.bus == bus).unwrap();
-        let ModelParams::Machine(model) = rec.model.clone() else {
-            panic!("not a machine")
-        };
+        let ModelParams::Machine(model) = rec.model.clone() else { panic!("not a machine") };
         let text = std::fs::read_to_string(dir.join(csv)).unwrap();
         let first = text.lines().find(|l| !l.trim().is_empty()).unwrap();
         let delta0_deg: f64 = first.split(',').nth(1).unwrap().trim().parse().unwrap();
-        PsseCase {
-            model,
-            zsorce: c64::new(g.zr_pu, g.zx_pu),
-            v,
-            i,
-            delta0_deg,
-        }
+        PsseCase { model, zsorce: c64::new(g.zr_pu, g.zx_pu), v, i, delta0_deg }
     }
 
     /// δ0 (deg) of the case's machine after `init`, with the equilibrium checked.
@@ -320,9 +277,7 @@ mod tests {
     fn solve(mut a: Vec<Vec<c64>>, mut b: Vec<c64>) -> Vec<c64> {
         let n = b.len();
         for k in 0..n {
-            let p = (k..n)
-                .max_by(|&r, &s| a[r][k].norm().total_cmp(&a[s][k].norm()))
-                .unwrap();
+            let p = (k..n).max_by(|&r, &s| a[r][k].norm().total_cmp(&a[s][k].norm())).unwrap();
             a.swap(k, p);
             b.swap(k, p);
             for r in k + 1..n {
@@ -351,11 +306,7 @@ mod tests {
         let sb = net.sbase_mva;
         let idx = |b: u32| net.bus_index(b).unwrap();
         let n = net.buses.len();
-        let v0: Vec<c64> = net
-            .buses
-            .iter()
-            .map(|b| c64::from_polar(b.vm, b.va_deg.to_radians()))
-            .collect();
+        let v0: Vec<c64> = net.buses.iter().map(|b| c64::from_polar(b.vm, b.va_deg.to_radians())).collect();
         let ybus = |tripped: bool| {
             let mut y = vec![vec![c64::new(0.0, 0.0); n]; n];
             for l in net.lines.iter().filter(|l| l.in_service) {
@@ -385,11 +336,7 @@ mod tests {
             let g = &net.generators[net.generator_index(bus, "1").unwrap()];
             let off = x.len();
             x.resize(off + case.model.model().n_states(), 0.0);
-            inits.push(
-                case.model
-                    .model()
-                    .init(case.zsorce, case.v, case.i, &mut x[off..]),
-            );
+            inits.push(case.model.model().init(case.zsorce, case.v, case.i, &mut x[off..]));
             machines.push((idx(bus), case.model, case.zsorce, g.mbase_mva / sb, off));
         }
         let network = |x: &[f64], tripped: bool| {
@@ -410,14 +357,7 @@ mod tests {
                 let m = m.model();
                 let ns = m.n_states();
                 let out = m.outputs(*zs, &x[*off..*off + ns], v[*k]);
-                m.derivatives(
-                    &x[*off..*off + ns],
-                    &out,
-                    init.efd0,
-                    init.pmech0,
-                    omega0,
-                    &mut dx[*off..*off + ns],
-                );
+                m.derivatives(&x[*off..*off + ns], &out, init.efd0, init.pmech0, omega0, &mut dx[*off..*off + ns]);
             }
             dx
         };
@@ -431,10 +371,7 @@ mod tests {
             .lines()
             .filter_map(|l| {
                 let mut it = l.split(',');
-                Some((
-                    it.next()?.trim().parse().ok()?,
-                    it.next()?.trim().parse().ok()?,
-                ))
+                Some((it.next()?.trim().parse().ok()?, it.next()?.trim().parse().ok()?))
             })
             .collect();
         let (dt, off102) = (0.005, machines[1].4);
@@ -446,8 +383,7 @@ mod tests {
             while step < target {
                 let tripped = t >= 1.0 - 1e-9;
                 let k1 = deriv(&x, tripped);
-                let xs =
-                    |k: &[f64], h: f64| x.iter().zip(k).map(|(a, b)| a + h * b).collect::<Vec<_>>();
+                let xs = |k: &[f64], h: f64| x.iter().zip(k).map(|(a, b)| a + h * b).collect::<Vec<_>>();
                 let k2 = deriv(&xs(&k1, dt / 2.0), tripped);
                 let k3 = deriv(&xs(&k2, dt / 2.0), tripped);
                 let k4 = deriv(&xs(&k3, dt), tripped);
@@ -469,16 +405,8 @@ mod tests {
         let Some(root) = validation_dir() else { return };
         for (folder, dyr, csv) in [
             ("GENROU", "ThreeBus_GENROU.dyr", "TEST_GENROU.csv"),
-            (
-                "GENROU",
-                "ThreeBus_GENROU_HIGH_SAT.dyr",
-                "TEST_GENROU_HIGH_SAT.csv",
-            ),
-            (
-                "GENROU",
-                "ThreeBus_GENROU_NO_SAT.dyr",
-                "TEST_GENROU_NO_SAT.csv",
-            ),
+            ("GENROU", "ThreeBus_GENROU_HIGH_SAT.dyr", "TEST_GENROU_HIGH_SAT.csv"),
+            ("GENROU", "ThreeBus_GENROU_NO_SAT.dyr", "TEST_GENROU_NO_SAT.csv"),
             ("GENSAL", "ThreeBus_GENSAL.dyr", "TEST_GENSAL.csv"),
         ] {
             let worst = replay(&root.join(folder), "ThreeBusMulti.raw", dyr, csv);
@@ -492,12 +420,7 @@ mod tests {
     #[test]
     fn omib_gencls_trace_matches_psse() {
         let Some(root) = validation_dir() else { return };
-        let worst = replay(
-            &root.join("Test01"),
-            "OMIB.raw",
-            "OMIB.dyr",
-            "Test01_delta.csv",
-        );
+        let worst = replay(&root.join("Test01"), "OMIB.raw", "OMIB.dyr", "Test01_delta.csv");
         eprintln!("OMIB GENCLS: max |delta - PSS/E| over 20 s = {worst:.5} deg");
         assert!(worst < 0.1, "{worst} deg");
     }

@@ -190,7 +190,13 @@ impl ReecCore {
 
     /// Sets the states at equilibrium for the converter's commands `cmd0` and returns the
     /// references that hold them (see the models' documentation).
-    pub fn init(&self, u: &ElectricalControlInputs, cmd0: &CurrentCommands, x: &mut [f64], violations: &mut Vec<LimitViolation>) -> PlantReferences {
+    pub fn init(
+        &self,
+        u: &ElectricalControlInputs,
+        cmd0: &CurrentCommands,
+        x: &mut [f64],
+        violations: &mut Vec<LimitViolation>,
+    ) -> PlantReferences {
         let vt = u.vt;
         x[..REEC_STATES.len()].iter_mut().for_each(|s| *s = 0.0);
         x[VT] = vt;

@@ -18,8 +18,8 @@ use faer::c64;
 use crate::models::blocks::{deadband, pi_nonwindup};
 use crate::models::interface::{check_limit, ConverterModel, CurrentCommands, DynamicModel, LimitViolation};
 use crate::models::params::dyr_params;
+use crate::models::params::{limits_ordered, positive, CheckParams, ParamError};
 use crate::models::renewable::repca1::{wrap, FREQ_FILTER_S};
-use crate::models::params::{CheckParams, ParamError, limits_ordered, positive};
 
 dyr_params! {
     /// DERA1: aggregated distributed energy resources, DER_A (psse-models-2.md §14).
@@ -135,8 +135,31 @@ impl CheckParams for Dera1Params {
 /// units still connected after earlier excursions; then the time below fl and above fh (s) and
 /// the frequency-trip multiplier (1, or 0 once tripped).
 pub const STATES: &[&str] = &[
-    "vmeas", "freq_angle", "pmeas", "iq_ref", "iq", "ip", "mult", "p_pi", "pord", "pref", "q_ref", "vref0", "vl1_time", "vl0_time", "vl_min",
-    "vl_latched", "vl_share", "vh1_time", "vh0_time", "vh_max", "vh_latched", "vh_share", "fl_time", "fh_time", "fmult",
+    "vmeas",
+    "freq_angle",
+    "pmeas",
+    "iq_ref",
+    "iq",
+    "ip",
+    "mult",
+    "p_pi",
+    "pord",
+    "pref",
+    "q_ref",
+    "vref0",
+    "vl1_time",
+    "vl0_time",
+    "vl_min",
+    "vl_latched",
+    "vl_share",
+    "vh1_time",
+    "vh0_time",
+    "vh_max",
+    "vh_latched",
+    "vh_share",
+    "fl_time",
+    "fh_time",
+    "fmult",
 ];
 const VM: usize = 0;
 const FANG: usize = 1;
@@ -279,7 +302,11 @@ impl Dera1Params {
     /// The trip multiplier's input Vmult·Fmult at measured voltage `vmeas` (1 with both trip
     /// flags off).
     fn trip_target(&self, x: &[f64], vmeas: f64) -> f64 {
-        let vmult = if self.vtripflag == 1 { self.low_side().share(x, vmeas, self.vrfrac) * self.high_side().share(x, vmeas, self.vrfrac) } else { 1.0 };
+        let vmult = if self.vtripflag == 1 {
+            self.low_side().share(x, vmeas, self.vrfrac) * self.high_side().share(x, vmeas, self.vrfrac)
+        } else {
+            1.0
+        };
         let fmult = if self.ftripflag == 1 { x[FMULT] } else { 1.0 };
         vmult * fmult
     }

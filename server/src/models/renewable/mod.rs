@@ -95,7 +95,9 @@ impl RenewableParams {
             Self::Reeca1(p) => p.unsupported(),
             Self::Dera1(p) => p.unsupported(),
             Self::Reecb1(p) if p.ireg != 0 => Some(REMOTE_IREG),
-            Self::Repca1(p) if p.brch_from != 0 || p.brch_to != 0 => Some("branch measurement (FROMBUS/TOBUS) is not supported yet; set them to 0"),
+            Self::Repca1(p) if p.brch_from != 0 || p.brch_to != 0 => {
+                Some("branch measurement (FROMBUS/TOBUS) is not supported yet; set them to 0")
+            }
             _ => None,
         }
     }

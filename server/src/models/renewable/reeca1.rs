@@ -15,9 +15,11 @@
 //! `ElectricalControlModel` implementation).
 
 use super::common::{ReecCore, VdlTable};
-use crate::models::interface::{CurrentCommands, DynamicModel, ElectricalControlInputs, ElectricalControlModel, LimitViolation, PlantReferences};
+use crate::models::interface::{
+    CurrentCommands, DynamicModel, ElectricalControlInputs, ElectricalControlModel, LimitViolation, PlantReferences,
+};
 use crate::models::params::dyr_params;
-use crate::models::params::{CheckParams, ParamError, limits_ordered};
+use crate::models::params::{limits_ordered, CheckParams, ParamError};
 
 dyr_params! {
     /// REECA1: renewable electrical control, type A (psse-models-2.md §11).
@@ -201,7 +203,13 @@ impl DynamicModel for Reeca1Params {
 /// injection is Iqv during the dip and 0 after it, as in REECB1. Initialisation as REECB1's,
 /// with `Qext = V0 − Vref1` on the QFLAG 1, VFLAG 0 path.
 impl ElectricalControlModel for Reeca1Params {
-    fn init(&self, u: &ElectricalControlInputs, cmd0: &CurrentCommands, x: &mut [f64], violations: &mut Vec<LimitViolation>) -> PlantReferences {
+    fn init(
+        &self,
+        u: &ElectricalControlInputs,
+        cmd0: &CurrentCommands,
+        x: &mut [f64],
+        violations: &mut Vec<LimitViolation>,
+    ) -> PlantReferences {
         self.core().init(u, cmd0, x, violations)
     }
 

@@ -9,9 +9,11 @@
 //! `ElectricalControlModel` implementation).
 
 use super::common::ReecCore;
-use crate::models::interface::{CurrentCommands, DynamicModel, ElectricalControlInputs, ElectricalControlModel, LimitViolation, PlantReferences};
+use crate::models::interface::{
+    CurrentCommands, DynamicModel, ElectricalControlInputs, ElectricalControlModel, LimitViolation, PlantReferences,
+};
 use crate::models::params::dyr_params;
-use crate::models::params::{CheckParams, ParamError, limits_ordered};
+use crate::models::params::{limits_ordered, CheckParams, ParamError};
 
 dyr_params! {
     /// REECB1: renewable electrical control, type B (psse-models-2.md §12).
@@ -173,7 +175,13 @@ impl DynamicModel for Reecb1Params {
 /// Violations reported: "VOLTAGE DIP" (the unit starts in a dip), "PORD", "QSEL" (VFLAG 1),
 /// "VCMD" (QFLAG 1), "IPCMD" and "IQCMD" (outside the current limits).
 impl ElectricalControlModel for Reecb1Params {
-    fn init(&self, u: &ElectricalControlInputs, cmd0: &CurrentCommands, x: &mut [f64], violations: &mut Vec<LimitViolation>) -> PlantReferences {
+    fn init(
+        &self,
+        u: &ElectricalControlInputs,
+        cmd0: &CurrentCommands,
+        x: &mut [f64],
+        violations: &mut Vec<LimitViolation>,
+    ) -> PlantReferences {
         self.core().init(u, cmd0, x, violations)
     }
 

@@ -15,7 +15,7 @@ use faer::c64;
 
 use crate::models::interface::{check_limit, ConverterModel, CurrentCommands, DynamicModel, LimitViolation};
 use crate::models::params::dyr_params;
-use crate::models::params::{CheckParams, ParamError, greater, positive};
+use crate::models::params::{greater, positive, CheckParams, ParamError};
 
 dyr_params! {
     /// REGCA1: renewable generator/converter (psse-models-2.md §10).
@@ -276,7 +276,7 @@ mod tests {
         assert_eq!(p.hv_management(0.3, 1.1), 0.3); // below Volim = 1.2
         assert!((p.hv_management(0.3, 1.3) - 0.23).abs() < 1e-12);
         assert_eq!(p.hv_management(-1.0, 2.0), -1.3); // absorption capped at |Iolim|
-        // Initialisation above Volim inverts the term.
+                                                      // Initialisation above Volim inverts the term.
         let mut x = [0.0; 3];
         let v = c64::new(1.25, 0.0);
         let s = c64::new(0.5, 0.2);

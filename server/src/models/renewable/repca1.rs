@@ -16,7 +16,7 @@ use faer::c64;
 use crate::models::blocks::{deadband, lead_lag, pi_nonwindup};
 use crate::models::interface::{check_limit, DynamicModel, LimitViolation, PlantControlInputs, PlantControlModel, PlantReferences};
 use crate::models::params::dyr_params;
-use crate::models::params::{CheckParams, ParamError, limits_ordered};
+use crate::models::params::{limits_ordered, CheckParams, ParamError};
 
 dyr_params! {
     /// REPCA1: renewable plant controller, type A (psse-models-2.md §13).

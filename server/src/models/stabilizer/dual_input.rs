@@ -94,11 +94,19 @@ impl DualInputChain {
     /// ramp-tracking filter fits its 8 states.
     pub(crate) fn input_supported(&self) -> bool {
         let ok = |code: i64, bus: i64| matches!(code, 1..=4) || (code == 5 && bus == 0);
-        ok(self.ics[0], self.rembus[0]) && ok(self.ics[1], self.rembus[1]) && self.rtf_order() <= RTF_STATES as i64 && self.m >= 0 && self.n >= 0
+        ok(self.ics[0], self.rembus[0])
+            && ok(self.ics[1], self.rembus[1])
+            && self.rtf_order() <= RTF_STATES as i64
+            && self.m >= 0
+            && self.n >= 0
     }
 
     fn rtf_order(&self) -> i64 {
-        if self.m == 0 || self.n == 0 || self.t9 == 0.0 { 0 } else { self.m * self.n }
+        if self.m == 0 || self.n == 0 || self.t9 == 0.0 {
+            0
+        } else {
+            self.m * self.n
+        }
     }
 
     /// The clamped input of path `k` (0 or 1).

@@ -6,7 +6,7 @@
 use crate::models::blocks::{lead_lag_tc, washout_tc, TimeConstant};
 use crate::models::interface::{DynamicModel, StabilizerInputs, StabilizerModel};
 use crate::models::params::dyr_params;
-use crate::models::params::{CheckParams, ParamError, limits_ordered};
+use crate::models::params::{limits_ordered, CheckParams, ParamError};
 
 dyr_params! {
     /// IEEEST: IEEE standard power system stabilizer (psse-models.md §4). 2 ICONs + 17 CONs.
@@ -104,15 +104,7 @@ impl DynamicModel for IeeestParams {
 }
 
 /// States of IEEEST, in slice order.
-pub const STATES: &[&str] = &[
-    "filter_z",
-    "filter_dz",
-    "filter_d2z",
-    "filter_d3z",
-    "leadlag_1",
-    "leadlag_2",
-    "washout",
-];
+pub const STATES: &[&str] = &["filter_z", "filter_dz", "filter_d2z", "filter_d3z", "leadlag_1", "leadlag_2", "washout"];
 const LL1: usize = 4;
 const LL2: usize = 5;
 const WO: usize = 6;
@@ -149,13 +141,7 @@ impl IeeestParams {
 
     /// Denominator coefficients [1, d1, d2, d3, d4] of F(s) and its order.
     fn filter_denominator(&self) -> ([f64; 5], usize) {
-        let d = [
-            1.0,
-            self.a1 + self.a3,
-            self.a2 + self.a4 + self.a1 * self.a3,
-            self.a1 * self.a4 + self.a2 * self.a3,
-            self.a2 * self.a4,
-        ];
+        let d = [1.0, self.a1 + self.a3, self.a2 + self.a4 + self.a1 * self.a3, self.a1 * self.a4 + self.a2 * self.a3, self.a2 * self.a4];
         let n = (1..=4).rev().find(|&k| d[k] != 0.0).unwrap_or(0);
         (d, n)
     }
@@ -276,31 +262,19 @@ mod tests {
         assert_eq!((IeeestParams::ICON_COUNT, IeeestParams::CON_COUNT), (2, 17));
         for n in [IeeestParams::VALUE_COUNT - 1, IeeestParams::VALUE_COUNT + 1] {
             let e = IeeestParams::from_values(&vec![0.0; n]).unwrap_err();
-            assert!(
-                matches!(e, ParamError::WrongCount { found, .. } if found == n),
-                "{e}"
-            );
+            assert!(matches!(e, ParamError::WrongCount { found, .. } if found == n), "{e}");
         }
     }
 
     use crate::models::interface::{StabilizerInputs, StabilizerModel};
 
     fn params() -> IeeestParams {
-        let ModelParams::Stabilizer(StabilizerParams::Ieeest(p)) = parse_one(RECORD) else {
-            unreachable!()
-        };
+        let ModelParams::Stabilizer(StabilizerParams::Ieeest(p)) = parse_one(RECORD) else { unreachable!() };
         p
     }
 
     fn steady_inputs() -> StabilizerInputs {
-        StabilizerInputs {
-            speed_dev: 0.0,
-            pelec: 0.7,
-            pmech: 0.7004,
-            eterm: 1.02,
-            ecomp: 1.02,
-            bus_freq_dev: 0.0,
-        }
+        StabilizerInputs { speed_dev: 0.0, pelec: 0.7, pmech: 0.7004, eterm: 1.02, ecomp: 1.02, bus_freq_dev: 0.0 }
     }
 
     fn derivs(p: &IeeestParams, x: &[f64], inputs: &StabilizerInputs) -> Vec<f64> {
@@ -310,19 +284,12 @@ mod tests {
     }
 
     /// Classical RK4 run with fixed inputs; returns the output after each step.
-    fn simulate(
-        p: &IeeestParams,
-        x: &mut [f64],
-        inputs: &StabilizerInputs,
-        dt: f64,
-        steps: usize,
-    ) -> Vec<f64> {
+    fn simulate(p: &IeeestParams, x: &mut [f64], inputs: &StabilizerInputs, dt: f64, steps: usize) -> Vec<f64> {
         let n = x.len();
         let mut out = Vec::with_capacity(steps);
         for _ in 0..steps {
             let k1 = derivs(p, x, inputs);
-            let at =
-                |k: &[f64], h: f64| x.iter().zip(k).map(|(a, b)| a + h * b).collect::<Vec<_>>();
+            let at = |k: &[f64], h: f64| x.iter().zip(k).map(|(a, b)| a + h * b).collect::<Vec<_>>();
             let k2 = derivs(p, &at(&k1, dt / 2.0), inputs);
             let k3 = derivs(p, &at(&k2, dt / 2.0), inputs);
             let k4 = derivs(p, &at(&k3, dt), inputs);
@@ -342,22 +309,11 @@ mod tests {
             let mut x = vec![f64::NAN; p.n_states()];
             p.init(&inputs, &mut x);
             assert_eq!(p.output(&x, &inputs), 0.0, "mode {mode}");
-            assert!(
-                derivs(&p, &x, &inputs).iter().all(|d| d.abs() < 1e-12),
-                "mode {mode}"
-            );
+            assert!(derivs(&p, &x, &inputs).iter().all(|d| d.abs() < 1e-12), "mode {mode}");
             assert!(StabilizerParams::Ieeest(p).model().is_ok());
         }
         // A 4th-order filter with every coefficient set, too.
-        let p = IeeestParams {
-            a3: 0.2,
-            a4: 0.01,
-            t1: 0.3,
-            t3: 0.1,
-            t4: 0.05,
-            mode: 3,
-            ..params()
-        };
+        let p = IeeestParams { a3: 0.2, a4: 0.01, t1: 0.3, t3: 0.1, t4: 0.05, mode: 3, ..params() };
         let inputs = steady_inputs();
         let mut x = vec![0.0; 7];
         p.init(&inputs, &mut x);
@@ -368,11 +324,7 @@ mod tests {
     #[test]
     fn unsupported_modes_are_refused() {
         for (mode, busr) in [(6, 0), (5, 2000), (0, 0), (7, 0)] {
-            let p = StabilizerParams::Ieeest(IeeestParams {
-                mode,
-                busr,
-                ..params()
-            });
+            let p = StabilizerParams::Ieeest(IeeestParams { mode, busr, ..params() });
             assert_eq!(p.model().err(), Some("IEEEST"), "mode {mode} busr {busr}");
         }
     }
@@ -390,18 +342,10 @@ mod tests {
         // F's initial (high-frequency) gain is A6/A2: the lag sees u0 + A6/A2·Δu.
         assert!((dx[4] - p.a6 / p.a2 * 0.001 / p.t2).abs() < 1e-9, "{dx:?}");
         let out = simulate(&p, &mut x, &inputs, 1e-4, 500);
-        assert!(
-            out[10] > 0.0 && out.iter().all(|v| *v >= 0.0),
-            "{:?}",
-            &out[..20]
-        );
+        assert!(out[10] > 0.0 && out.iter().all(|v| *v >= 0.0), "{:?}", &out[..20]);
         // ...and decays back towards 0 through the washout.
         let late = simulate(&p, &mut x, &inputs, 1e-3, 20_000);
-        assert!(
-            late.last().unwrap().abs() < 1e-4,
-            "{}",
-            late.last().unwrap()
-        );
+        assert!(late.last().unwrap().abs() < 1e-4, "{}", late.last().unwrap());
     }
 
     #[test]
@@ -415,52 +359,16 @@ mod tests {
         let max = out.iter().cloned().fold(f64::MIN, f64::max);
         assert_eq!(max, p.lsmax);
         // VCU = 1.1 cuts the output when ECOMP = 1.2; VCL = 0 imposes no lower bound.
-        let cut = IeeestParams {
-            vcu: 1.1,
-            ..params()
-        };
-        assert_eq!(
-            cut.output(
-                &x,
-                &StabilizerInputs {
-                    ecomp: 1.2,
-                    ..inputs
-                }
-            ),
-            0.0
-        );
-        assert_eq!(
-            cut.output(
-                &x,
-                &StabilizerInputs {
-                    ecomp: 0.3,
-                    ..inputs
-                }
-            ),
-            p.output(&x, &inputs)
-        );
-        let cut = IeeestParams {
-            vcl: 0.8,
-            ..params()
-        };
-        assert_eq!(
-            cut.output(
-                &x,
-                &StabilizerInputs {
-                    ecomp: 0.7,
-                    ..inputs
-                }
-            ),
-            0.0
-        );
+        let cut = IeeestParams { vcu: 1.1, ..params() };
+        assert_eq!(cut.output(&x, &StabilizerInputs { ecomp: 1.2, ..inputs }), 0.0);
+        assert_eq!(cut.output(&x, &StabilizerInputs { ecomp: 0.3, ..inputs }), p.output(&x, &inputs));
+        let cut = IeeestParams { vcl: 0.8, ..params() };
+        assert_eq!(cut.output(&x, &StabilizerInputs { ecomp: 0.7, ..inputs }), 0.0);
     }
 
     #[test]
     fn accelerating_power_mode_reads_pmech_minus_pelec() {
-        let p = IeeestParams {
-            mode: 4,
-            ..params()
-        };
+        let p = IeeestParams { mode: 4, ..params() };
         let mut inputs = steady_inputs();
         let mut x = vec![0.0; 7];
         p.init(&inputs, &mut x);
@@ -472,11 +380,7 @@ mod tests {
     #[test]
     fn fourth_order_filter_matches_its_two_sections() {
         // F realised as one canonical form vs. the two second-order sections in cascade.
-        let p = IeeestParams {
-            a3: 0.05,
-            a4: 0.002,
-            ..params()
-        };
+        let p = IeeestParams { a3: 0.05, a4: 0.002, ..params() };
         let (a1, a2, a3, a4, a5, a6) = (p.a1, p.a2, p.a3, p.a4, p.a5, p.a6);
         let dt = 1e-5;
         let mut z = [0.0; 4];

@@ -6,7 +6,7 @@
 use super::dual_input::DualInputChain;
 use crate::models::interface::{DynamicModel, StabilizerInputs, StabilizerModel};
 use crate::models::params::dyr_params;
-use crate::models::params::{CheckParams, ParamError, limits_ordered, positive};
+use crate::models::params::{limits_ordered, positive, CheckParams, ParamError};
 
 dyr_params! {
     /// PSS2A: IEEE dual-input stabilizer (psse-models-2.md §5).
@@ -106,9 +106,22 @@ impl DynamicModel for Pss2aParams {
 
 /// States of PSS2A, in slice order (the dual-input chain's, [`super::dual_input`]).
 pub const STATES: &[&str] = &[
-    "washout_1", "washout_2", "lag_1", "washout_3", "washout_4", "lag_2",
-    "rtf_1", "rtf_2", "rtf_3", "rtf_4", "rtf_5", "rtf_6", "rtf_7", "rtf_8",
-    "leadlag_1", "leadlag_2",
+    "washout_1",
+    "washout_2",
+    "lag_1",
+    "washout_3",
+    "washout_4",
+    "lag_2",
+    "rtf_1",
+    "rtf_2",
+    "rtf_3",
+    "rtf_4",
+    "rtf_5",
+    "rtf_6",
+    "rtf_7",
+    "rtf_8",
+    "leadlag_1",
+    "leadlag_2",
 ];
 const N_STATES: usize = 16;
 

@@ -7,7 +7,7 @@
 use super::dual_input::DualInputChain;
 use crate::models::interface::{DynamicModel, StabilizerInputs, StabilizerModel};
 use crate::models::params::dyr_params;
-use crate::models::params::{CheckParams, ParamError, limits_ordered, positive};
+use crate::models::params::{limits_ordered, positive, CheckParams, ParamError};
 
 dyr_params! {
     /// PSS2B: IEEE dual-input stabilizer with input limits (psse-models-2.md §6).
@@ -114,9 +114,23 @@ impl DynamicModel for Pss2bParams {
 
 /// States of PSS2B, in slice order (the dual-input chain's, [`super::dual_input`]).
 pub const STATES: &[&str] = &[
-    "washout_1", "washout_2", "lag_1", "washout_3", "washout_4", "lag_2",
-    "rtf_1", "rtf_2", "rtf_3", "rtf_4", "rtf_5", "rtf_6", "rtf_7", "rtf_8",
-    "leadlag_1", "leadlag_2", "leadlag_3",
+    "washout_1",
+    "washout_2",
+    "lag_1",
+    "washout_3",
+    "washout_4",
+    "lag_2",
+    "rtf_1",
+    "rtf_2",
+    "rtf_3",
+    "rtf_4",
+    "rtf_5",
+    "rtf_6",
+    "rtf_7",
+    "rtf_8",
+    "leadlag_1",
+    "leadlag_2",
+    "leadlag_3",
 ];
 const N_STATES: usize = 17;
 
@@ -261,10 +275,29 @@ mod tests {
     fn without_limits_and_third_lead_lag_it_is_pss2a() {
         let b = Pss2bParams { t10: 0.0, t11: 0.0, vs1max: 1e9, vs1min: -1e9, vs2max: 1e9, vs2min: -1e9, ..params() };
         let a = Pss2aParams {
-            ics1: b.ics1, rembus1: b.rembus1, ics2: b.ics2, rembus2: b.rembus2, m: b.m, n: b.n,
-            tw1: b.tw1, tw2: b.tw2, t6: b.t6, tw3: b.tw3, tw4: b.tw4, t7: b.t7, ks2: b.ks2, ks3: b.ks3,
-            t8: b.t8, t9: b.t9, ks1: b.ks1, t1: b.t1, t2: b.t2, t3: b.t3, t4: b.t4,
-            vstmax: b.vstmax, vstmin: b.vstmin,
+            ics1: b.ics1,
+            rembus1: b.rembus1,
+            ics2: b.ics2,
+            rembus2: b.rembus2,
+            m: b.m,
+            n: b.n,
+            tw1: b.tw1,
+            tw2: b.tw2,
+            t6: b.t6,
+            tw3: b.tw3,
+            tw4: b.tw4,
+            t7: b.t7,
+            ks2: b.ks2,
+            ks3: b.ks3,
+            t8: b.t8,
+            t9: b.t9,
+            ks1: b.ks1,
+            t1: b.t1,
+            t2: b.t2,
+            t3: b.t3,
+            t4: b.t4,
+            vstmax: b.vstmax,
+            vstmin: b.vstmin,
         };
         // Arbitrary states and inputs: the same output and derivatives.
         let x: Vec<f64> = (0..N_STATES).map(|k| 1e-4 * ((k * 7 % 5) as f64 - 2.0)).collect();

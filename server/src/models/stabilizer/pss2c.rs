@@ -7,7 +7,7 @@
 use super::dual_input::DualInputChain;
 use crate::models::interface::{DynamicModel, StabilizerInputs, StabilizerModel};
 use crate::models::params::dyr_params;
-use crate::models::params::{CheckParams, ParamError, limits_ordered, positive};
+use crate::models::params::{limits_ordered, positive, CheckParams, ParamError};
 
 dyr_params! {
     /// PSS2C: IEEE 421.5-2016 dual-input stabilizer (psse-models-2.md §7).
@@ -137,9 +137,25 @@ impl DynamicModel for Pss2cParams {
 /// States of PSS2C, in slice order (the dual-input chain's, [`super::dual_input`], then the
 /// output switch).
 pub const STATES: &[&str] = &[
-    "washout_1", "washout_2", "lag_1", "washout_3", "washout_4", "lag_2",
-    "rtf_1", "rtf_2", "rtf_3", "rtf_4", "rtf_5", "rtf_6", "rtf_7", "rtf_8",
-    "leadlag_1", "leadlag_2", "leadlag_3", "leadlag_4", "output_on",
+    "washout_1",
+    "washout_2",
+    "lag_1",
+    "washout_3",
+    "washout_4",
+    "lag_2",
+    "rtf_1",
+    "rtf_2",
+    "rtf_3",
+    "rtf_4",
+    "rtf_5",
+    "rtf_6",
+    "rtf_7",
+    "rtf_8",
+    "leadlag_1",
+    "leadlag_2",
+    "leadlag_3",
+    "leadlag_4",
+    "output_on",
 ];
 const SWITCH: usize = 18;
 const N_STATES: usize = 19;
@@ -318,10 +334,35 @@ mod tests {
         // T13 = 0 bypasses the fourth lead-lag: then PSS2C is PSS2B while switched on.
         let c = Pss2cParams { t12: 0.0, t13: 0.0, ..params() };
         let b = Pss2bParams {
-            ics1: c.ics1, rembus1: c.rembus1, ics2: c.ics2, rembus2: c.rembus2, m: c.m, n: c.n,
-            tw1: c.tw1, tw2: c.tw2, t6: c.t6, tw3: c.tw3, tw4: c.tw4, t7: c.t7, ks2: c.ks2, ks3: c.ks3,
-            t8: c.t8, t9: c.t9, ks1: c.ks1, t1: c.t1, t2: c.t2, t3: c.t3, t4: c.t4, t10: c.t10, t11: c.t11,
-            vs1max: c.vs1max, vs1min: c.vs1min, vs2max: c.vs2max, vs2min: c.vs2min, vstmax: c.vstmax, vstmin: c.vstmin,
+            ics1: c.ics1,
+            rembus1: c.rembus1,
+            ics2: c.ics2,
+            rembus2: c.rembus2,
+            m: c.m,
+            n: c.n,
+            tw1: c.tw1,
+            tw2: c.tw2,
+            t6: c.t6,
+            tw3: c.tw3,
+            tw4: c.tw4,
+            t7: c.t7,
+            ks2: c.ks2,
+            ks3: c.ks3,
+            t8: c.t8,
+            t9: c.t9,
+            ks1: c.ks1,
+            t1: c.t1,
+            t2: c.t2,
+            t3: c.t3,
+            t4: c.t4,
+            t10: c.t10,
+            t11: c.t11,
+            vs1max: c.vs1max,
+            vs1min: c.vs1min,
+            vs2max: c.vs2max,
+            vs2min: c.vs2min,
+            vstmax: c.vstmax,
+            vstmin: c.vstmin,
         };
         let mut x: Vec<f64> = (0..N_STATES).map(|k| 1e-4 * ((k * 7 % 5) as f64 - 2.0)).collect();
         x[W3] = 0.9;

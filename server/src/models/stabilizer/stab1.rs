@@ -6,7 +6,7 @@
 use crate::models::blocks::{lead_lag, washout};
 use crate::models::interface::{DynamicModel, StabilizerInputs, StabilizerModel};
 use crate::models::params::dyr_params;
-use crate::models::params::{CheckParams, ParamError, positive};
+use crate::models::params::{positive, CheckParams, ParamError};
 
 dyr_params! {
     /// STAB1: speed-sensitive stabilizer (psse-models-2.md §8).
