@@ -3,6 +3,7 @@
 mod common;
 
 use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use gridsim::dynamics::events::{Event, EventKind};
@@ -11,18 +12,31 @@ use gridsim::io::dyr::{read_dyr, DyrOptions};
 use gridsim::io::raw::read_raw;
 
 struct Counting;
+/// Allocations made on the thread that steps (the test's own): the test harness allocates on its
+/// own threads at times of its choosing (seen: 4 allocations on another thread in some runs,
+/// while the steps made none), and those are not the step loop's.
 static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+thread_local! {
+    // `const`: reading it from inside the allocator never allocates.
+    static COUNTED_THREAD: Cell<bool> = const { Cell::new(false) };
+}
+
+fn count() {
+    if COUNTED_THREAD.try_with(Cell::get).unwrap_or(false) {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+    }
+}
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        count();
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        count();
         unsafe { System.realloc(ptr, layout, new_size) }
     }
 }
@@ -34,6 +48,7 @@ static GLOBAL: Counting = Counting;
 /// test ends (a second test would count those).
 #[test]
 fn stepping_does_not_allocate() {
+    COUNTED_THREAD.with(|c| c.set(true));
     stepping_the_9_bus_case_does_not_allocate();
     stepping_a_case_with_renewable_units_does_not_allocate();
     stepping_a_der_a_unit_with_tripping_does_not_allocate();
