@@ -5,6 +5,7 @@
 mod common;
 
 use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use gridsim::dynamics::events::{Event, EventKind};
@@ -13,18 +14,29 @@ use gridsim::io::dyr::{parse_dyr, DyrOptions};
 use gridsim::io::raw::read_raw;
 
 struct Counting;
+/// Allocations on the stepping thread only (the harness allocates on its own threads at times of
+/// its choosing; see tests/step_allocations.rs).
 static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+thread_local! {
+    static COUNTED_THREAD: Cell<bool> = const { Cell::new(false) };
+}
+
+fn count() {
+    if COUNTED_THREAD.try_with(Cell::get).unwrap_or(false) {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+    }
+}
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        count();
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        count();
         unsafe { System.realloc(ptr, layout, new_size) }
     }
 }
@@ -34,6 +46,7 @@ static GLOBAL: Counting = Counting;
 
 #[test]
 fn a_dead_time_steps_without_allocating_and_delays_pmech() {
+    COUNTED_THREAD.with(|c| c.set(true));
     let Some(dir) = common::require_data(&common::shared_dir().join("validation/psse/DEGOV"), "PSS/E DEGOV case") else { return };
     let net = read_raw(&dir.join("ThreeBusMulti.raw")).unwrap();
     // The DEGOV of the validation case with TD = 0.5 s instead of 0.
