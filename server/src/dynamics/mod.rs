@@ -628,6 +628,14 @@ impl Simulation {
             b.yq += l.yq_mvar / sbase;
             opts.load_model.add_power(b, l.pl_mw / sbase, l.ql_mvar / sbase, vm);
         }
+        // DC line converters (two-terminal and VSC) are held at their power-flow P and Q: constant
+        // power loads (the inverter's negative), not converted by the load model (below PQBRAK they
+        // turn into admittances like every constant-power load).
+        for c in &pf.dc.loads {
+            let b = &mut loads[net.bus_index(c.bus).unwrap()];
+            b.p += c.p_mw / sbase;
+            b.q += c.q_mvar / sbase;
+        }
 
         let solver = NetworkSolver::new(&net)?;
         let mut sim = Self {

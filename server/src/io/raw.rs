@@ -18,8 +18,8 @@ use std::collections::{HashMap, HashSet};
 use std::path::Path;
 
 use crate::network::{
-    normalize_id, Area, Bus, BusType, FixedShunt, Generator, Line, Load, Network, SwitchedShunt,
-    Transformer, Winding,
+    normalize_id, Area, Bus, BusType, DcConverter, FixedShunt, Generator, Line, Load, Network, SwitchedShunt,
+    Transformer, TwoTerminalDc, VscConverter, VscDc, Winding,
 };
 
 /// Where in the file something went wrong.
@@ -123,8 +123,8 @@ pub fn parse_raw(text: &str, file: &str) -> Result<Network, RawError> {
     }
     let corrections = read_transformers(&mut reader, &mut net)?;
     read_areas(&mut reader, &mut net)?;
-    skip_unsupported(&mut reader, &mut net, "two-terminal DC line", 3, |r| r.int_or(1, "MDC", 0).map(|m| m != 0))?;
-    skip_unsupported(&mut reader, &mut net, "VSC DC line", 3, |r| r.int_or(1, "MDC", 0).map(|m| m != 0))?;
+    read_two_terminal_dc(&mut reader, &mut net)?;
+    read_vsc_dc(&mut reader, &mut net)?;
     if v == 30 {
         // Revision 30: switched shunts follow the VSC DC lines.
         read_switched_shunts(&mut reader, &mut net)?;
@@ -1159,6 +1159,169 @@ fn field_name(prefix: &str, n: usize) -> &'static str {
         "ReF" => RE[k],
         _ => IM[k],
     }
+}
+
+/// Two-terminal (LCC) DC lines, three lines per record:
+/// NAME (an integer I in revision 30), MDC, RDC, SETVL, VSCHD, VCMOD, RCOMP, DELTI, METER, DCVMIN,
+/// CCCITMX, CCCACC; then the rectifier and the inverter: IP, NB, ANMX, ANMN, RC, XC, EBAS, TR, TAP,
+/// TMX, TMN, STP, IC, (revisions 34 and 35: ND), IF, IT, ID, XCAP.
+fn read_two_terminal_dc(reader: &mut RecordReader, net: &mut Network) -> Result<(), RawError> {
+    const SECTION: &str = "two-terminal DC line";
+    const NAMES: [[&str; 14]; 2] = [
+        ["IPR", "NBR", "ANMXR", "ANMNR", "RCR", "XCR", "EBASR", "TRR", "TAPR", "TMXR", "TMNR", "STPR", "ICR", "XCAPR"],
+        ["IPI", "NBI", "ANMXI", "ANMNI", "RCI", "XCI", "EBASI", "TRI", "TAPI", "TMXI", "TMNI", "STPI", "ICI", "XCAPI"],
+    ];
+    let xcap_at = if net.version >= 34 { 17 } else { 16 };
+    while let Some(r) = reader.next_record(SECTION)? {
+        let mdc = r.int_or(1, "MDC", 0)?;
+        if !(0..=2).contains(&mdc) {
+            return Err(r.bad("MDC", &mdc.to_string(), "DC line control mode (0 blocked, 1 power, 2 current)"));
+        }
+        let mut dc = TwoTerminalDc {
+            line: r.line,
+            name: r.string_or(0, "").trim().to_string(),
+            mdc: mdc as u8,
+            rdc_ohm: r.f64_req(2, "RDC")?,
+            setvl: r.f64_req(3, "SETVL")?,
+            vschd_kv: r.f64_req(4, "VSCHD")?,
+            vcmod_kv: r.f64_or(5, "VCMOD", 0.0)?,
+            rcomp_ohm: r.f64_or(6, "RCOMP", 0.0)?,
+            delti: r.f64_or(7, "DELTI", 0.0)?,
+            meter: r.string_or(8, "I").trim().chars().next().unwrap_or('I').to_ascii_uppercase(),
+            dcvmin_kv: r.f64_or(9, "DCVMIN", 0.0)?,
+            ..Default::default()
+        };
+        let on = dc.mdc != 0;
+        if on {
+            if dc.rdc_ohm < 0.0 {
+                return Err(r.invalid(format!("field RDC: {} ohm must not be negative", dc.rdc_ohm)));
+            }
+            if dc.vschd_kv <= 0.0 {
+                return Err(r.invalid(format!("field VSCHD: {} kV must be positive", dc.vschd_kv)));
+            }
+            if dc.mdc == 2 && dc.setvl < 0.0 {
+                return Err(r.invalid(format!("field SETVL: {} A: a current demand (MDC = 2) must not be negative", dc.setvl)));
+            }
+        }
+        for (k, names) in NAMES.iter().enumerate() {
+            let c = reader.continuation(SECTION)?;
+            let conv = DcConverter {
+                bus: if on { c.bus(0, names[0], net)? } else { c.int_or(0, names[0], 0)?.unsigned_abs() as u32 },
+                bridges: c.f64_req(1, names[1])?,
+                angle_max_deg: c.f64_req(2, names[2])?,
+                angle_min_deg: c.f64_req(3, names[3])?,
+                rc_ohm: c.f64_req(4, names[4])?,
+                xc_ohm: c.f64_req(5, names[5])?,
+                ebas_kv: c.f64_req(6, names[6])?,
+                tr: c.f64_or(7, names[7], 1.0)?,
+                tap: c.f64_or(8, names[8], 1.0)?,
+                tap_max: c.f64_or(9, names[9], 1.5)?,
+                tap_min: c.f64_or(10, names[10], 0.51)?,
+                tap_step: c.f64_or(11, names[11], 0.00625)?,
+            };
+            if on {
+                let bad = |field: &str, what: String| c.invalid(format!("field {field}: {what}"));
+                if conv.bridges < 1.0 || conv.bridges.fract() != 0.0 {
+                    return Err(bad(names[1], format!("{} bridges: must be a whole number, at least 1", conv.bridges)));
+                }
+                if !(0.0..90.0).contains(&conv.angle_min_deg) || !(conv.angle_min_deg..=90.0).contains(&conv.angle_max_deg) {
+                    return Err(bad(
+                        names[3],
+                        format!("angle limits {} to {} degrees: need 0 <= ANMN <= ANMX <= 90", conv.angle_min_deg, conv.angle_max_deg),
+                    ));
+                }
+                if conv.ebas_kv <= 0.0 {
+                    return Err(bad(names[6], format!("{} kV must be positive", conv.ebas_kv)));
+                }
+                if conv.tr <= 0.0 {
+                    return Err(bad(names[7], format!("{} must be positive", conv.tr)));
+                }
+                if conv.tap <= 0.0 {
+                    return Err(bad(names[8], format!("{} must be positive", conv.tap)));
+                }
+                if c.f64_or(xcap_at, names[13], 0.0)? != 0.0 {
+                    return Err(bad(names[13], "capacitor-commutated converters (XCAP != 0) are not supported".to_string()));
+                }
+            }
+            if k == 0 {
+                dc.rectifier = conv;
+            } else {
+                dc.inverter = conv;
+            }
+        }
+        net.two_terminal_dc.push(dc);
+    }
+    Ok(())
+}
+
+/// VSC DC lines, three lines per record: NAME, MDC, RDC, O1, F1 .. O4, F4; then per converter
+/// IBUS, TYPE, MODE, DCSET, ACSET, ALOSS, BLOSS, MINLOSS, SMAX, IMAX, PWF, MAXQ, MINQ, REMOT
+/// (revisions 34 and 35: VSREG, NREG), RMPCT.
+fn read_vsc_dc(reader: &mut RecordReader, net: &mut Network) -> Result<(), RawError> {
+    const SECTION: &str = "VSC DC line";
+    let v34 = net.version >= 34;
+    while let Some(r) = reader.next_record(SECTION)? {
+        let mdc = r.int_or(1, "MDC", 0)?;
+        if !(0..=1).contains(&mdc) {
+            return Err(r.bad("MDC", &mdc.to_string(), "VSC line status (0 or 1)"));
+        }
+        let mut dc = VscDc { line: r.line, name: r.string_or(0, "").trim().to_string(), mdc: mdc as u8, rdc_ohm: r.f64_req(2, "RDC")?, ..Default::default() };
+        let on = dc.mdc != 0;
+        if on && dc.rdc_ohm < 0.0 {
+            return Err(r.invalid(format!("field RDC: {} ohm must not be negative", dc.rdc_ohm)));
+        }
+        for k in 0..2 {
+            let c = reader.continuation(SECTION)?;
+            let kind = c.int_req(1, "TYPE")?;
+            if !(0..=2).contains(&kind) {
+                return Err(c.bad("TYPE", &kind.to_string(), "converter type (0 out, 1 DC voltage, 2 MW control)"));
+            }
+            let mode = c.int_or(2, "MODE", 1)?;
+            if on && kind != 0 && !(1..=2).contains(&mode) {
+                return Err(c.bad("MODE", &mode.to_string(), "converter AC control mode (1 voltage, 2 power factor)"));
+            }
+            let (remot_at, rmpct_at) = if v34 { (14, 15) } else { (13, 14) };
+            let conv = VscConverter {
+                bus: if on { c.bus(0, "IBUS", net)? } else { c.int_or(0, "IBUS", 0)?.unsigned_abs() as u32 },
+                kind: kind as u8,
+                mode: mode as u8,
+                dcset: c.f64_req(3, "DCSET")?,
+                acset: c.f64_or(4, "ACSET", 1.0)?,
+                aloss_kw: c.f64_or(5, "ALOSS", 0.0)?,
+                bloss_kw_per_a: c.f64_or(6, "BLOSS", 0.0)?,
+                minloss_kw: c.f64_or(7, "MINLOSS", 0.0)?,
+                smax_mva: c.f64_or(8, "SMAX", 0.0)?,
+                imax_a: c.f64_or(9, "IMAX", 0.0)?,
+                pwf: c.f64_or(10, "PWF", 1.0)?,
+                maxq_mvar: c.f64_or(11, "MAXQ", 9999.0)?,
+                minq_mvar: c.f64_or(12, "MINQ", -9999.0)?,
+                remote_bus: if on { c.bus_or_none(remot_at, if v34 { "NREG" } else { "REMOT" }, net)? } else { 0 },
+                rmpct: c.f64_or(rmpct_at, "RMPCT", 100.0)?,
+            };
+            if on && conv.kind == 1 && conv.dcset <= 0.0 {
+                return Err(c.invalid(format!("field DCSET: {} kV: a DC voltage set point (TYPE = 1) must be positive", conv.dcset)));
+            }
+            if on && conv.kind != 0 && conv.mode == 2 && !(-1.0..=1.0).contains(&conv.acset) {
+                return Err(c.invalid(format!("field ACSET: power factor {} must lie in [-1, 1]", conv.acset)));
+            }
+            if on && conv.kind != 0 && conv.mode == 1 && conv.acset <= 0.0 {
+                return Err(c.invalid(format!("field ACSET: AC voltage set point {} pu must be positive", conv.acset)));
+            }
+            dc.converters[k] = conv;
+        }
+        if on {
+            let kinds = (dc.converters[0].kind, dc.converters[1].kind);
+            let ok = matches!(kinds, (1, 2) | (2, 1));
+            if !ok {
+                return Err(r.invalid(format!(
+                    "field TYPE: converter types {} and {}: one converter must control the DC voltage (TYPE 1) and the other the MW (TYPE 2)",
+                    kinds.0, kinds.1
+                )));
+            }
+        }
+        net.vsc_dc.push(dc);
+    }
+    Ok(())
 }
 
 /// Reads a section we do not model. `lines_per_record` = 0 means the record length varies, so

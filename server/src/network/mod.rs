@@ -217,6 +217,91 @@ pub struct Area {
     pub p_tolerance_mw: f64,
 }
 
+/// One converter of a two-terminal (LCC) DC line (rectifier or inverter record), PSS/E units.
+#[derive(Debug, Clone, Default)]
+pub struct DcConverter {
+    /// AC bus (IPR / IPI).
+    pub bus: u32,
+    /// Bridges in series (NBR).
+    pub bridges: f64,
+    /// Firing (rectifier) or extinction (inverter) angle limits, degrees (ANMX, ANMN).
+    pub angle_max_deg: f64,
+    pub angle_min_deg: f64,
+    /// Commutating resistance and reactance per bridge, ohms (RC, XC).
+    pub rc_ohm: f64,
+    pub xc_ohm: f64,
+    /// Primary base AC voltage, kV (EBAS).
+    pub ebas_kv: f64,
+    /// Transformer ratio and tap (TR, TAP), with the tap range and step (TMX, TMN, STP).
+    pub tr: f64,
+    pub tap: f64,
+    pub tap_max: f64,
+    pub tap_min: f64,
+    pub tap_step: f64,
+}
+
+/// A two-terminal (LCC) DC line (PSS/E's two-terminal DC line record, three lines).
+#[derive(Debug, Clone, Default)]
+pub struct TwoTerminalDc {
+    /// Line of the record in the source file (for messages).
+    pub line: usize,
+    pub name: String,
+    /// Control mode: 0 blocked, 1 power, 2 current (MDC).
+    pub mdc: u8,
+    /// DC line resistance, ohms (RDC).
+    pub rdc_ohm: f64,
+    /// Demand: MW (MDC = 1; negative = at the inverter) or amps (MDC = 2) (SETVL).
+    pub setvl: f64,
+    /// Scheduled compounded DC voltage, kV (VSCHD), and the mode-switch voltage (VCMOD).
+    pub vschd_kv: f64,
+    pub vcmod_kv: f64,
+    /// Compounding resistance, ohms (RCOMP): the voltage held is Vdi + RCOMP·Id.
+    pub rcomp_ohm: f64,
+    pub delti: f64,
+    /// Metered end, 'R' or 'I' (METER).
+    pub meter: char,
+    pub dcvmin_kv: f64,
+    pub rectifier: DcConverter,
+    pub inverter: DcConverter,
+}
+
+/// One converter of a VSC DC line.
+#[derive(Debug, Clone, Default)]
+pub struct VscConverter {
+    pub bus: u32,
+    /// 0 out of service, 1 DC voltage control, 2 MW control (TYPE).
+    pub kind: u8,
+    /// 1 AC voltage control, 2 fixed AC power factor (MODE).
+    pub mode: u8,
+    /// DC voltage set point, kV (TYPE 1), or MW demand (TYPE 2; > 0 fed into the AC bus) (DCSET).
+    pub dcset: f64,
+    /// AC voltage set point, pu (MODE 1), or power factor (MODE 2) (ACSET).
+    pub acset: f64,
+    /// Losses: ALOSS kW, BLOSS kW/A, MINLOSS kW.
+    pub aloss_kw: f64,
+    pub bloss_kw_per_a: f64,
+    pub minloss_kw: f64,
+    pub smax_mva: f64,
+    pub imax_a: f64,
+    pub pwf: f64,
+    pub maxq_mvar: f64,
+    pub minq_mvar: f64,
+    pub remote_bus: u32,
+    pub rmpct: f64,
+}
+
+/// A VSC DC line (PSS/E's VSC DC line record, three lines).
+#[derive(Debug, Clone, Default)]
+pub struct VscDc {
+    pub line: usize,
+    pub name: String,
+    /// 0 out of service, 1 in service (MDC).
+    pub mdc: u8,
+    /// DC line resistance, ohms (RDC).
+    pub rdc_ohm: f64,
+    pub converters: [VscConverter; 2],
+}
+
 /// A parsed power-flow case.
 #[derive(Debug, Clone, Default)]
 pub struct Network {
@@ -238,6 +323,10 @@ pub struct Network {
     pub areas: Vec<Area>,
     pub zones: Vec<(u32, String)>,
     pub owners: Vec<(u32, String)>,
+    /// Two-terminal (LCC) DC lines, all records (MDC = 0 ones are blocked).
+    pub two_terminal_dc: Vec<TwoTerminalDc>,
+    /// VSC DC lines, all records (MDC = 0 ones are out of service).
+    pub vsc_dc: Vec<VscDc>,
     /// Record counts of sections that are read but not modelled (name, total, in service).
     pub unsupported_counts: Vec<(&'static str, usize, usize)>,
     /// Zero-impedance line threshold THRSHZ (pu): lines with |Z| at or below it are jumpers.
@@ -295,6 +384,8 @@ impl Network {
             + vec_bytes_with(&self.zones, |z| z.1.capacity())
             + vec_bytes_with(&self.owners, |o| o.1.capacity())
             + vec_bytes(&self.unsupported_counts)
+            + vec_bytes_with(&self.two_terminal_dc, |d| d.name.capacity())
+            + vec_bytes_with(&self.vsc_dc, |d| d.name.capacity())
             + vec_bytes_with(&self.jumpers, |l| l.circuit.capacity() + l.name.capacity())
             + vec_bytes(&self.merged_buses)
             + vec_bytes_with(&self.warnings, String::capacity)

@@ -19,6 +19,12 @@
 //!
 //! Loads are PSS/E's three-component loads (constant power, current and admittance). Switched
 //! shunts are held at BINIT and transformer taps are held at their RAW ratios.
+//!
+//! DC lines (two-terminal and VSC, see [`dc`]) enter as constant P/Q loads at their converters' AC
+//! buses, recomputed from the bus voltages after each converged inner solve; the outer loop repeats
+//! until no converter's P or Q changes by more than the mismatch tolerance (`tolerance_mva`).
+
+pub mod dc;
 
 use faer::c64;
 
@@ -73,6 +79,8 @@ pub struct PowerFlowSolution {
     pub buses_at_q_limit: Vec<u32>,
     /// Why the solution stopped short, when it did.
     pub message: Option<String>,
+    /// DC lines solved at the final voltages (empty without DC lines in service).
+    pub dc: dc::DcSolution,
 }
 
 /// The role of a bus's second equation.
@@ -141,6 +149,9 @@ pub struct PowerFlow<'a> {
     /// Reactive generation at buses whose Q is specified (PQ buses with generators).
     q_gen_fixed: Vec<f64>,
     load: Vec<BusLoad>,
+    /// The case's own loads, without the DC converters (`load` = this + converters).
+    load_base: Vec<BusLoad>,
+    has_dc: bool,
     groups: Vec<ControlGroup>,
     /// For each bus, (group, member position) if it is a generator bus in a control group.
     membership: Vec<Option<(usize, usize)>>,
@@ -269,6 +280,8 @@ impl<'a> PowerFlow<'a> {
             is_swing,
             p_gen,
             q_gen_fixed,
+            load_base: load.clone(),
+            has_dc: dc::has_dc(net),
             load,
             groups,
             membership,
@@ -369,6 +382,13 @@ impl<'a> PowerFlow<'a> {
         if opts.enforce_q_limits && !opts.flat_start {
             self.limits_from_stored_output();
         }
+        let dc_tol = opts.tolerance_mva / self.net.sbase_mva;
+        if self.has_dc {
+            if let Err(e) = self.update_dc(&vm, dc_tol) {
+                let mismatch = self.residual(&vm, &va, &mut ws) * self.net.sbase_mva;
+                return Ok(self.solution(false, 0, mismatch, vm, va, Some(e), &mut ws));
+            }
+        }
         // While limits may still switch, rounds converge only to a loose tolerance; the last round
         // (no switch) tightens to the requested one and checks the limits once more.
         let mut round_tol =
@@ -415,6 +435,16 @@ impl<'a> PowerFlow<'a> {
                 });
                 break;
             }
+            if self.has_dc {
+                match self.update_dc(&vm, dc_tol) {
+                    Ok(true) => continue,
+                    Ok(false) => {}
+                    Err(e) => {
+                        message = Some(e);
+                        break;
+                    }
+                }
+            }
             if opts.enforce_q_limits && self.update_limits(&vm, &va, &mut ws) {
                 continue;
             }
@@ -426,10 +456,33 @@ impl<'a> PowerFlow<'a> {
             break;
         }
         tracing::debug!(iterations, pivoting_factorisations = lu.pivoting_factorisations, fill = ?lu.factor_nnz(), "power flow done");
+        if converged && self.has_dc {
+            // The converter angles must end within their limits.
+            if let Err(e) = dc::solve_all(self.net, &vm, &self.active, true) {
+                converged = false;
+                message = Some(e);
+            }
+        }
         if !converged && message.is_none() {
-            message = Some(format!("reactive-limit switching did not settle in {} rounds", opts.max_outer_rounds));
+            message = Some(format!("reactive-limit switching (or the DC converter loads) did not settle in {} rounds", opts.max_outer_rounds));
         }
         Ok(self.solution(converged, iterations, mismatch, vm, va, message, &mut ws))
+    }
+
+    /// Recomputes the DC converter loads at the voltages `vm`; true when one moved by more than
+    /// `tol` (pu), so that the AC solution must be redone.
+    fn update_dc(&mut self, vm: &[f64], tol: f64) -> Result<bool, String> {
+        let sol = dc::solve_all(self.net, vm, &self.active, false)?;
+        let sbase = self.net.sbase_mva;
+        let mut load = self.load_base.clone();
+        for c in &sol.loads {
+            let i = self.net.bus_index(c.bus).unwrap();
+            load[i].p0 += c.p_mw / sbase;
+            load[i].q0 += c.q_mvar / sbase;
+        }
+        let change = load.iter().zip(&self.load).map(|(a, b)| (a.p0 - b.p0).abs().max((a.q0 - b.q0).abs())).fold(0.0, f64::max);
+        self.load = load;
+        Ok(change > tol)
     }
 
     /// Injected complex power S = V conj(Y V) at every bus, into `ws.s`; also `ws.v` and `ws.i`.
@@ -611,6 +664,7 @@ impl<'a> PowerFlow<'a> {
     ) -> PowerFlowSolution {
         let net = self.net;
         let sbase = net.sbase_mva;
+        let dc = if self.has_dc { dc::solve_all(net, &vm, &self.active, false).unwrap_or_default() } else { dc::DcSolution::default() };
         self.injections(&vm, &va, ws);
         let mut gen_p = vec![0.0; net.generators.len()];
         let mut gen_q = vec![0.0; net.generators.len()];
@@ -679,6 +733,7 @@ impl<'a> PowerFlow<'a> {
             gen_q_mvar: gen_q,
             buses_at_q_limit: at_limit,
             message,
+            dc,
         }
     }
 }
