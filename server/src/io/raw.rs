@@ -1672,13 +1672,25 @@ Q
     }
 
     #[test]
-    fn in_service_dc_line_is_refused() {
-        let text = SMALL.replace(
-            "0 / END OF TRANSFORMER DATA\nQ\n",
-            "0 / END OF TRANSFORMER DATA\n0 / END OF AREA\n'DC1',1,5,500,0,0,0,0,0,'I',0,20,0\n1,2,3,4,5,6,7,8,9,10,11,12,13\n1,2,3,4,5,6,7,8,9,10,11,12,13\n0 / END OF 2TDC\nQ\n",
-        );
-        let e = err(&text);
-        assert!(e.contains("two-terminal DC line") && e.contains("not supported yet") && e.contains("bad.raw:16"), "{e}");
+    fn two_terminal_dc_line_is_read_and_bad_fields_are_named() {
+        let dc = |line1: &str, conv: &str| {
+            SMALL.replace(
+                "0 / END OF TRANSFORMER DATA\nQ\n",
+                &format!("0 / END OF TRANSFORMER DATA\n0 / END OF AREA\n{line1}\n{conv}\n{conv}\n0 / END OF 2TDC\nQ\n"),
+            )
+        };
+        let conv = "1,2,45,5,0,10,138,0.5,1,1.1,0.9,0.00625,0,0,0,'1',0";
+        let net = parse_raw(&dc("'DC1',1,5,50,250,0,0,0,'R',0,20,1", conv), "ok.raw").unwrap();
+        let d = &net.two_terminal_dc[0];
+        assert_eq!((d.name.as_str(), d.mdc, d.rdc_ohm, d.setvl, d.vschd_kv, d.meter), ("DC1", 1, 5.0, 50.0, 250.0, 'R'));
+        assert_eq!((d.rectifier.bus, d.rectifier.bridges, d.rectifier.xc_ohm, d.rectifier.tr), (1, 2.0, 10.0, 0.5));
+        assert!(net.unsupported_counts.is_empty());
+        // The old 13-field garbage record names the field it cannot read.
+        let e = err(&dc("'DC1',1,5,500,0,0,0,0,0,'I',0,20,0", "1,2,3,4,5,6,7,8,9,10,11,12,13"));
+        assert!(e.contains("bad.raw:16") && e.contains("two-terminal DC line") && e.contains("DCVMIN"), "{e}");
+        // A blocked line (MDC = 0) is read without checks on its converters.
+        let net = parse_raw(&dc("'DC1',0,5,50,250,0,0,0,'R',0,20,1", "99,0,0,0,0,0,0,0,0,0,0,0,0,0,0,'1',0"), "ok.raw").unwrap();
+        assert_eq!(net.two_terminal_dc[0].mdc, 0);
     }
 }
 
