@@ -23,7 +23,10 @@
 //! MW end to the voltage end) solves `(Vdv + RDC Id) Id = P_mw − loss_mw(Id)`; the voltage end
 //! delivers `Vdv Id − loss_v(Id)` to its AC bus. Converter losses are
 //! `max(ALOSS + BLOSS |Id|, MINLOSS)` kW. MODE 2: reactive power from the power factor ACSET,
-//! `Q = |P| tan(acos |ACSET|)`, injected for ACSET > 0 and drawn for ACSET < 0.
+//! `Q = |P| tan(acos |ACSET|)`, injected for ACSET > 0 and drawn for ACSET < 0. MODE 1: the power
+//! flow holds the regulated bus (REMOT/NREG, else its own) at ACSET pu with the converter's Q
+//! within MINQ..MAXQ, like a machine (PV bus, switching to PQ at a limit); here its Q is 0 and the
+//! power flow fills in the solved value.
 
 use crate::network::{DcConverter, Network, TwoTerminalDc, VscDc};
 
@@ -154,14 +157,6 @@ pub fn solve_vsc(dc: &VscDc) -> Result<VscResult, String> {
     let name = &dc.name;
     let (m, v) = if dc.converters[0].kind == 2 { (0, 1) } else { (1, 0) };
     let (cm, cv) = (&dc.converters[m], &dc.converters[v]);
-    for c in [cm, cv] {
-        if c.mode != 2 {
-            return Err(format!(
-                "VSC DC line '{name}': converter at bus {}: MODE {} (AC voltage control) is not modelled yet; MODE 2 (power factor) is",
-                c.bus, c.mode
-            ));
-        }
-    }
     let r = dc.rdc_ohm / 1000.0;
     let vv = cv.dcset;
     // DCSET > 0: the converter feeds DCSET MW into its AC bus (PSS/E's sign); it draws −DCSET.
@@ -187,6 +182,9 @@ pub fn solve_vsc(dc: &VscDc) -> Result<VscResult, String> {
     let p_m = -cm.dcset;
     let p_v = -(vv * id / 1000.0 - loss[1]);
     let q = |c: &crate::network::VscConverter, p: f64| {
+        if c.mode == 1 {
+            return 0.0; // AC voltage control: the power flow holds the bus voltage and fills in Q.
+        }
         let pf = c.acset.abs().clamp(1e-6, 1.0);
         let q = p.abs() * (1.0 - pf * pf).sqrt() / pf;
         if c.acset >= 0.0 { -q } else { q }
@@ -464,9 +462,38 @@ mod tests {
             let e = err(&vsc.replacen(from, to, 1));
             assert!(e.contains(&format!("bad.raw:{line}")) && e.contains(field), "{to}: {e}");
         }
-        // VSC AC voltage control (MODE 1) is refused by the power flow, naming the line.
-        let mode1 = parse_raw(&vsc.replacen("     8,2,2,", "     8,2,1,", 1), "m.raw").unwrap();
-        let pf = solve(&mode1, &PowerFlowOptions::default()).unwrap();
+    }
+
+    /// MODE 1 at bus 6: the converter holds |V6| = 1.03 pu with its Q; with MAXQ/MINQ = ±5 Mvar it
+    /// sits at a limit and V6 is free.
+    #[test]
+    fn vsc_ac_voltage_control() {
+        let text = std::fs::read_to_string(case("ieee9_vsc.raw")).unwrap();
+        let from = "     6,1,2,  200.000, 0.95000, 100.000,   0.5000,  50.000, 100.000, 1000.000, 1.00000,  50.000, -50.000";
+        assert!(text.contains(from));
+        let net = parse_raw(&text.replacen(from, &from.replacen("6,1,2,  200.000, 0.95000", "6,1,1,  200.000, 1.03000", 1), 1), "m1.raw").unwrap();
+        let pf = solve(&net, &tight()).unwrap();
+        assert!(pf.converged, "{:?}", pf.message);
+        let i6 = net.bus_index(6).unwrap();
+        close(pf.vm[i6], 1.03, 1e-9, "V6 held");
+        let q6 = pf.dc.vsc[0].q_mvar[1];
+        assert!(q6 < -1.0 && q6 > -50.0, "converter Q {q6}");
+        check_bus_balance(&net, &pf, 1e-6);
+        println!("VSC MODE 1 at bus 6: Q = {q6:.4} Mvar drawn (negative = injected)");
+        // P is as in MODE 2 (the AC voltage does not enter the DC side).
+        close(pf.dc.vsc[0].p_mw[1], -39.52249989074487, 1e-9, "P at bus 6");
+
+        let limited = text.replacen(from, &from.replacen("6,1,2,  200.000, 0.95000", "6,1,1,  200.000, 1.03000", 1).replace("50.000, -50.000", "5.000, -5.000"), 1);
+        let net = parse_raw(&limited, "m1.raw").unwrap();
+        let pf = solve(&net, &tight()).unwrap();
+        assert!(pf.converged, "{:?}", pf.message);
+        close(pf.dc.vsc[0].q_mvar[1], -5.0, 1e-6, "Q at MAXQ");
+        assert!(pf.vm[i6] < 1.03 - 1e-4, "V6 {} below its set point at the limit", pf.vm[i6]);
+        check_bus_balance(&net, &pf, 1e-6);
+
+        // At a bus with a machine in service it is refused, naming the line.
+        let at_gen = text.replacen("     8,2,2,", "     2,2,2,", 1).replacen("     6,1,2,  200.000, 0.95000", "     3,1,1,  200.000, 1.00000", 1);
+        let pf = solve(&parse_raw(&at_gen, "g.raw").unwrap(), &PowerFlowOptions::default()).unwrap();
         assert!(!pf.converged && pf.message.as_deref().unwrap_or("").contains("MODE 1"), "{:?}", pf.message);
     }
 }

@@ -152,6 +152,10 @@ pub struct PowerFlow<'a> {
     /// The case's own loads, without the DC converters (`load` = this + converters).
     load_base: Vec<BusLoad>,
     has_dc: bool,
+    /// VSC converters in AC voltage control: (line, converter, bus); their Q is the bus's.
+    vsc_voltage: Vec<(usize, usize, usize)>,
+    /// Why the DC lines cannot be solved, found while setting up.
+    vsc_refused: Option<String>,
     groups: Vec<ControlGroup>,
     /// For each bus, (group, member position) if it is a generator bus in a control group.
     membership: Vec<Option<(usize, usize)>>,
@@ -210,6 +214,36 @@ impl<'a> PowerFlow<'a> {
                 q_min[i] += g.qmin_mvar / sbase;
             } else {
                 q_gen_fixed[i] += g.qg_mvar / sbase;
+            }
+        }
+        // VSC converters in AC voltage control (MODE 1) regulate like a machine of limits MAXQ and
+        // MINQ (their P is a load, see `dc`); at a bus of their own (no machine in service there).
+        let mut vsc_voltage = Vec::new();
+        let mut vsc_refused = None;
+        for (k, d) in net.vsc_dc.iter().enumerate().filter(|(_, d)| d.mdc != 0) {
+            if d.converters.iter().any(|c| !active[bus(c.bus)]) {
+                continue;
+            }
+            for (c, conv) in d.converters.iter().enumerate().filter(|(_, c)| c.mode == 1) {
+                let i = bus(conv.bus);
+                if regulating[i].is_some() || net.generators.iter().any(|g| g.in_service && g.bus == conv.bus) {
+                    vsc_refused.get_or_insert_with(|| {
+                        format!(
+                            "VSC DC line '{}': converter at bus {} in AC voltage control (MODE 1) shares its bus with a machine or another converter: not modelled",
+                            d.name, conv.bus
+                        )
+                    });
+                    continue;
+                }
+                let mut r = if conv.remote_bus == 0 { i } else { bus(conv.remote_bus) };
+                if !active[r] {
+                    r = i;
+                }
+                regulating[i] = Some((r, conv.acset));
+                weight[i] += if conv.rmpct > 0.0 { conv.rmpct } else { 100.0 };
+                q_max[i] += conv.maxq_mvar / sbase;
+                q_min[i] += conv.minq_mvar / sbase;
+                vsc_voltage.push((k, c, i));
             }
         }
 
@@ -282,6 +316,8 @@ impl<'a> PowerFlow<'a> {
             q_gen_fixed,
             load_base: load.clone(),
             has_dc: dc::has_dc(net),
+            vsc_voltage,
+            vsc_refused,
             load,
             groups,
             membership,
@@ -384,7 +420,7 @@ impl<'a> PowerFlow<'a> {
         }
         let dc_tol = opts.tolerance_mva / self.net.sbase_mva;
         if self.has_dc {
-            if let Err(e) = self.update_dc(&vm, dc_tol) {
+            if let Err(e) = self.vsc_refused.clone().map_or(Ok(()), Err).and_then(|_| self.update_dc(&vm, dc_tol).map(|_| ())) {
                 let mismatch = self.residual(&vm, &va, &mut ws) * self.net.sbase_mva;
                 return Ok(self.solution(false, 0, mismatch, vm, va, Some(e), &mut ws));
             }
@@ -664,8 +700,19 @@ impl<'a> PowerFlow<'a> {
     ) -> PowerFlowSolution {
         let net = self.net;
         let sbase = net.sbase_mva;
-        let dc = if self.has_dc { dc::solve_all(net, &vm, &self.active, false).unwrap_or_default() } else { dc::DcSolution::default() };
+        let mut dc = if self.has_dc { dc::solve_all(net, &vm, &self.active, false).unwrap_or_default() } else { dc::DcSolution::default() };
         self.injections(&vm, &va, ws);
+        // A converter in AC voltage control supplies its bus's reactive power.
+        for &(k, c, i) in &self.vsc_voltage {
+            let q_draw = -self.q_gen(i, &vm, ws) * sbase;
+            let bus_no = net.buses[i].number;
+            if let Some(pos) = dc.vsc.iter().position(|r| r.name == net.vsc_dc[k].name) {
+                dc.vsc[pos].q_mvar[c] = q_draw;
+            }
+            if let Some(l) = dc.loads.iter_mut().find(|l| l.bus == bus_no && l.q_mvar == 0.0) {
+                l.q_mvar = q_draw;
+            }
+        }
         let mut gen_p = vec![0.0; net.generators.len()];
         let mut gen_q = vec![0.0; net.generators.len()];
         // Group the in-service machines by bus.
