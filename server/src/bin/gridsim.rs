@@ -321,7 +321,20 @@ fn summary(net: &Network, s: &PowerFlowSolution, timing: &str) -> String {
     let status = if s.converged { "converged".to_string() } else { format!("NOT converged: {}", s.message.as_deref().unwrap_or("")) };
     let p_gen: f64 = s.gen_p_mw.iter().sum();
     let q_gen: f64 = s.gen_q_mvar.iter().sum();
-    format!(
+    let mut dc = String::new();
+    for r in &s.dc.two_terminal {
+        dc += &format!(
+            "  DC line '{}': Id {:.2} A, Vdr {:.3} kV, Vdi {:.3} kV, alpha {:.3} deg, gamma {:.3} deg; rectifier {:.3} MW {:.3} Mvar, inverter {:.3} MW {:.3} Mvar (drawn)\n",
+            r.name, r.id_a, r.vdr_kv, r.vdi_kv, r.alpha_deg, r.gamma_deg, r.p_rect_mw, r.q_rect_mvar, r.p_inv_mw, r.q_inv_mvar
+        );
+    }
+    for r in &s.dc.vsc {
+        dc += &format!(
+            "  VSC line '{}': Id {:.2} A, Vdc {:.3}/{:.3} kV; converters {:.3} MW {:.3} Mvar and {:.3} MW {:.3} Mvar (drawn)\n",
+            r.name, r.id_a, r.vdc_kv[0], r.vdc_kv[1], r.p_mw[0], r.q_mvar[0], r.p_mw[1], r.q_mvar[1]
+        );
+    }
+    let mut out = format!(
         "{file}: {status} in {it} iterations, max mismatch {mm:.2e} MVA, {timing}\n  \
          |V| from {vlo:.4} pu (bus {blo}) to {vhi:.4} pu (bus {bhi}); generation {p_gen:.1} MW, {q_gen:.1} Mvar; \
          {nl} generator bus(es) at a reactive limit\n",
@@ -333,7 +346,9 @@ fn summary(net: &Network, s: &PowerFlowSolution, timing: &str) -> String {
         vhi = vmax.0,
         bhi = vmax.1,
         nl = s.buses_at_q_limit.len(),
-    )
+    );
+    out += &dc;
+    out
 }
 
 fn solution_json(net: &Network, s: &PowerFlowSolution) -> serde_json::Value {
@@ -385,6 +400,12 @@ fn run_info(raw: &std::path::Path, dyr: &[PathBuf], skip_unknown: bool) -> Resul
     outln!(out, "  areas               {}", net.areas.len());
     outln!(out, "  zones               {}", net.zones.len());
     outln!(out, "  owners              {}", net.owners.len());
+    if !net.two_terminal_dc.is_empty() {
+        outln!(out, "  2-terminal DC lines {}", in_service(net.two_terminal_dc.iter().filter(|d| d.mdc != 0).count(), net.two_terminal_dc.len()));
+    }
+    if !net.vsc_dc.is_empty() {
+        outln!(out, "  VSC DC lines        {}", in_service(net.vsc_dc.iter().filter(|d| d.mdc != 0).count(), net.vsc_dc.len()));
+    }
     for (name, total, active) in &net.unsupported_counts {
         outln!(out, "  {name:<19} {total} ({active} in service; not modelled)");
     }

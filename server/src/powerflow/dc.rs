@@ -407,8 +407,10 @@ mod tests {
         use crate::dynamics::{build, SimOptions};
         use crate::io::dyr::{read_dyr, DyrOptions};
         let dyr = read_dyr(&case("../ieee9.dyr"), &DyrOptions::default()).unwrap();
-        for name in ["ieee9_lcc.raw", "ieee9_vsc.raw"] {
-            let net = read_raw(&case(name)).unwrap();
+        let vsc = std::fs::read_to_string(case("ieee9_vsc.raw")).unwrap();
+        let mode1 = vsc.replacen("     6,1,2,  200.000, 0.95000", "     6,1,1,  200.000, 1.03000", 1);
+        for name in ["ieee9_lcc.raw", "ieee9_vsc.raw", "VSC MODE 1"] {
+            let net = if name == "VSC MODE 1" { parse_raw(&mode1, "m1.raw").unwrap() } else { read_raw(&case(name)).unwrap() };
             let mut sim = build(&net, &dyr, SimOptions::default()).unwrap();
             assert!(sim.init_report.network_mismatch_pu < 1e-6, "{name}: t=0 mismatch {}", sim.init_report.network_mismatch_pu);
             let v0: Vec<f64> = sim.bus_voltages().iter().map(|v| v.norm()).collect();
@@ -495,5 +497,46 @@ mod tests {
         let at_gen = text.replacen("     8,2,2,", "     2,2,2,", 1).replacen("     6,1,2,  200.000, 0.95000", "     3,1,1,  200.000, 1.00000", 1);
         let pf = solve(&parse_raw(&at_gen, "g.raw").unwrap(), &PowerFlowOptions::default()).unwrap();
         assert!(!pf.converged && pf.message.as_deref().unwrap_or("").contains("MODE 1"), "{:?}", pf.message);
+    }
+
+    /// The DC records in the layouts of revisions 30 (integer I for the two-terminal line) and 35
+    /// (ND after IC; VSREG, NREG before RMPCT) read and solve as the revision 33 files do.
+    #[test]
+    fn dc_records_in_revisions_30_and_35() {
+        let rev = |v: u32| std::fs::read_to_string(case(&format!("../revisions/ieee9_v{v}.raw"))).unwrap();
+        let lcc33 = solve(&read_raw(&case("ieee9_lcc.raw")).unwrap(), &tight()).unwrap();
+        let vsc33 = solve(&read_raw(&case("ieee9_vsc.raw")).unwrap(), &tight()).unwrap();
+        let lcc = |name: &str, nd: &str| {
+            format!(
+                "{name},1,   5.0000,   50.000,  250.000,   0.000,   0.0000,   0.0000,'I',   0.000,20,1.00000\n\
+                 7,2,45.00,5.00,0.5000,10.0000,230.000,0.44000,1.00000,1.10000,0.90000,0.00625,0,{nd}0,0,'1 ',0.0000\n\
+                 5,2,45.00,15.00,0.5000,10.0000,230.000,0.44000,1.00000,1.10000,0.90000,0.00625,0,{nd}0,0,'1 ',0.0000\n"
+            )
+        };
+        let vsc = |reg: &str| {
+            format!(
+                "'VSC 8-6',1,2.0000,1,1.0,0,1.0,0,1.0,0,1.0\n\
+                 8,2,2,-40.000,1.00000,100.000,0.5000,50.000,100.000,1000.000,1.00000,50.000,-50.000,{reg}100.0\n\
+                 6,1,2,200.000,0.95000,100.000,0.5000,50.000,100.000,1000.000,1.00000,50.000,-50.000,{reg}100.0\n"
+            )
+        };
+        for (v, name, nd, reg) in [(30, "1", "", "0,"), (35, "'DC 7-5'", "0,", "0,0,")] {
+            let text = rev(v);
+            let at = "BEGIN TWO-TERMINAL DC DATA\n";
+            assert!(text.contains(at), "v{v}");
+            let with_lcc = text.replacen(at, &format!("{at}{}", lcc(name, nd)), 1);
+            let net = parse_raw(&with_lcc, "lcc.raw").unwrap();
+            let pf = solve(&net, &tight()).unwrap();
+            assert!(pf.converged, "v{v}: {:?}", pf.message);
+            let (a, b) = (&pf.dc.two_terminal[0], &lcc33.dc.two_terminal[0]);
+            close(a.alpha_deg, b.alpha_deg, 1e-9, &format!("v{v} alpha"));
+            close(a.q_inv_mvar, b.q_inv_mvar, 1e-9, &format!("v{v} Q inverter"));
+            let at = "BEGIN VOLTAGE SOURCE CONVERTER DATA\n";
+            let with_vsc = text.replacen(at, &format!("{at}{}", vsc(reg)), 1);
+            let pf = solve(&parse_raw(&with_vsc, "vsc.raw").unwrap(), &tight()).unwrap();
+            assert!(pf.converged, "v{v}: {:?}", pf.message);
+            assert_eq!(pf.dc.vsc[0].p_mw, vsc33.dc.vsc[0].p_mw, "v{v}");
+            assert_eq!(pf.dc.vsc[0].q_mvar, vsc33.dc.vsc[0].q_mvar, "v{v}");
+        }
     }
 }
