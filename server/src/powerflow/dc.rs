@@ -165,12 +165,8 @@ pub fn solve_vsc(dc: &VscDc) -> Result<VscResult, String> {
     let mut id = 0.0;
     for _ in 0..100 {
         let net_kw = p_kw - vsc_loss_kw(cm, id);
-        let next = if net_kw >= 0.0 {
-            positive_root(r, vv, net_kw)
-        } else {
-            positive_root(-r, vv, -net_kw).map(|x| -x)
-        }
-        .ok_or_else(|| format!("VSC DC line '{name}': no DC current carries DCSET = {} MW", cm.dcset))?;
+        let next = if net_kw >= 0.0 { positive_root(r, vv, net_kw) } else { positive_root(-r, vv, -net_kw).map(|x| -x) }
+            .ok_or_else(|| format!("VSC DC line '{name}': no DC current carries DCSET = {} MW", cm.dcset))?;
         let done = (next - id).abs() <= 1e-12 * (1.0 + id.abs());
         id = next;
         if done {
@@ -187,7 +183,11 @@ pub fn solve_vsc(dc: &VscDc) -> Result<VscResult, String> {
         }
         let pf = c.acset.abs().clamp(1e-6, 1.0);
         let q = p.abs() * (1.0 - pf * pf).sqrt() / pf;
-        if c.acset >= 0.0 { -q } else { q }
+        if c.acset >= 0.0 {
+            -q
+        } else {
+            q
+        }
     };
     let mut res = VscResult { name: name.clone(), id_a: id, vdc_kv: [0.0; 2], p_mw: [0.0; 2], q_mvar: [0.0; 2], loss_mw: [0.0; 2] };
     res.vdc_kv[m] = vm_kv;
@@ -441,9 +441,19 @@ mod tests {
             ("     7,2,  45.00,   5.00", "     77,2,  45.00,   5.00", first + 1, "IPR"),
             ("     7,2,  45.00,   5.00", "     7,0,  45.00,   5.00", first + 1, "NBR"),
             ("     5,2,  45.00,  15.00", "     5,2,  10.00,  15.00", first + 2, "ANMNI"),
-            ("     5,2,  45.00,  15.00,   0.5000,  10.0000, 230.000", "     5,2,  45.00,  15.00,   0.5000,  10.0000, 0.0", first + 2, "EBASI"),
+            (
+                "     5,2,  45.00,  15.00,   0.5000,  10.0000, 230.000",
+                "     5,2,  45.00,  15.00,   0.5000,  10.0000, 0.0",
+                first + 2,
+                "EBASI",
+            ),
             ("0.00625,     0,     0,     0,'1 ', 0.0000\n     5", "0.00625,     0,     0,     0,'1 ', 2.0000\n     5", first + 1, "XCAPR"),
-            ("     5,2,  45.00,  15.00,   0.5000,  10.0000, 230.000, 0.44000", "     5,2,  45.00,  15.00,   0.5000,  10.0000, 230.000, x", first + 2, "TRI"),
+            (
+                "     5,2,  45.00,  15.00,   0.5000,  10.0000, 230.000, 0.44000",
+                "     5,2,  45.00,  15.00,   0.5000,  10.0000, 230.000, x",
+                first + 2,
+                "TRI",
+            ),
         ];
         for (from, to, line, field) in cases {
             assert!(good.contains(from), "{from}");
@@ -473,7 +483,8 @@ mod tests {
         let text = std::fs::read_to_string(case("ieee9_vsc.raw")).unwrap();
         let from = "     6,1,2,  200.000, 0.95000, 100.000,   0.5000,  50.000, 100.000, 1000.000, 1.00000,  50.000, -50.000";
         assert!(text.contains(from));
-        let net = parse_raw(&text.replacen(from, &from.replacen("6,1,2,  200.000, 0.95000", "6,1,1,  200.000, 1.03000", 1), 1), "m1.raw").unwrap();
+        let net = parse_raw(&text.replacen(from, &from.replacen("6,1,2,  200.000, 0.95000", "6,1,1,  200.000, 1.03000", 1), 1), "m1.raw")
+            .unwrap();
         let pf = solve(&net, &tight()).unwrap();
         assert!(pf.converged, "{:?}", pf.message);
         let i6 = net.bus_index(6).unwrap();
@@ -485,7 +496,11 @@ mod tests {
         // P is as in MODE 2 (the AC voltage does not enter the DC side).
         close(pf.dc.vsc[0].p_mw[1], -39.52249989074487, 1e-9, "P at bus 6");
 
-        let limited = text.replacen(from, &from.replacen("6,1,2,  200.000, 0.95000", "6,1,1,  200.000, 1.03000", 1).replace("50.000, -50.000", "5.000, -5.000"), 1);
+        let limited = text.replacen(
+            from,
+            &from.replacen("6,1,2,  200.000, 0.95000", "6,1,1,  200.000, 1.03000", 1).replace("50.000, -50.000", "5.000, -5.000"),
+            1,
+        );
         let net = parse_raw(&limited, "m1.raw").unwrap();
         let pf = solve(&net, &tight()).unwrap();
         assert!(pf.converged, "{:?}", pf.message);
@@ -494,7 +509,8 @@ mod tests {
         check_bus_balance(&net, &pf, 1e-6);
 
         // At a bus with a machine in service it is refused, naming the line.
-        let at_gen = text.replacen("     8,2,2,", "     2,2,2,", 1).replacen("     6,1,2,  200.000, 0.95000", "     3,1,1,  200.000, 1.00000", 1);
+        let at_gen =
+            text.replacen("     8,2,2,", "     2,2,2,", 1).replacen("     6,1,2,  200.000, 0.95000", "     3,1,1,  200.000, 1.00000", 1);
         let pf = solve(&parse_raw(&at_gen, "g.raw").unwrap(), &PowerFlowOptions::default()).unwrap();
         assert!(!pf.converged && pf.message.as_deref().unwrap_or("").contains("MODE 1"), "{:?}", pf.message);
     }
