@@ -19,6 +19,12 @@
 //!
 //! Loads are PSS/E's three-component loads (constant power, current and admittance). Switched
 //! shunts are held at BINIT and transformer taps are held at their RAW ratios.
+//!
+//! DC lines (two-terminal and VSC, see [`dc`]) enter as constant P/Q loads at their converters' AC
+//! buses, recomputed from the bus voltages after each converged inner solve; the outer loop repeats
+//! until no converter's P or Q changes by more than the mismatch tolerance (`tolerance_mva`).
+
+pub mod dc;
 
 use faer::c64;
 
@@ -73,6 +79,8 @@ pub struct PowerFlowSolution {
     pub buses_at_q_limit: Vec<u32>,
     /// Why the solution stopped short, when it did.
     pub message: Option<String>,
+    /// DC lines solved at the final voltages (empty without DC lines in service).
+    pub dc: dc::DcSolution,
 }
 
 /// The role of a bus's second equation.
@@ -141,6 +149,13 @@ pub struct PowerFlow<'a> {
     /// Reactive generation at buses whose Q is specified (PQ buses with generators).
     q_gen_fixed: Vec<f64>,
     load: Vec<BusLoad>,
+    /// The case's own loads, without the DC converters (`load` = this + converters).
+    load_base: Vec<BusLoad>,
+    has_dc: bool,
+    /// VSC converters in AC voltage control: (line, converter, bus); their Q is the bus's.
+    vsc_voltage: Vec<(usize, usize, usize)>,
+    /// Why the DC lines cannot be solved, found while setting up.
+    vsc_refused: Option<String>,
     groups: Vec<ControlGroup>,
     /// For each bus, (group, member position) if it is a generator bus in a control group.
     membership: Vec<Option<(usize, usize)>>,
@@ -199,6 +214,36 @@ impl<'a> PowerFlow<'a> {
                 q_min[i] += g.qmin_mvar / sbase;
             } else {
                 q_gen_fixed[i] += g.qg_mvar / sbase;
+            }
+        }
+        // VSC converters in AC voltage control (MODE 1) regulate like a machine of limits MAXQ and
+        // MINQ (their P is a load, see `dc`); at a bus of their own (no machine in service there).
+        let mut vsc_voltage = Vec::new();
+        let mut vsc_refused = None;
+        for (k, d) in net.vsc_dc.iter().enumerate().filter(|(_, d)| d.mdc != 0) {
+            if d.converters.iter().any(|c| !active[bus(c.bus)]) {
+                continue;
+            }
+            for (c, conv) in d.converters.iter().enumerate().filter(|(_, c)| c.mode == 1) {
+                let i = bus(conv.bus);
+                if regulating[i].is_some() || net.generators.iter().any(|g| g.in_service && g.bus == conv.bus) {
+                    vsc_refused.get_or_insert_with(|| {
+                        format!(
+                            "VSC DC line '{}': converter at bus {} in AC voltage control (MODE 1) shares its bus with a machine or another converter: not modelled",
+                            d.name, conv.bus
+                        )
+                    });
+                    continue;
+                }
+                let mut r = if conv.remote_bus == 0 { i } else { bus(conv.remote_bus) };
+                if !active[r] {
+                    r = i;
+                }
+                regulating[i] = Some((r, conv.acset));
+                weight[i] += if conv.rmpct > 0.0 { conv.rmpct } else { 100.0 };
+                q_max[i] += conv.maxq_mvar / sbase;
+                q_min[i] += conv.minq_mvar / sbase;
+                vsc_voltage.push((k, c, i));
             }
         }
 
@@ -269,6 +314,10 @@ impl<'a> PowerFlow<'a> {
             is_swing,
             p_gen,
             q_gen_fixed,
+            load_base: load.clone(),
+            has_dc: dc::has_dc(net),
+            vsc_voltage,
+            vsc_refused,
             load,
             groups,
             membership,
@@ -369,6 +418,13 @@ impl<'a> PowerFlow<'a> {
         if opts.enforce_q_limits && !opts.flat_start {
             self.limits_from_stored_output();
         }
+        let dc_tol = opts.tolerance_mva / self.net.sbase_mva;
+        if self.has_dc {
+            if let Err(e) = self.vsc_refused.clone().map_or(Ok(()), Err).and_then(|_| self.update_dc(&vm, dc_tol).map(|_| ())) {
+                let mismatch = self.residual(&vm, &va, &mut ws) * self.net.sbase_mva;
+                return Ok(self.solution(false, 0, mismatch, vm, va, Some(e), &mut ws));
+            }
+        }
         // While limits may still switch, rounds converge only to a loose tolerance; the last round
         // (no switch) tightens to the requested one and checks the limits once more.
         let mut round_tol = if opts.enforce_q_limits { opts.tolerance_mva.max(SWITCHING_TOLERANCE_MVA) } else { opts.tolerance_mva };
@@ -413,6 +469,16 @@ impl<'a> PowerFlow<'a> {
                     .get_or_insert_with(|| format!("no convergence in {} iterations (mismatch {mismatch:.3e} MVA)", opts.max_iterations));
                 break;
             }
+            if self.has_dc {
+                match self.update_dc(&vm, dc_tol) {
+                    Ok(true) => continue,
+                    Ok(false) => {}
+                    Err(e) => {
+                        message = Some(e);
+                        break;
+                    }
+                }
+            }
             if opts.enforce_q_limits && self.update_limits(&vm, &va, &mut ws) {
                 continue;
             }
@@ -424,10 +490,34 @@ impl<'a> PowerFlow<'a> {
             break;
         }
         tracing::debug!(iterations, pivoting_factorisations = lu.pivoting_factorisations, fill = ?lu.factor_nnz(), "power flow done");
+        if converged && self.has_dc {
+            // The converter angles must end within their limits.
+            if let Err(e) = dc::solve_all(self.net, &vm, &self.active, true) {
+                converged = false;
+                message = Some(e);
+            }
+        }
         if !converged && message.is_none() {
-            message = Some(format!("reactive-limit switching did not settle in {} rounds", opts.max_outer_rounds));
+            message =
+                Some(format!("reactive-limit switching (or the DC converter loads) did not settle in {} rounds", opts.max_outer_rounds));
         }
         Ok(self.solution(converged, iterations, mismatch, vm, va, message, &mut ws))
+    }
+
+    /// Recomputes the DC converter loads at the voltages `vm`; true when one moved by more than
+    /// `tol` (pu), so that the AC solution must be redone.
+    fn update_dc(&mut self, vm: &[f64], tol: f64) -> Result<bool, String> {
+        let sol = dc::solve_all(self.net, vm, &self.active, false)?;
+        let sbase = self.net.sbase_mva;
+        let mut load = self.load_base.clone();
+        for c in &sol.loads {
+            let i = self.net.bus_index(c.bus).unwrap();
+            load[i].p0 += c.p_mw / sbase;
+            load[i].q0 += c.q_mvar / sbase;
+        }
+        let change = load.iter().zip(&self.load).map(|(a, b)| (a.p0 - b.p0).abs().max((a.q0 - b.q0).abs())).fold(0.0, f64::max);
+        self.load = load;
+        Ok(change > tol)
     }
 
     /// Injected complex power S = V conj(Y V) at every bus, into `ws.s`; also `ws.v` and `ws.i`.
@@ -604,7 +694,19 @@ impl<'a> PowerFlow<'a> {
     ) -> PowerFlowSolution {
         let net = self.net;
         let sbase = net.sbase_mva;
+        let mut dc = if self.has_dc { dc::solve_all(net, &vm, &self.active, false).unwrap_or_default() } else { dc::DcSolution::default() };
         self.injections(&vm, &va, ws);
+        // A converter in AC voltage control supplies its bus's reactive power.
+        for &(k, c, i) in &self.vsc_voltage {
+            let q_draw = -self.q_gen(i, &vm, ws) * sbase;
+            let bus_no = net.buses[i].number;
+            if let Some(pos) = dc.vsc.iter().position(|r| r.name == net.vsc_dc[k].name) {
+                dc.vsc[pos].q_mvar[c] = q_draw;
+            }
+            if let Some(l) = dc.loads.iter_mut().find(|l| l.bus == bus_no && l.q_mvar == 0.0) {
+                l.q_mvar = q_draw;
+            }
+        }
         let mut gen_p = vec![0.0; net.generators.len()];
         let mut gen_q = vec![0.0; net.generators.len()];
         // Group the in-service machines by bus.
@@ -672,6 +774,7 @@ impl<'a> PowerFlow<'a> {
             gen_q_mvar: gen_q,
             buses_at_q_limit: at_limit,
             message,
+            dc,
         }
     }
 }
