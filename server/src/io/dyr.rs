@@ -524,7 +524,7 @@ mod tests {
         let data = read_dyr(&dir.join("ACTIVSg2000.dyr"), &DyrOptions::default()).unwrap();
         assert_eq!(data.source, dir.join("ACTIVSg2000.dyr").display().to_string());
         assert!(data.skipped.is_empty());
-        // psse-models.md section 0.1.
+        // Records per model, counted in the shipped ACTIVSg2000.dyr (docs/models.md#record-layout).
         let expected: BTreeMap<String, usize> = [
             ("GENROU", 410),
             ("GENSAL", 25),

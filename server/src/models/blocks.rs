@@ -1,4 +1,5 @@
-//! Transfer-function blocks shared by the models (psse-models.md §0.4–0.6), written once.
+//! Transfer-function blocks shared by the models (docs/models.md#blocks-and-limiters,
+//! docs/models.md#machine-saturation, docs/models.md#rectifier-regulation), written once.
 //!
 //! Each dynamic block is a pure function of its state `x` and input `u` that returns the block's
 //! output and the state's derivative. A time constant of exactly zero bypasses the block (as PSS/E
@@ -62,7 +63,7 @@ pub fn integrator_nonwindup(x: f64, u: f64, k: f64, lo: f64, hi: f64) -> BlockOu
     BlockOut { y: x.clamp(lo.min(hi), hi.max(lo)), dx }
 }
 
-/// Non-windup PI `y = Kp·u + Ki/s u` with limits [lo, hi] (psse-models-2.md §0.4): the output
+/// Non-windup PI `y = Kp·u + Ki/s u` with limits [lo, hi] (docs/models.md#blocks-and-limiters): the output
 /// is clamped, and the integrator is held inside the limits and frozen while pushed outward.
 /// With Ki = 0 the state stays where it was set (a constant offset).
 pub fn pi_nonwindup(x: f64, u: f64, kp: f64, ki: f64, lo: f64, hi: f64) -> BlockOut {
@@ -74,7 +75,7 @@ pub fn pi_nonwindup(x: f64, u: f64, kp: f64, ki: f64, lo: f64, hi: f64) -> Block
     BlockOut { y: (kp * u + x.clamp(lo, hi)).clamp(lo, hi), dx }
 }
 
-/// Deadband without a jump at its edges (psse-models-2.md §0.4; d1 ≤ 0 ≤ d2): `x − d2` above
+/// Deadband without a jump at its edges (docs/models.md#blocks-and-limiters; d1 ≤ 0 ≤ d2): `x − d2` above
 /// d2, `x − d1` below d1, 0 in between.
 pub fn deadband(x: f64, d1: f64, d2: f64) -> f64 {
     if x > d2 {
@@ -102,8 +103,8 @@ pub fn lead_lag_tc(x: f64, u: f64, t1: f64, t2: TimeConstant) -> BlockOut {
     BlockOut { y: x + t1 * rate, dx: rate }
 }
 
-/// Second-order lead-lag `y = (1 + a1·s + a2·s²) / (1 + b1·s + b2·s²) u` (psse-models-2.md
-/// §0.4), in controllable canonical form: the states are z and z' of `b2·z'' + b1·z' + z = u`,
+/// Second-order lead-lag `y = (1 + a1·s + a2·s²) / (1 + b1·s + b2·s²) u`
+/// (docs/models.md#blocks-and-limiters), in controllable canonical form: the states are z and z' of `b2·z'' + b1·z' + z = u`,
 /// and `y = z + a1·z' + a2·z''`. With b2 = 0 it is the first-order lead-lag (a2 dropped); with
 /// b1 = b2 = 0 a gain of 1 (y = u; a1, a2 dropped). Unused states have zero derivatives. At
 /// steady state z = u, z' = 0 and y = u.
@@ -135,8 +136,8 @@ pub fn washout_tc(x: f64, u: f64, k: f64, t: TimeConstant) -> BlockOut {
     BlockOut { y: k * rate, dx: rate }
 }
 
-/// A pure dead time `e^{−s·TD}` on a fixed integration step h (DEGOV's engine delay; psse-models-2.md
-/// §0.4, §4.4): the history of its input at the accepted steps, in a ring buffer whose size
+/// A pure dead time `e^{−s·TD}` on a fixed integration step h (DEGOV's engine delay;
+/// docs/models.md#blocks-and-limiters, docs/models.md#degov): the history of its input at the accepted steps, in a ring buffer whose size
 /// (⌈TD/h⌉ + 2 samples) is fixed when the simulation is built; pushing and reading never allocate.
 ///
 /// The output at time `t_k + s` (t_k the newest accepted step, 0 ≤ s ≤ h) is the input at
@@ -251,7 +252,7 @@ impl QuadraticSaturation {
     }
 }
 
-/// PSS/E's exponential machine saturation (GENROE, GENSAE; psse-models-2.md §0.5): the power law
+/// PSS/E's exponential machine saturation (GENROE, GENSAE; docs/models.md#exponential-saturation): the power law
 /// through (1.0, S(1.0)) and (1.2, S(1.2)), `SE(x) = B·x^A` with `B = S(1.0)` and
 /// `A = ln(S(1.2)/S(1.0)) / ln 1.2`. Like [`QuadraticSaturation::factor`] it is a factor that the
 /// machine multiplies by a flux; it has no knee, so it is non-zero at every flux.
@@ -315,7 +316,7 @@ pub fn saturation_excess(sat: &Option<QuadraticSaturation>, x: f64) -> f64 {
     sat.as_ref().map_or(0.0, |s| s.excess(x))
 }
 
-/// Rectifier regulation characteristic FEX(IN), IN = KC·IFD/VE (§0.6).
+/// Rectifier regulation characteristic FEX(IN), IN = KC·IFD/VE (docs/models.md#rectifier-regulation).
 pub fn fex(i_n: f64) -> f64 {
     if i_n <= 0.0 {
         1.0
@@ -341,13 +342,13 @@ pub fn rectifier_load(kc: f64, ifd: f64, ve: f64) -> f64 {
     }
 }
 
-/// The rectifier's output `VE · FEX(KC·IFD/VE)` (§0.6): what a rectifier-fed field gets from an
+/// The rectifier's output `VE · FEX(KC·IFD/VE)` (docs/models.md#rectifier-regulation): what a rectifier-fed field gets from an
 /// AC exciter voltage or a potential/compound source VE at field current IFD.
 pub fn rectified_voltage(ve: f64, kc: f64, ifd: f64) -> f64 {
     ve * fex(rectifier_load(kc, ifd, ve))
 }
 
-/// Inverse of `EFD = VE · FEX(KC·IFD/VE)`: the VE that gives `efd0` at field current `ifd0` (§0.6).
+/// Inverse of `EFD = VE · FEX(KC·IFD/VE)`: the VE that gives `efd0` at field current `ifd0` (docs/models.md#rectifier-regulation).
 pub fn inverse_fex(efd0: f64, kc: f64, ifd0: f64) -> f64 {
     let kci = kc * ifd0;
     if ifd0 <= 0.0 || kc == 0.0 {
@@ -378,7 +379,7 @@ mod tests {
 
     #[test]
     fn exponential_saturation_passes_through_its_points() {
-        // psse-models-2.md §0.5 table: S(1.0) = 0.0392, S(1.2) = 0.2672 gives A = 10.527.
+        // A published GENROE benchmark pair (docs/models.md#exponential-saturation): S(1.0) = 0.0392, S(1.2) = 0.2672 gives A = 10.527.
         let s = ExponentialSaturation::from_points(0.0392, 0.2672).unwrap();
         assert!((s.factor(1.0) - 0.0392).abs() < 1e-15);
         assert!((s.factor(1.2) - 0.2672).abs() < 1e-12);

@@ -1,5 +1,5 @@
 //! The small traits every dynamic model implements, one per family, and the signals that pass
-//! between the components of a generator (psse-models.md §7).
+//! between the components of a generator (docs/models.md#evaluation-order).
 //!
 //! A generator is a machine plus optional exciter, governor and stabilizer. Each model keeps its
 //! states in a slice of the simulation's global state vector (`x`, with derivatives in `dx`, same
@@ -315,7 +315,7 @@ pub trait StabilizerModel: DynamicModel {
 }
 
 /// The current commands an electrical controller (REECA1, REECB1) hands the converter model
-/// (REGCA1), pu on MBASE, in the terminal-voltage frame of psse-models-2.md §0.3: Ip in phase
+/// (REGCA1), pu on MBASE, in the terminal-voltage frame of docs/models.md#converter-current-convention: Ip in phase
 /// with V, Iq injection-positive (the unit delivers vars when Iq > 0).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct CurrentCommands {

@@ -1,5 +1,5 @@
 //! Small pieces the exciter models share: how the limiter inputs enter, the DC-exciter
-//! special values (psse-models.md §2.1) and the AC-exciter field current feedback. The
+//! special values (PSS/E Model Library; docs/models.md#exciters) and the AC-exciter field current feedback. The
 //! transfer-function blocks themselves live in [`crate::models::blocks`].
 
 use crate::models::blocks::{lag, lag_nonwindup, lead_lag, saturation_excess, washout, QuadraticSaturation};
@@ -38,13 +38,13 @@ pub(crate) fn lv_gate(u: f64, voel: f64) -> f64 {
     }
 }
 
-/// Exciter saturation through (E1, SE(E1)), (E2, SE(E2)) (psse-models.md §0.5).
+/// Exciter saturation through (E1, SE(E1)), (E2, SE(E2)) (docs/models.md#exciter-saturation).
 pub(crate) fn exciter_saturation(e1: f64, se1: f64, e2: f64, se2: f64) -> Option<QuadraticSaturation> {
     QuadraticSaturation::from_points(e1, se1, e2, se2)
 }
 
 /// The regulator limits of the IEEE DC exciters (IEEET1, ESDC1A, ESDC2A) with PSS/E's
-/// "VRMAX = 0" rule (psse-models.md §2.1): VRMAX = SE(E2)·E2 for KE ≤ 0, else (SE(E2) + KE)·E2,
+/// "VRMAX = 0" rule (PSS/E Model Library; docs/models.md#exciters): VRMAX = SE(E2)·E2 for KE ≤ 0, else (SE(E2) + KE)·E2,
 /// and VRMIN = −VRMAX. The data-sheet text printed by [O] is "SE(E2) + KE"; the product with E2
 /// is used here because only that is a voltage.
 pub(crate) fn dc_regulator_limits(vrmax: f64, vrmin: f64, ke: f64, e2: f64, se2: f64) -> (f64, f64) {
@@ -66,7 +66,7 @@ pub(crate) fn dc_limit_fields(vrmax: f64, scale: f64) -> (Option<LimitField>, Op
 }
 
 /// The KE the DC exciters run with: the data value, or with KE = 0 the value that makes the
-/// initial regulator output VR0 = VRMAX/10 (psse-models.md §2.1, §9 #8):
+/// initial regulator output VR0 = VRMAX/10 (PSS/E Model Library special value; docs/models.md#exciters):
 /// `KE = VRMAX/(10·EFD0) − SE(EFD0)`.
 pub(crate) fn dc_effective_ke(ke: f64, vrmax: f64, efd0: f64, sat: &Option<QuadraticSaturation>) -> f64 {
     if ke != 0.0 || efd0 == 0.0 {
@@ -89,7 +89,7 @@ pub(crate) fn div_or_zero(a: f64, b: f64) -> f64 {
     }
 }
 
-/// The IEEE 421.5 DC1A/DC2A structure shared by ESDC1A and ESDC2A (psse-models.md §2.2-2.3).
+/// The IEEE 421.5 DC1A/DC2A structure shared by ESDC1A and ESDC2A (IEEE 421.5-1992; docs/models.md#esdc1a, docs/models.md#esdc2a).
 /// States: `[vm, xll, vr, efd, vf, ke]`; `ke` is the constant KE in use (the KE = 0 rule).
 pub(crate) struct DcCore {
     pub tr: f64,

@@ -1,4 +1,4 @@
-//! ESAC1A: IEEE 421.5 (1992) AC1A excitation system (psse-models.md §2.6).
+//! ESAC1A: IEEE 421.5 (1992) AC1A excitation system (PSS/E Model Library: ESAC1A; docs/models.md#esac1a).
 //! Note the PSS/E order: VRMAX and VRMIN come last, after the saturation data.
 
 use crate::models::blocks::{
@@ -11,7 +11,7 @@ use super::common::{ac_vfe, div_or_zero, exciter_saturation, hv_gate, lv_gate};
 use crate::models::params::{limits_ordered, positive, CheckParams, ParamError};
 
 dyr_params! {
-    /// ESAC1A: IEEE 421.5 (1992) AC1A excitation system (psse-models.md §2.6).
+    /// ESAC1A: IEEE 421.5 (1992) AC1A excitation system (PSS/E Model Library: ESAC1A; docs/models.md#esac1a).
     /// Note the PSS/E order: VRMAX and VRMIN come last, after the saturation data.
     pub struct Esac1aParams = "ESAC1A" {
         icons {}
@@ -72,7 +72,7 @@ impl CheckParams for Esac1aParams {
     }
 }
 
-/// ESAC1A dynamics (psse-models.md §2.6).
+/// ESAC1A dynamics (IEEE 421.5-1992 AC1A; PSS/E Model Library: ESAC1A; docs/models.md#esac1a).
 ///
 /// Block diagram, in words:
 /// * transducer `Vm = 1/(1+sTR) · ECOMP`;
@@ -84,9 +84,9 @@ impl CheckParams for Esac1aParams {
 /// * `VFE = VE·(KE + SE(VE)) + KD·XADIFD`, `dVE/dt = (VR − VFE)/TE`, VE ≥ 0 (**non-windup** lower
 ///   limit at zero, state `ve`);
 /// * `EFD = VE·FEX(KC·XADIFD/VE)` (algebraic from the state and the present field current);
-/// * rate feedback `VF = KF·s/(1+sTF) · VFE` (state `vf`), from VFE (§9 #11).
+/// * rate feedback `VF = KF·s/(1+sTF) · VFE` (state `vf`), from VFE (docs/models.md#esac1a).
 ///
-/// Init (§2.4/2.6): VE0 = invFEX(EFD0, KC, XADIFD0), VFE0, VA0 = VR0 = VFE0, xll0 = VA0/KA,
+/// Init (docs/models.md#exac1, docs/models.md#esac1a): VE0 = invFEX(EFD0, KC, XADIFD0), VFE0, VA0 = VR0 = VFE0, xll0 = VA0/KA,
 /// vf0 = VFE0, VREF = Vm0 − VOTHSG0 + VA0/KA. Initial violations reported: "VA" against
 /// [VAMIN, VAMAX] and "VR" against [VRMIN, VRMAX]. TE must be > 0 (TE = 0 freezes VE).
 impl Esac1aParams {
@@ -194,7 +194,7 @@ mod tests {
     use super::super::common::test_util::{derivs, init_at_rest, inputs};
     use crate::models::interface::DynamicModel;
 
-    /// ACTIVSg2000 record (psse-models.md §2.6): KC, KD and saturation active.
+    /// ACTIVSg2000 record (docs/models.md#esac1a): KC, KD and saturation active.
     const ACTIVSG_RECORD: &str =
         r#"4026 'ESAC1A' 1 0 0 0 325.988 0.1 15.2173 -15.2173 0.9361 0.0243 1 0.2 1 1 4.181 0.0615 5.5747 0.5533 9 -9 /"#;
 

@@ -1,5 +1,5 @@
 //! ESAC6A: IEEE 421.5 (1992) AC6A excitation system, regulator limits proportional to the
-//! terminal voltage (psse-models.md §2.7).
+//! terminal voltage (IEEE 421.5-1992 AC6A; PSS/E Model Library: ESAC6A; docs/models.md#esac6a).
 
 use crate::models::blocks::{integrator_nonwindup, inverse_fex, lag, lead_lag, rectified_voltage, BlockOut, QuadraticSaturation};
 use crate::models::interface::{check_limit_fields, DynamicModel, ExciterInputs, ExciterModel, LimitField, LimitViolation};
@@ -10,7 +10,7 @@ use crate::models::params::{limits_ordered, positive, CheckParams, ParamError};
 
 dyr_params! {
     /// ESAC6A: IEEE 421.5 (1992) AC6A excitation system, regulator limits proportional to the
-    /// terminal voltage (psse-models.md §2.7).
+    /// terminal voltage (IEEE 421.5-1992 AC6A; PSS/E Model Library: ESAC6A; docs/models.md#esac6a).
     pub struct Esac6aParams = "ESAC6A" {
         icons {}
         cons {
@@ -75,7 +75,7 @@ impl CheckParams for Esac6aParams {
     }
 }
 
-/// ESAC6A dynamics (psse-models.md §2.7).
+/// ESAC6A dynamics (IEEE 421.5-1992 AC6A; PSS/E Model Library: ESAC6A; docs/models.md#esac6a).
 ///
 /// Block diagram, in words:
 /// * transducer `Vm = 1/(1+sTR) · ECOMP`;
@@ -83,11 +83,11 @@ impl CheckParams for Esac6aParams {
 ///   = 0);
 /// * `VA = KA·(1+sTK)/(1+sTA) · Verr` (state `xa`), output limited [VAMIN, VAMAX], **non-windup**
 ///   by freezing the state when the limited output is at a bound and the state drives it outward
-///   (§9 #14: limits on this block's output, as the IEEE drawing);
+///   (docs/models.md#esac6a: limits on this block's output, as the IEEE drawing);
 /// * `VLL = (1+sTC)/(1+sTB) · VA` (state `xll`);
 /// * field current limiter `VH = (1+sTJ)/(1+sTH) · KH·(VFE − VFELIM)` (state `xh`), output limited
 ///   [0, VHMAX] in the same non-windup way;
-/// * `VR = clamp(VLL − VH, VRMIN·ETERM, VRMAX·ETERM)` (static; × ETERM, §9 #13);
+/// * `VR = clamp(VLL − VH, VRMIN·ETERM, VRMAX·ETERM)` (static; × ETERM, docs/models.md#esac6a);
 /// * `VFE = VE·(KE + SE(VE)) + KD·XADIFD`, `dVE/dt = (VR − VFE)/TE`, VE ≥ 0 (**non-windup**);
 /// * `EFD = VE·FEX(KC·XADIFD/VE)`.
 ///

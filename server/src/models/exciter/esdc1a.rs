@@ -1,4 +1,4 @@
-//! ESDC1A: IEEE 421.5 (1992) DC1A excitation system (psse-models.md §2.2).
+//! ESDC1A: IEEE 421.5 (1992) DC1A excitation system (PSS/E Model Library: ESDC1A; docs/models.md#esdc1a).
 //! Voltages are pu of the EFD base.
 
 use crate::models::interface::{DynamicModel, ExciterInputs, ExciterModel, LimitViolation};
@@ -8,7 +8,7 @@ use super::common::DcCore;
 use crate::models::params::{limits_ordered, positive, CheckParams, ParamError};
 
 dyr_params! {
-    /// ESDC1A: IEEE 421.5 (1992) DC1A excitation system (psse-models.md §2.2).
+    /// ESDC1A: IEEE 421.5 (1992) DC1A excitation system (PSS/E Model Library: ESDC1A; docs/models.md#esdc1a).
     /// Voltages are pu of the EFD base.
     pub struct Esdc1aParams = "ESDC1A" {
         icons {}
@@ -62,17 +62,17 @@ impl CheckParams for Esdc1aParams {
     }
 }
 
-/// ESDC1A dynamics (psse-models.md §2.2).
+/// ESDC1A dynamics (IEEE 421.5-1992 DC1A; PSS/E Model Library: ESDC1A; docs/models.md#esdc1a).
 ///
 /// Block diagram, in words:
 /// * transducer `Vm = 1/(1+sTR) · ECOMP`;
 /// * `Verr = VREF + VOTHSG + VOEL − Vm − VF` (VOEL summed, non-finite = 0);
 /// * lead-lag `(1+sTC)/(1+sTB)` (TB = 0 bypasses it), HV gate with VUEL (non-finite = none);
 /// * regulator `VR = KA/(1+sTA)`, **non-windup** limits [VRMIN, VRMAX];
-/// * DC exciter `dEFD/dt = (VR − (KE + SE(EFD))·EFD)/TE`, no lower limit on EFD (§9 #9 default);
+/// * DC exciter `dEFD/dt = (VR − (KE + SE(EFD))·EFD)/TE`, no lower limit on EFD (the default adopted, docs/models.md#esdc1a);
 /// * rate feedback `VF = KF·s/(1+sTF1) · EFD`.
 ///
-/// Decisions: as IEEET1 — the KE = 0 rule (§9 #8, `KE = VRMAX/(10·EFD0) − SE(EFD0)`, kept in the
+/// Decisions: as IEEET1 — the KE = 0 rule (docs/models.md#exciters, `KE = VRMAX/(10·EFD0) − SE(EFD0)`, kept in the
 /// constant state `ke`) and the VRMAX = 0 rule; SWITCH unused. Initial violation: "VR".
 impl Esdc1aParams {
     /// Transducer, lead-lag, regulator, field voltage, rate-feedback washout, KE in use.

@@ -1,5 +1,5 @@
 //! ESDC2A: IEEE 421.5 (1992) DC2A excitation system, regulator limits proportional to the
-//! terminal voltage (psse-models.md §2.3). Same record layout as ESDC1A.
+//! terminal voltage (IEEE 421.5-1992 DC2A; PSS/E Model Library: ESDC2A; docs/models.md#esdc2a). Same record layout as ESDC1A.
 
 use crate::models::interface::{DynamicModel, ExciterInputs, ExciterModel, LimitViolation};
 use crate::models::params::dyr_params;
@@ -9,7 +9,7 @@ use crate::models::params::{limits_ordered, positive, CheckParams, ParamError};
 
 dyr_params! {
     /// ESDC2A: IEEE 421.5 (1992) DC2A excitation system, regulator limits proportional to the
-    /// terminal voltage (psse-models.md §2.3). Same record layout as ESDC1A.
+    /// terminal voltage (IEEE 421.5-1992 DC2A; PSS/E Model Library: ESDC2A; docs/models.md#esdc2a). Same record layout as ESDC1A.
     pub struct Esdc2aParams = "ESDC2A" {
         icons {}
         cons {
@@ -62,7 +62,7 @@ impl CheckParams for Esdc2aParams {
     }
 }
 
-/// ESDC2A dynamics (psse-models.md §2.3).
+/// ESDC2A dynamics (IEEE 421.5-1992 DC2A; PSS/E Model Library: ESDC2A; docs/models.md#esdc2a).
 ///
 /// Block diagram, in words:
 /// * transducer `Vm = 1/(1+sTR) · ECOMP`;
@@ -71,14 +71,14 @@ impl CheckParams for Esdc2aParams {
 /// * regulator `VR = KA/(1+sTA)`, **non-windup** limits [VRMIN·ETERM, VRMAX·ETERM]
 ///   (time-varying: the lag freezes at them and its output is clamped; `enforce_limits` has no
 ///   ETERM, so it does not clamp this state);
-/// * DC exciter `dEFD/dt = (VR − (KE + SE(EFD))·EFD)/TE`, no lower limit on EFD (§9 #9 default);
+/// * DC exciter `dEFD/dt = (VR − (KE + SE(EFD))·EFD)/TE`, no lower limit on EFD (the default adopted, docs/models.md#esdc2a);
 /// * rate feedback `VF = KF·s/(1+sTF1) · EFD`.
 ///
-/// Decisions: as IEEET1 — the KE = 0 rule (§9 #8, `KE = VRMAX/(10·EFD0) − SE(EFD0)`, kept in the
+/// Decisions: as IEEET1 — the KE = 0 rule (docs/models.md#exciters, `KE = VRMAX/(10·EFD0) − SE(EFD0)`, kept in the
 /// constant state `ke`; the rule uses the unscaled VRMAX) and the VRMAX = 0 rule; SWITCH unused.
 /// Initial violation: "VR" against [VRMIN·ETERM0, VRMAX·ETERM0], naming VRMIN/VRMAX scaled by
 /// ETERM0 (so the "widen" policy moves VRMAX to VR0/ETERM0). The ACTIVSg2000 record (bus
-/// 6216) has suspect saturation data (§2.3) and is reported, not fixed.
+/// 6216) has suspect saturation data (docs/models.md#esdc2a) and is reported, not fixed.
 impl Esdc2aParams {
     /// Transducer, lead-lag, regulator, field voltage, rate-feedback washout, KE in use.
     pub const STATES: &'static [&'static str] = DcCore::STATES;
@@ -175,7 +175,7 @@ mod tests {
 
     #[test]
     fn initialises_at_rest() {
-        // The ACTIVSg2000 record saturates heavily (psse-models.md §2.3): VR0 is above
+        // The ACTIVSg2000 record saturates heavily (docs/models.md#esdc2a): VR0 is above
         // VRMAX·ETERM0, which is reported.
         let p = record();
         let mut x = vec![0.0; p.n_states()];
@@ -212,7 +212,7 @@ mod tests {
         assert!((dx[3] - (p.vrmax * 0.5 - x[5] * x[3]) / p.te).abs() < 1e-12);
     }
 
-    /// ACTIVSg2000 bus 6216 (ESDC2A with the suspect saturation data of psse-models.md §2.3):
+    /// ACTIVSg2000 bus 6216 (ESDC2A with the suspect saturation data noted in docs/models.md#esdc2a):
     /// VR0 = (KE + SE(EFD0))·EFD0 ≈ 23.7 against VRMAX·ETERM0 = 1.22. The VR check names VRMAX
     /// (× ETERM0), so the policy widens it and the unit starts at rest instead of EFD falling
     /// from 4.18 at t = 0+ (the data themselves are reported, not fixed).

@@ -1,5 +1,5 @@
 //! ESST4B: IEEE 421.5 ST4B static excitation system, potential/compound source and
-//! controlled rectifier (psse-models.md §2.8). No ICONs: 17 CONs.
+//! controlled rectifier (IEEE 421.5-2005 ST4B; PSS/E Model Library: ESST4B; docs/models.md#esst4b). No ICONs: 17 CONs.
 
 use faer::c64;
 
@@ -12,7 +12,7 @@ use crate::models::params::{limits_ordered, CheckParams, ParamError};
 
 dyr_params! {
     /// ESST4B: IEEE 421.5 ST4B static excitation system, potential/compound source and
-    /// controlled rectifier (psse-models.md §2.8). No ICONs: 17 CONs.
+    /// controlled rectifier (IEEE 421.5-2005 ST4B; PSS/E Model Library: ESST4B; docs/models.md#esst4b). No ICONs: 17 CONs.
     pub struct Esst4bParams = "ESST4B" {
         icons {}
         cons {
@@ -64,7 +64,7 @@ impl CheckParams for Esst4bParams {
     }
 }
 
-/// ESST4B dynamics (psse-models.md §2.8).
+/// ESST4B dynamics (IEEE 421.5-2005 ST4B; PSS/E Model Library: ESST4B; docs/models.md#esst4b).
 ///
 /// Block diagram, in words:
 /// * transducer `Vm = 1/(1+sTR) · ECOMP`;
@@ -76,11 +76,11 @@ impl CheckParams for Esst4bParams {
 /// * inner PI `VM = KPM·uM + xM`, `uM = VR − KG·EFD`, `dxM/dt = KIM·uM`, **non-windup** limits
 ///   [VMMIN, VMMAX]; then the LV gate with VOEL (non-finite VOEL = no limiter);
 /// * source `VE = |KP·e^{jθP}·VT + j(KI + KP·e^{jθP}·XL)·IT|`, THETAP in **degrees**
-///   (§9 #15), `VB = min(VE·FEX(KC·XADIFD/VE), VBMAX)`;
+///   (docs/models.md#esst4b), `VB = min(VE·FEX(KC·XADIFD/VE), VBMAX)`;
 /// * `EFD = VB·VM`, computed algebraically from the states and the present inputs.
 ///
 /// Decisions:
-/// * §9 #16 (KIM = 0, all ACTIVSg2000 records): the adopted **pure-gain** form.
+/// * KIM = 0 (all ACTIVSg2000 records; docs/models.md#esst4b): the adopted **pure-gain** form.
 ///   With KIM = 0 the inner PI is `VM = clamp(KPM·uM, VMMIN, VMMAX)`, the xM state is unused
 ///   (held at 0, derivative 0), and `VR0 = VM0/KPM + KG·EFD0`. The same rule is applied to the
 ///   outer PI with KIR = 0 (`VRPI = clamp(KPR·Verr)`, xR held at 0, `VREF = Vm0 + VR0/KPR`).

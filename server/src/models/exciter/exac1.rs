@@ -1,4 +1,4 @@
-//! EXAC1: IEEE 1981 type AC1 excitation system (psse-models.md §2.4).
+//! EXAC1: IEEE 1981 type AC1 excitation system (PSS/E Model Library: EXAC1; docs/models.md#exac1).
 
 use crate::models::blocks::{
     integrator_nonwindup, inverse_fex, lag, lag_nonwindup, lead_lag, rectified_voltage, washout, QuadraticSaturation,
@@ -10,7 +10,7 @@ use super::common::{ac_vfe, div_or_zero, exciter_saturation, summed_signals};
 use crate::models::params::{limits_ordered, positive, CheckParams, ParamError};
 
 dyr_params! {
-    /// EXAC1: IEEE 1981 type AC1 excitation system (psse-models.md §2.4).
+    /// EXAC1: IEEE 1981 type AC1 excitation system (PSS/E Model Library: EXAC1; docs/models.md#exac1).
     pub struct Exac1Params = "EXAC1" {
         icons {}
         cons {
@@ -65,7 +65,7 @@ impl CheckParams for Exac1Params {
     }
 }
 
-/// EXAC1 dynamics (psse-models.md §2.4).
+/// EXAC1 dynamics (IEEE 1981 type AC1; PSS/E Model Library: EXAC1; docs/models.md#exac1).
 ///
 /// Block diagram, in words:
 /// * transducer `Vm = 1/(1+sTR) · ECOMP`;
@@ -76,7 +76,7 @@ impl CheckParams for Exac1Params {
 /// * `VFE = VE·(KE + SE(VE)) + KD·XADIFD`, `dVE/dt = (VR − VFE)/TE`, VE ≥ 0 (**non-windup** lower
 ///   limit, state `ve`);
 /// * `EFD = VE·FEX(KC·XADIFD/VE)`;
-/// * rate feedback `VF = KF·s/(1+sTF) · VFE` (from VFE, confirmed [V], §9 #11).
+/// * rate feedback `VF = KF·s/(1+sTF) · VFE` (from VFE, confirmed [V], docs/models.md#exac1).
 ///
 /// Init: VE0 = invFEX, VR0 = VFE0, xll0 = VR0/KA, vf0 = VFE0, VREF = Vm0 − VS0 + VR0/KA.
 /// Initial violation: "VR" against [VRMIN, VRMAX]. TE must be > 0 (TE = 0 freezes VE).

@@ -1,5 +1,5 @@
 //! EXAC2: IEEE 1981 type AC2 excitation system, high initial response with field current
-//! limiter (psse-models.md §2.5).
+//! limiter (IEEE 1981 type AC2; PSS/E Model Library: EXAC2; docs/models.md#exac2).
 
 use crate::models::blocks::{
     integrator_nonwindup, inverse_fex, lag, lag_nonwindup, lead_lag, rectified_voltage, washout, QuadraticSaturation,
@@ -12,7 +12,7 @@ use crate::models::params::{limits_ordered, positive, CheckParams, ParamError};
 
 dyr_params! {
     /// EXAC2: IEEE 1981 type AC2 excitation system, high initial response with field current
-    /// limiter (psse-models.md §2.5).
+    /// limiter (IEEE 1981 type AC2; PSS/E Model Library: EXAC2; docs/models.md#exac2).
     pub struct Exac2Params = "EXAC2" {
         icons {}
         cons {
@@ -80,7 +80,7 @@ impl CheckParams for Exac2Params {
     }
 }
 
-/// EXAC2 dynamics (psse-models.md §2.5).
+/// EXAC2 dynamics (IEEE 1981 type AC2; PSS/E Model Library: EXAC2; docs/models.md#exac2).
 ///
 /// Block diagram, in words:
 /// * transducer `Vm = 1/(1+sTR) · ECOMP`;
@@ -89,7 +89,7 @@ impl CheckParams for Exac2Params {
 ///   limits [VAMIN, VAMAX] (state `va`);
 /// * `VFE = VE·(KE + SE(VE)) + KD·XADIFD`; `VH = VA − KH·VFE`; field current limiter
 ///   `VL = KL·(VLR − VFE)`; LV gate; `VR = clamp(KB·min(VH, VL), VRMIN, VRMAX)` (**windup**,
-///   static clamp) — signs as [O]/[A] (§9 #12);
+///   static clamp) — signs as [O]/[A] (docs/models.md#exac2);
 /// * `dVE/dt = (VR − VFE)/TE`, VE ≥ 0 (**non-windup** lower limit, state `ve`);
 /// * `EFD = VE·FEX(KC·XADIFD/VE)`; rate feedback `VF = KF·s/(1+sTF) · VFE` (state `vf`).
 ///
@@ -98,8 +98,8 @@ impl CheckParams for Exac2Params {
 /// when the LV gate would not pick VH at t = 0 (VH0 > VL0; reported with high = VL0, whose source
 /// is VLR: VL0 = KL·VLR − KL·VFE0, so the widening policy raises VLR). Every bound names its
 /// parameter, so the "widen" policy resolves them all.
-/// Note the 21 Hz lightly damped exciter mode of the KF = 0.49 records (§2.5) - an integrator
-/// matter, not a model one.
+/// Note the 21 Hz lightly damped exciter mode of the KF = 0.49 records (docs/models.md#exac2,
+/// docs/models.md#exciter-substepping) - an integrator matter, not a model one.
 impl Exac2Params {
     /// Transducer, lead-lag, amplifier output, exciter voltage, rate-feedback washout.
     pub const STATES: &'static [&'static str] = &["vm", "xll", "va", "ve", "vf"];

@@ -1,4 +1,4 @@
-//! EXPIC1: proportional/integral excitation system (psse-models.md §2.9).
+//! EXPIC1: proportional/integral excitation system (PSS/E Model Library: EXPIC1; docs/models.md#expic1).
 
 use faer::c64;
 
@@ -12,7 +12,7 @@ use super::common::{div_or_zero, exciter_saturation, summed_signals};
 use crate::models::params::{limits_ordered, CheckParams, ParamError};
 
 dyr_params! {
-    /// EXPIC1: proportional/integral excitation system (psse-models.md §2.9).
+    /// EXPIC1: proportional/integral excitation system (PSS/E Model Library: EXPIC1; docs/models.md#expic1).
     pub struct Expic1Params = "EXPIC1" {
         icons {}
         cons {
@@ -78,20 +78,20 @@ impl CheckParams for Expic1Params {
     }
 }
 
-/// EXPIC1 dynamics (psse-models.md §2.9).
+/// EXPIC1 dynamics (PSS/E Model Library: EXPIC1; docs/models.md#expic1).
 ///
 /// Block diagram, in words:
 /// * transducer `Vm = 1/(1+sTR) · ECOMP`;
 /// * `Verr = VREF + VS − Vm − VF`, `VS = VOTHSG + VUEL + VOEL` (summing point; non-finite = 0);
 /// * PI `VA = KA·(1 + sTA1)/s · Verr = KA·TA1·Verr + xPI`, `dxPI/dt = KA·Verr`, **non-windup**
-///   output limits [VR2, VR1] (§9 #18 reading: TA1 is the PI lead);
+///   output limits [VR2, VR1] (the reading adopted, docs/models.md#expic1: TA1 is the PI lead);
 /// * filter `VR = (1+sTA3)/((1+sTA2)(1+sTA4)) · VA`: lag TA2 (state `xa2`) then lead-lag TA3/TA4
 ///   (state `xa4`), output **static** clamp [VRMIN, VRMAX];
 /// * source `VE = |KP·VT + j·KI·IT|`, `VB = VE·FEX(KC·XADIFD/VE)` (KP = KI = 0: VB = 1);
 /// * `E0 = clamp(VB·VR, EFDMIN, EFDMAX)` (static);
 /// * TE > 0: `dEFD/dt = (E0 − (KE + SE(EFD))·EFD)/TE` (state `efd`); TE = 0: EFD = E0,
 ///   algebraic (the `efd` state is then unused and held at EFD0);
-/// * rate feedback `VF = KF·s/((1+sTF1)(1+sTF2))` of **VR** (§9 #19: source unknown, [K] takes VR;
+/// * rate feedback `VF = KF·s/((1+sTF1)(1+sTF2))` of **VR** (docs/models.md#expic1: source unknown, [K] takes VR;
 ///   KF = 0 in all ACTIVSg2000 records): washout TF1 (state `xf1`) then lag TF2 (state `xf2`).
 ///   With only one of TF1, TF2 non-zero the feedback is direct and forms an algebraic loop with the
 ///   proportional PI path; it is solved by bisection on VR (the loop map is non-increasing).

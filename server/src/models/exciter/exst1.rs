@@ -1,4 +1,4 @@
-//! EXST1: IEEE 1981 type ST1 static excitation system (not described in psse-models.md;
+//! EXST1: IEEE 1981 type ST1 static excitation system (IEEE 1981 committee report, type ST1; docs/models.md#exst1;
 //! layout from the PSS/E data sheet and the EXST1 validation case: 12 CONs).
 
 use crate::models::blocks::{lag, lead_lag, washout, BlockOut};
@@ -9,7 +9,7 @@ use super::common::{div_or_zero, summed_signals};
 use crate::models::params::{limits_ordered, positive, CheckParams, ParamError};
 
 dyr_params! {
-    /// EXST1: IEEE 1981 type ST1 static excitation system (not described in psse-models.md;
+    /// EXST1: IEEE 1981 type ST1 static excitation system (IEEE 1981 committee report, type ST1; docs/models.md#exst1;
     /// layout from the PSS/E data sheet and the EXST1 validation case: 12 CONs).
     pub struct Exst1Params = "EXST1" {
         icons {}
@@ -55,7 +55,7 @@ impl CheckParams for Exst1Params {
     }
 }
 
-/// EXST1 dynamics (PSS/E IEEE type ST1; not in psse-models.md, structure from the PSS/E block
+/// EXST1 dynamics (PSS/E IEEE type ST1; docs/models.md#exst1; structure from the PSS/E block
 /// diagram as implemented by OpenIPSL and ANDES, learnt from, not copied).
 ///
 /// Block diagram, in words:

@@ -1,4 +1,4 @@
-//! IEEET1: IEEE 1968 type 1 excitation system, DC exciter (psse-models.md §2.1).
+//! IEEET1: IEEE 1968 type 1 excitation system, DC exciter (PSS/E Model Library: IEEET1; docs/models.md#ieeet1).
 //! Voltages are pu of the generator's rated terminal voltage / EFD base.
 
 use crate::models::blocks::{lag, lag_nonwindup, saturation_excess, washout, QuadraticSaturation};
@@ -9,7 +9,7 @@ use super::common::{dc_effective_ke, dc_limit_fields, dc_regulator_limits, div_o
 use crate::models::params::{limits_ordered, positive, CheckParams, ParamError};
 
 dyr_params! {
-    /// IEEET1: IEEE 1968 type 1 excitation system, DC exciter (psse-models.md §2.1).
+    /// IEEET1: IEEE 1968 type 1 excitation system, DC exciter (PSS/E Model Library: IEEET1; docs/models.md#ieeet1).
     /// Voltages are pu of the generator's rated terminal voltage / EFD base.
     pub struct Ieeet1Params = "IEEET1" {
         icons {}
@@ -59,7 +59,7 @@ impl CheckParams for Ieeet1Params {
     }
 }
 
-/// IEEET1 dynamics (psse-models.md §2.1).
+/// IEEET1 dynamics (PSS/E Model Library: IEEET1; docs/models.md#ieeet1).
 ///
 /// Block diagram, in words:
 /// * transducer `Vm = 1/(1+sTR) · ECOMP` (TR = 0: Vm = ECOMP);
@@ -72,11 +72,11 @@ impl CheckParams for Ieeet1Params {
 /// * rate feedback `VF = KF·s/(1+sTF) · EFD` (washout state `vf`; TF = 0 switches it off).
 ///
 /// Decisions:
-/// * psse-models.md §9 #8 (KE = 0): the adopted PSS/E rule is implemented. With KE = 0 in the data
+/// * KE = 0 (PSS/E Model Library special value; docs/models.md#exciters): the PSS/E rule is implemented. With KE = 0 in the data
 ///   the model runs with `KE = VRMAX/(10·EFD0) − SE(EFD0)` (VR0 = VRMAX/10). Because that value
 ///   depends on EFD0 and the model holds only its parameters, the KE in use is kept as a constant
 ///   fifth state `ke` (derivative always 0) set by `init`. With KE ≠ 0 the state holds the data KE.
-/// * VRMAX = 0: VRMAX = SE(E2)·E2 (KE ≤ 0) or (SE(E2) + KE)·E2, VRMIN = −VRMAX (§2.1; the
+/// * VRMAX = 0: VRMAX = SE(E2)·E2 (KE ≤ 0) or (SE(E2) + KE)·E2, VRMIN = −VRMAX (docs/models.md#exciters; the
 ///   product with E2 is used where [O] prints "SE(E2) + KE").
 /// * TE must be > 0 (data sheet); TE = 0 freezes EFD instead of dividing by zero.
 /// * SWITCH is not used.
@@ -200,7 +200,7 @@ mod tests {
         let p = record();
         let efd0 = 2.0;
         let (x, _inp, viol) = init_at_rest(&p, efd0, inputs(efd0));
-        // KE = 0 in the data: VR0 = VRMAX/10 (psse-models.md §2.1).
+        // KE = 0 in the data: VR0 = VRMAX/10 (PSS/E Model Library special value; docs/models.md#exciters).
         assert!((x[1] - 0.1 * p.vrmax).abs() < 1e-12, "VR0 {}", x[1]);
         assert!(x[4] > 0.0 && x[4] < 0.1, "KE in use {}", x[4]);
         assert!(viol.is_empty(), "{viol:?}");

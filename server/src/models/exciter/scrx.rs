@@ -1,4 +1,4 @@
-//! SCRX: bus-fed or solid-fed static exciter (psse-models.md §2.10).
+//! SCRX: bus-fed or solid-fed static exciter (PSS/E Model Library: SCRX; docs/models.md#scrx).
 
 use crate::models::blocks::{lag_nonwindup, lead_lag, BlockOut};
 use crate::models::interface::{check_limit_fields, DynamicModel, ExciterInputs, ExciterModel, LimitField, LimitViolation};
@@ -8,7 +8,7 @@ use super::common::{div_or_zero, summed_signals, summing};
 use crate::models::params::{limits_ordered, positive, CheckParams, ParamError};
 
 dyr_params! {
-    /// SCRX: bus-fed or solid-fed static exciter (psse-models.md §2.10).
+    /// SCRX: bus-fed or solid-fed static exciter (PSS/E Model Library: SCRX; docs/models.md#scrx).
     pub struct ScrxParams = "SCRX" {
         icons {}
         cons {
@@ -42,14 +42,14 @@ impl CheckParams for ScrxParams {
     }
 }
 
-/// SCRX dynamics (psse-models.md §2.10).
+/// SCRX dynamics (PSS/E Model Library: SCRX; docs/models.md#scrx).
 ///
 /// Block diagram, in words: no transducer; `Verr = VREF − ECOMP + VS`,
 /// `VS = VOTHSG + VUEL + VOEL` (summing point, non-finite = 0); lead-lag `(1+sTA)/(1+sTB)` with
 /// `TA = (TA/TB)·TB` (state `xll`); `Ebr = K/(1+sTE)` with **non-windup** limits [EMIN, EMAX]
 /// (state `ebr`; TE = 0: clamped gain, algebraic); `Ebridge = Ebr·ETERM` (CSWITCH = 0, bus fed)
 /// or `Ebr` (CSWITCH ≠ 0, solid fed); negative field current logic: rc/rfd = 0 lets the
-/// exciter carry negative current (EFD = Ebridge, §9 #20, [E32]/[P]); rc/rfd > 0:
+/// exciter carry negative current (EFD = Ebridge, docs/models.md#scrx, [E32]/[P]); rc/rfd > 0:
 /// `EFD = Ebridge` if XADIFD ≥ 0, else `−(rc/rfd)·XADIFD`.
 ///
 /// Init: Ebr0 = EFD0/ETERM0 (bus fed) or EFD0; xll0 = Ebr0/K; VREF = ECOMP0 − VS0 + Ebr0/K.

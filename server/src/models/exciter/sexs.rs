@@ -1,4 +1,4 @@
-//! SEXS: simplified excitation system (psse-models.md §2.11).
+//! SEXS: simplified excitation system (PSS/E Model Library: SEXS; docs/models.md#sexs).
 
 use crate::models::blocks::{lag_nonwindup, lead_lag};
 use crate::models::interface::{check_limit_fields, DynamicModel, ExciterInputs, ExciterModel, LimitField, LimitViolation};
@@ -8,7 +8,7 @@ use super::common::{div_or_zero, summed_signals};
 use crate::models::params::{limits_ordered, positive, CheckParams, ParamError};
 
 dyr_params! {
-    /// SEXS: simplified excitation system (psse-models.md §2.11).
+    /// SEXS: simplified excitation system (PSS/E Model Library: SEXS; docs/models.md#sexs).
     pub struct SexsParams = "SEXS" {
         icons {}
         cons {
@@ -38,7 +38,7 @@ impl CheckParams for SexsParams {
     }
 }
 
-/// SEXS dynamics (psse-models.md §2.11).
+/// SEXS dynamics (PSS/E Model Library: SEXS; docs/models.md#sexs).
 ///
 /// Block diagram, in words: no transducer; `Verr = VREF − ECOMP + VS` with
 /// `VS = VOTHSG + VUEL + VOEL` (summing point; non-finite VUEL/VOEL count as 0); lead-lag

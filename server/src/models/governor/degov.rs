@@ -1,4 +1,4 @@
-//! DEGOV: Woodward diesel governor (psse-models-2.md §4). 10 CONs.
+//! DEGOV: Woodward diesel governor (PSS/E Model Library: DEGOV; docs/models.md#degov). 10 CONs.
 //!
 //! The DYR parameters, then the states, initialisation and equations (see the doc comment on
 //! the `DynamicModel` implementation).
@@ -10,7 +10,7 @@ use crate::models::params::dyr_params;
 use crate::models::params::{limits_ordered, CheckParams, ParamError};
 
 dyr_params! {
-    /// DEGOV: Woodward diesel governor (psse-models-2.md §4).
+    /// DEGOV: Woodward diesel governor (PSS/E Model Library: DEGOV; docs/models.md#degov).
     pub struct DegovParams = "DEGOV" {
         icons {}
         cons {
@@ -47,7 +47,7 @@ impl CheckParams for DegovParams {
     }
 }
 
-/// DEGOV equations (psse-models-2.md §4.2–4.4; the linear part as PSID and OpenIPSL agree, the
+/// DEGOV equations (PSS/E Model Library: DEGOV; docs/models.md#degov; the linear part as PSID and OpenIPSL agree, the
 /// output as PSID, see PMECH below).
 ///
 /// Block diagram, in words:
@@ -66,7 +66,7 @@ impl CheckParams for DegovParams {
 ///   T1 = 0 a gain of 1 (a lead without a lag cannot be realised and is dropped); T5·T6 = 0
 ///   makes the actuator (1 + T4·s)/(1 + (T5 + T6)·s), T5 = T6 = 0 a gain of 1.
 /// * The limits: PSS/E's sheet names TMAX/TMIN the actuator limits; the integrator is the
-///   actuator's output, so it is made non-windup at [TMIN, TMAX] (psse-models-2.md §4.3's adopted
+///   actuator's output, so it is made non-windup at [TMIN, TMAX] (PSS/E Model Library: DEGOV; docs/models.md#degov; the adopted
 ///   reading; PSID has no limits, OpenIPSL limits a lag behind a winding-up integrator). The
 ///   validation trace does not reach them.
 /// * The dead time is `blocks::DeadTime`: the engine keeps the history of Tact

@@ -1,4 +1,4 @@
-//! GAST: gas turbine-governor (psse-models-2.md §3). 9 CONs.
+//! GAST: gas turbine-governor (PSS/E Model Library: GAST; docs/models.md#gast). 9 CONs.
 //!
 //! The DYR parameters, then the states, initialisation and equations (see the doc comment on
 //! the `DynamicModel` implementation).
@@ -10,7 +10,7 @@ use crate::models::params::dyr_params;
 use crate::models::params::{limits_ordered, positive, CheckParams, ParamError};
 
 dyr_params! {
-    /// GAST: gas turbine-governor (psse-models-2.md §3).
+    /// GAST: gas turbine-governor (PSS/E Model Library: GAST; docs/models.md#gast).
     pub struct GastParams = "GAST" {
         icons {}
         cons {
@@ -48,7 +48,7 @@ impl CheckParams for GastParams {
     }
 }
 
-/// GAST equations (psse-models-2.md §3.2; agreed by PSID, OpenIPSL and ANDES).
+/// GAST equations (PSS/E Model Library: GAST; docs/models.md#gast; agreed by PSID, OpenIPSL and ANDES).
 ///
 /// Block diagram, in words:
 ///

@@ -1,4 +1,4 @@
-//! GGOV1: GE general governor/turbine model (psse-models.md §3.5). 2 ICONs + 33 CONs;
+//! GGOV1: GE general governor/turbine model (GE/WECC GGOV1; PSS/E Model Library: GGOV1; docs/models.md#ggov1). 2 ICONs + 33 CONs;
 //! powers are pu of Trate (MBASE when Trate = 0).
 //!
 //! The DYR parameters, then the states, initialisation and equations (see the doc comment on
@@ -11,7 +11,7 @@ use crate::models::params::dyr_params;
 use crate::models::params::{limits_ordered, positive, CheckParams, ParamError};
 
 dyr_params! {
-    /// GGOV1: GE general governor/turbine model (psse-models.md §3.5). 2 ICONs + 33 CONs;
+    /// GGOV1: GE general governor/turbine model (GE/WECC GGOV1; PSS/E Model Library: GGOV1; docs/models.md#ggov1). 2 ICONs + 33 CONs;
     /// powers are pu of Trate (MBASE when Trate = 0).
     pub struct Ggov1Params = "GGOV1" {
         icons {
@@ -102,7 +102,7 @@ impl CheckParams for Ggov1Params {
     }
 }
 
-/// GGOV1 equations (psse-models.md §3.5, decisions §9 #22–25). Not checked against PSS/E.
+/// GGOV1 equations (GE/WECC GGOV1; PSS/E Model Library: GGOV1; docs/models.md#ggov1, with the decisions below). Not checked against PSS/E.
 ///
 /// All signals are pu of the turbine rating Trate (MBASE when Trate = 0):
 /// `PELEC_t = PELEC·MBASE/Trate`, `PMECH = PMECH_t·Trate/MBASE`.
@@ -130,16 +130,16 @@ impl CheckParams for Ggov1Params {
 ///
 /// Decisions on the open points:
 ///
-/// * §9 #22, integrator form: the **tracking (GE/PowerWorld/GridPACK) form**, the only one with a
+/// * Integrator form: the **tracking (GE/PowerWorld/GridPACK) form**, the only one with a
 ///   steady initial state. Written as back-calculation so that it is exact with Kdgov ≠ 0 too:
 ///   `dxI/dt = Kigov·err + (Kigov/Kpgov)·(FSR − FSRN)` (= Kigov·err while FSRN is selected and
 ///   not clamped; = (Kigov/Kpgov)·(FSR − xI − D) otherwise, which is GridPACK's form when the
 ///   derivative term D is 0, as in all ACTIVSg2000 data), and
 ///   `dxL/dt = (Kiload/Kpload)·(FSR − xL)` (GridPACK's form exactly). Kpgov = 0 (Kpload = 0)
 ///   falls back to the plain integrator `Kigov·err` (`Kiload·(Ldref/Kturb + Wfnl − TEXM)`).
-/// * §9 #23, Dm: Dm > 0 subtracts Dm·Δω from PMECH_t; Dm < 0 multiplies the fuel flow seen by
+/// * Dm: Dm > 0 subtracts Dm·Δω from PMECH_t; Dm < 0 multiplies the fuel flow seen by
 ///   the temperature path by (1+Δω)^Dm.
-/// * §9 #24, acceleration limiter: PSS/E's discrete `FSRA = FSR_prev + Ka·DELT·(Aset − acc)` is
+/// * Acceleration limiter: PSS/E's discrete `FSRA = FSR_prev + Ka·DELT·(Aset − acc)` is
 ///   realised in continuous time by a state FSRA with
 ///   `dFSRA/dt = Ka·(Aset − acc) + (FSR − FSRA)/T_acc`, T_acc = [`ACC_LIMITER_T`] (standing for
 ///   DELT, which the governor interface does not carry). While FSRA is selected, FSR rises at
@@ -157,7 +157,7 @@ impl CheckParams for Ggov1Params {
 ///   instead of 1.0 (a deviation from the diagram; no such record in the study's data). The FSRT
 ///   violation names its source: VMAX when the cap binds, Ldref (FSRT = Kpload·(Ldref/Kturb +
 ///   Wfnl − FSR0) + FSR0) when the PI output is below FSR0.
-/// * §9 #25: Rup/Rdown (rate limits of the load-limiter reference) are not modelled.
+/// * Rup/Rdown (rate limits of the load-limiter reference) are not modelled.
 /// * Teng (engine transport delay) is not modelled (it would need a delay line, not a state;
 ///   Teng = 0 in all ACTIVSg2000 records): the turbine sees wf undelayed.
 /// * Rselect = −2 (feedback from FSR itself; PSS/E uses the previous step's FSR): the algebraic
@@ -172,7 +172,7 @@ impl CheckParams for Ggov1Params {
 ///
 /// Init (Δω = 0): FSR0 = x_act0 = xI0 = x_ts0 = TEXM0 = xL0 = PMECH_t0/Kturb + Wfnl,
 /// Pe_m0 = Pmwset = PELEC_t0, x_tb0 = Kturb·(FSR0 − Wfnl), FSRA0 = FSR0 + Ka·T_acc·Aset, others 0.
-/// Initial violations reported (the states are not moved; §10 has two ACTIVSg2000 units with
+/// Initial violations reported (the states are not moved; the shipped ACTIVSg2000.dyr has two units with
 /// FSR0 > Vmax): "FSR" (FSR0 outside [Vmin, Vmax]), "FSRT" (the load limiter below FSR0, i.e.
 /// PMECH_t0 above Ldref or FSR0 > 1), "FSRA" (Aset < 0).
 impl DynamicModel for Ggov1Params {
@@ -606,7 +606,7 @@ mod tests {
 
     #[test]
     fn fsr_above_vmax_at_init_is_reported_not_moved() {
-        // ACTIVSg2000 bus 4083 (§3.5): FSR0 = 1.0005 with Vmax = 1.
+        // ACTIVSg2000 bus 4083 (shipped ACTIVSg2000.dyr): FSR0 = 1.0005 with Vmax = 1.
         let p = params();
         let pm = (1.0005 - p.wfnl) * p.kturb;
         let (x, _, v) = at_equilibrium(&p, pm, 390.24);

@@ -1,4 +1,4 @@
-//! HYGOV: hydro turbine-governor (psse-models.md §3.4). No ICONs: 12 CONs.
+//! HYGOV: hydro turbine-governor (IEEE 1992 working-group report; PSS/E Model Library: HYGOV; docs/models.md#hygov). No ICONs: 12 CONs.
 //!
 //! The DYR parameters, then the states, initialisation and equations (see the doc comment on
 //! the `DynamicModel` implementation).
@@ -10,7 +10,7 @@ use crate::models::params::dyr_params;
 use crate::models::params::{limits_ordered, positive, CheckParams, ParamError};
 
 dyr_params! {
-    /// HYGOV: hydro turbine-governor (psse-models.md §3.4). No ICONs: 12 CONs.
+    /// HYGOV: hydro turbine-governor (IEEE 1992 working-group report; PSS/E Model Library: HYGOV; docs/models.md#hygov). No ICONs: 12 CONs.
     pub struct HygovParams = "HYGOV" {
         icons {}
         cons {
@@ -57,7 +57,8 @@ impl CheckParams for HygovParams {
     }
 }
 
-/// HYGOV equations (psse-models.md §3.4, confirmed against PSS/E traces there).
+/// HYGOV equations (IEEE 1992 working-group report; PSS/E Model Library: HYGOV; docs/models.md#hygov;
+/// confirmed against PSS/E traces, docs/models.md#validation).
 ///
 /// Block diagram, in words:
 ///

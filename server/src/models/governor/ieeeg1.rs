@@ -1,5 +1,5 @@
 //! IEEEG1: IEEE type 1 speed governor, steam turbine with up to four stages and two shafts
-//! (psse-models.md §3.2). 2 ICONs + 20 CONs; powers are pu on MBASE.
+//! (IEEE 1973 working-group report; PSS/E Model Library: IEEEG1; docs/models.md#ieeeg1). 2 ICONs + 20 CONs; powers are pu on MBASE.
 //!
 //! The DYR parameters, then the states, initialisation and equations (see the doc comment on
 //! the `DynamicModel` implementation).
@@ -12,7 +12,7 @@ use crate::models::params::{limits_ordered, positive, CheckParams, ParamError};
 
 dyr_params! {
     /// IEEEG1: IEEE type 1 speed governor, steam turbine with up to four stages and two shafts
-    /// (psse-models.md §3.2). 2 ICONs + 20 CONs; powers are pu on MBASE.
+    /// (IEEE 1973 working-group report; PSS/E Model Library: IEEEG1; docs/models.md#ieeeg1). 2 ICONs + 20 CONs; powers are pu on MBASE.
     pub struct Ieeeg1Params = "IEEEG1" {
         icons {
             /// bus of the low-pressure (second shaft) machine, 0 = single shaft.
@@ -76,7 +76,8 @@ impl CheckParams for Ieeeg1Params {
     }
 }
 
-/// IEEEG1 equations (psse-models.md §3.2; [O], [A], [S] agree on the structure, no PSS/E trace).
+/// IEEEG1 equations (IEEE 1973 working-group report; PSS/E Model Library: IEEEG1; docs/models.md#ieeeg1;
+/// [O], [A], [S] agree on the structure, no PSS/E trace).
 ///
 /// Block diagram, in words:
 ///
@@ -91,17 +92,17 @@ impl CheckParams for Ieeeg1Params {
 ///   [UC, UO], GV held inside [PMIN, PMAX] (`enforce_limits` clamps it) and leaving a limit as
 ///   soon as the input turns back. The other blocks have no limits.
 /// * `pref` is the valve-position reference **P0** (pu on MBASE): at steady state GV = Pref.
-/// * Decision (§9 #21): K1…K8 are used **as given**, not normalised by their sum. Hence
+/// * Decision (docs/models.md#ieeeg1): K1…K8 are used **as given**, not normalised by their sum. Hence
 ///   GV0 = PMECH0/(K1 + K3 + K5 + K7) (PMECH0 itself when that sum is 0, with PMECH then 0 —
 ///   reported as a violation of "K1+K3+K5+K7").
 /// * Decision: only the high-pressure output (odd K) reaches this machine, whatever JBUS is,
 ///   as in [A] and [S]. The low-pressure output K2·y4 + K4·y5 + K6·y6 + K8·y7 would drive the
 ///   machine at (JBUS, M); the governor interface has one PMECH output, so a cross-compound
 ///   unit (JBUS ≠ 0, not in ACTIVSg2000) is not supported: its LP machine keeps PMECH0.
-/// * T1, T4…T7 = 0 bypass their blocks (§0.4); T3 must be positive (T3 = 0 is treated as a
+/// * T1, T4…T7 = 0 bypass their blocks (docs/models.md#zero-time-constants); T3 must be positive (T3 = 0 is treated as a
 ///   valve that moves at its rate limits).
 /// * Initial violation reported: "GV" (GV0 outside [PMIN, PMAX]; 12 in-service ACTIVSg2000 units
-///   start this way, §3.2). `init` does not move the state; the position limit acts from the
+///   start this way, docs/models.md#ieeeg1). `init` does not move the state; the position limit acts from the
 ///   first step (the output is the clamped GV), so such a unit does not start flat.
 impl DynamicModel for Ieeeg1Params {
     fn model_name(&self) -> &'static str {
@@ -302,7 +303,7 @@ mod tests {
 
     #[test]
     fn valve_above_pmax_at_init_is_reported_not_moved() {
-        // ACTIVSg2000 bus 2057 in §3.2: PMECH0 = 0.664, ΣK = 0.341, PMAX = 0.52.
+        // ACTIVSg2000 bus 2057 (shipped ACTIVSg2000.dyr): PMECH0 = 0.664, ΣK = 0.341, PMAX = 0.52.
         let p = Ieeeg1Params { k1: 0.341, k3: 0.0, k5: 0.0, pmax: 0.52, ..params() };
         let (x, _, v) = at_equilibrium(&p, 0.664);
         assert!((x[1] - 0.664 / 0.341).abs() < 1e-12);

@@ -1,4 +1,4 @@
-//! IEESGO: IEEE standard turbine-governor (psse-models.md §3.3).
+//! IEESGO: IEEE standard turbine-governor (IEEE 1973 working-group report; PSS/E Model Library: IEESGO; docs/models.md#ieesgo).
 //!
 //! The DYR parameters, then the states, initialisation and equations (see the doc comment on
 //! the `DynamicModel` implementation).
@@ -9,7 +9,7 @@ use crate::models::params::dyr_params;
 use crate::models::params::{limits_ordered, CheckParams, ParamError};
 
 dyr_params! {
-    /// IEESGO: IEEE standard turbine-governor (psse-models.md §3.3).
+    /// IEESGO: IEEE standard turbine-governor (IEEE 1973 working-group report; PSS/E Model Library: IEESGO; docs/models.md#ieesgo).
     pub struct IeesgoParams = "IEESGO" {
         icons {}
         cons {
@@ -48,7 +48,8 @@ impl CheckParams for IeesgoParams {
     }
 }
 
-/// IEESGO equations (psse-models.md §3.3; agreed by three implementations, no PSS/E trace).
+/// IEESGO equations (IEEE 1973 working-group report; PSS/E Model Library: IEESGO; docs/models.md#ieesgo;
+/// agreed by three implementations, no PSS/E trace).
 ///
 /// Block diagram, in words:
 ///
@@ -62,7 +63,7 @@ impl CheckParams for IeesgoParams {
 ///   [A] GainLimiter): no state sits behind it, so `enforce_limits` has nothing to do; the
 ///   controller states keep moving while P1 is clamped.
 /// * `pref` is the power reference P0 in pu on MBASE: at steady state P1 = Pref = PMECH0.
-/// * A zero time constant bypasses its block (§0.4); its state is set to the steady value and
+/// * A zero time constant bypasses its block (docs/models.md#zero-time-constants); its state is set to the steady value and
 ///   its derivative is 0.
 /// * Initial violation reported: "P1" (PMECH0 outside [PMIN, PMAX]).
 impl DynamicModel for IeesgoParams {

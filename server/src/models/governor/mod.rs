@@ -106,7 +106,7 @@ pub enum GovernorConsts {
     Ggov1(ggov1::Ggov1Consts),
 }
 
-/// Rate- and position-limited integrator (psse-models.md §0.4 "rate limit" on a NW integrator):
+/// Rate- and position-limited integrator (docs/models.md#blocks-and-limiters "rate limit" on a NW integrator):
 /// `dy/dt = clamp(rate, rmin, rmax)`, frozen at [lo, hi] when pushed outward; the output is the
 /// state clamped to [lo, hi]. Used by HYGOV (VELM, GMAX/GMIN) and IEEEG1 (UO/UC, PMAX/PMIN).
 /// Rate limits given in the wrong order are swapped.

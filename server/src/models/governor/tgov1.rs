@@ -1,4 +1,4 @@
-//! TGOV1: steam turbine-governor (psse-models.md §3.1).
+//! TGOV1: steam turbine-governor (PSS/E Model Library: TGOV1; docs/models.md#tgov1).
 //!
 //! The DYR parameters, then the states, initialisation and equations (see the doc comment on
 //! the `DynamicModel` implementation).
@@ -10,7 +10,7 @@ use crate::models::params::dyr_params;
 use crate::models::params::{limits_ordered, positive, CheckParams, ParamError};
 
 dyr_params! {
-    /// TGOV1: steam turbine-governor (psse-models.md §3.1).
+    /// TGOV1: steam turbine-governor (PSS/E Model Library: TGOV1; docs/models.md#tgov1).
     pub struct Tgov1Params = "TGOV1" {
         icons {}
         cons {
@@ -42,7 +42,7 @@ impl CheckParams for Tgov1Params {
     }
 }
 
-/// TGOV1 equations (psse-models.md §3.1, confirmed against PSS/E traces there).
+/// TGOV1 equations (PSS/E Model Library: TGOV1; docs/models.md#tgov1; confirmed against PSS/E traces, docs/models.md#validation).
 ///
 /// Block diagram, in words:
 ///
@@ -55,7 +55,7 @@ impl CheckParams for Tgov1Params {
 /// * `pref` (the load reference returned by `init`, read from `GovernorInputs::pref`) is in the
 ///   speed-reference units of the PSS/E diagram: the valve settles at (Pref − Δω)/R, so
 ///   `Pref = R·PMECH0` at initialisation (a change ΔPref moves the steady output by ΔPref/R).
-/// * R must be non-zero (PSS/E requires it); T1 = 0 or T3 = 0 bypass their blocks (§0.4).
+/// * R must be non-zero (PSS/E requires it); T1 = 0 or T3 = 0 bypass their blocks (docs/models.md#zero-time-constants).
 /// * Initial violation reported: "VALVE" (x1 = PMECH0 outside [VMIN, VMAX]); the state is not
 ///   moved by `init`, but the limit acts from the first step.
 impl DynamicModel for Tgov1Params {

@@ -1,5 +1,5 @@
 //! CSVGN1: static var compensator, a fixed capacitor bank in parallel with a thyristor-
-//! controlled reactor (psse-models-2.md §9). 10 CONs. PSS/E treats it as a machine model: it sits
+//! controlled reactor (PSS/E Model Library: CSVGN1; docs/models.md#csvgn1). 10 CONs. PSS/E treats it as a machine model: it sits
 //! on a generator record of the RAW (PG = 0, QG = the SVC's initial output, MBASE = the reactor
 //! rating, ZSORCE normally j9999).
 //!
@@ -21,7 +21,7 @@ use super::{DELTA, SPEED_DEV};
 use crate::models::params::{CheckParams, ParamError};
 
 dyr_params! {
-    /// CSVGN1: static var compensator (psse-models-2.md §9).
+    /// CSVGN1: static var compensator (PSS/E Model Library: CSVGN1; docs/models.md#csvgn1).
     pub struct Csvgn1Params = "CSVGN1" {
         icons {}
         cons {
@@ -99,7 +99,7 @@ impl DynamicModel for Csvgn1Params {
     }
 }
 
-/// CSVGN1 equations (psse-models-2.md §9.3, 9.5; PSID and OpenIPSL agree on the sign):
+/// CSVGN1 equations (PSS/E Model Library: CSVGN1; docs/models.md#csvgn1; PSID and OpenIPSL agree on the sign):
 /// ```text
 /// u = K·(|V| − VREF)
 /// r = (1+sT1)/(1+sT3) · (1+sT2)/(1+sT4) of u, clamped to [VMIN, VMAX]

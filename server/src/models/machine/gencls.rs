@@ -1,5 +1,5 @@
 //! GENCLS: classical machine, constant voltage behind the RAW source reactance ZSORCE
-//! (psse-models.md §1.5). H = 0 makes it an infinite bus.
+//! (PSS/E Model Library: GENCLS; docs/models.md#gencls). H = 0 makes it an infinite bus.
 //! The state layout, initialisation and equations follow the parameters below.
 
 use faer::c64;
@@ -12,7 +12,7 @@ use crate::models::params::{at_least, CheckParams, ParamError};
 
 dyr_params! {
     /// GENCLS: classical machine, constant voltage behind the RAW source reactance ZSORCE
-    /// (psse-models.md §1.5). H = 0 makes it an infinite bus.
+    /// (PSS/E Model Library: GENCLS; docs/models.md#gencls). H = 0 makes it an infinite bus.
     pub struct GenclsParams = "GENCLS" {
         icons {}
         cons {
@@ -49,7 +49,7 @@ impl DynamicModel for GenclsParams {
     }
 }
 
-/// GENCLS equations (psse-models.md §1.2, §1.5; confirmed against the PSS/E OMIB trace).
+/// GENCLS equations (docs/models.md#swing-equation, docs/models.md#gencls; confirmed against the PSS/E OMIB trace).
 ///
 /// A constant-magnitude voltage E' behind the RAW source impedance Zs = ZR + jZX:
 /// ```text
@@ -189,7 +189,7 @@ mod tests {
         assert_eq!(MachineParams::Gencls(p).model().n_states(), 3);
     }
 
-    /// PSS/E's initial rotor angle of the OMIB case (psse-models.md §1.5: 9.65576°).
+    /// PSS/E's initial rotor angle of the OMIB case (docs/models.md#gencls: 9.65576°).
     #[test]
     fn delta0_matches_psse() {
         let Some(dir) = validation_dir() else { return };

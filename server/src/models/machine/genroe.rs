@@ -1,4 +1,4 @@
-//! GENROE: round-rotor synchronous machine with exponential saturation (psse-models-2.md §1).
+//! GENROE: round-rotor synchronous machine with exponential saturation (PSS/E Model Library: GENROE; docs/models.md#genroe).
 //! The record, the states and every equation are GENROU's (`genrou.rs`); only the saturation
 //! curve differs: `SE(x) = B·x^A` through (1.0, S(1.0)) and (1.2, S(1.2))
 //! ([`ExponentialSaturation`](crate::models::blocks::ExponentialSaturation)) instead of the
@@ -17,7 +17,7 @@ use super::genrou::{GenrouConsts, GenrouParams, STATES};
 use crate::models::params::{at_least, greater, positive, CheckParams, ParamError};
 
 dyr_params! {
-    /// GENROE: round-rotor synchronous machine with exponential saturation (psse-models-2.md §1).
+    /// GENROE: round-rotor synchronous machine with exponential saturation (PSS/E Model Library: GENROE; docs/models.md#genroe).
     /// The record layout is GENROU's. Reactances are pu on MBASE; X''q = X''d = ZX of ZSORCE.
     pub struct GenroeParams = "GENROE" {
         icons {}

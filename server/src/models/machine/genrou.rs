@@ -1,4 +1,4 @@
-//! GENROU: round-rotor synchronous machine with quadratic saturation (psse-models.md §1.3).
+//! GENROU: round-rotor synchronous machine with quadratic saturation (PSS/E Model Library: GENROU; docs/models.md#genrou).
 //! Reactances are pu on MBASE; X''q = X''d, which must equal ZX of the RAW ZSORCE.
 //! The state layout, initialisation and equations follow the parameters below.
 
@@ -12,7 +12,7 @@ use super::{rotor_frame, stator_outputs, to_dq, DELTA, SPEED_DEV};
 use crate::models::params::{at_least, greater, positive, CheckParams, ParamError};
 
 dyr_params! {
-    /// GENROU: round-rotor synchronous machine with quadratic saturation (psse-models.md §1.3).
+    /// GENROU: round-rotor synchronous machine with quadratic saturation (PSS/E Model Library: GENROU; docs/models.md#genrou).
     /// Reactances are pu on MBASE; X''q = X''d, which must equal ZX of the RAW ZSORCE.
     pub struct GenrouParams = "GENROU" {
         icons {}
@@ -76,7 +76,7 @@ const PSIKD: usize = 3;
 const PSIKQ: usize = 4;
 const EPD: usize = 5;
 
-/// Constants derived from the parameters (§1.3, and the reciprocals of the time constants and
+/// Constants derived from the parameters (docs/models.md#genrou, and the reciprocals of the time constants and
 /// of 2H). The trait methods compute them on every call; the engine computes them once per unit
 /// ([`GenrouParams::consts`]) and calls the `*_with` forms, the same equations.
 #[derive(Debug, Clone, PartialEq)]
@@ -192,7 +192,7 @@ impl DynamicModel for GenrouParams {
     }
 }
 
-/// GENROU equations (psse-models.md §1.2, §1.3; all confirmed against PSS/E traces).
+/// GENROU equations (docs/models.md#swing-equation, docs/models.md#genrou; all confirmed against PSS/E traces).
 ///
 /// States ([`STATES`]): δ (rad), Δω (pu), E'q, ψkd, ψkq, E'd (pu). δ and Δω come first as in
 /// every machine (see `machine/mod.rs`).
@@ -201,7 +201,7 @@ impl DynamicModel for GenrouParams {
 /// `γd1 = (X''−Xl)/(X'd−Xl)`, `γq1 = (X''−Xl)/(X'q−Xl)`, `γd2 = (X'd−X'')/(X'd−Xl)²`,
 /// `γq2 = (X'q−X'')/(X'q−Xl)²`, `γqd = (Xq−Xl)/(Xd−Xl)`.
 ///
-/// Algebraic part (dq frame of §0.3, `Xd + jXq = X·exp(−j(δ − π/2))`):
+/// Algebraic part (dq frame of docs/models.md#per-unit-and-signs, `Xd + jXq = X·exp(−j(δ − π/2))`):
 /// ```text
 /// E''q = γd1·E'q + (1−γd1)·ψkd        E''d = γq1·E'd + (1−γq1)·ψkq
 /// Sat  = SE(|E''|)                     (QuadraticSaturation through (1.0, S(1.0)), (1.2, S(1.2)))
@@ -218,7 +218,7 @@ impl DynamicModel for GenrouParams {
 /// dψkq/dt = (E'd − ψkq + (X'q−Xl)·iq)/T''qo
 /// dE'd/dt = −XaqI1q/T'qo
 /// ```
-/// Decisions: the network sees E'' = ψ'' behind Ra + jX'' with no speed factor (§1.3, PSS/E);
+/// Decisions: the network sees E'' = ψ'' behind Ra + jX'' with no speed factor (docs/models.md#genrou, PSS/E);
 /// Ra = ZR of the RAW ZSORCE and X'' = the DYR X''d (ZX should equal it). S(1.0) = 0 or
 /// S(1.2) = 0 switches saturation off (`QuadraticSaturation::from_points` returns None). H = 0
 /// has no meaning here (only GENCLS is an infinite bus); the swing equation divides by 2H.
@@ -364,7 +364,7 @@ mod tests {
         assert!(!m.model().is_infinite_bus());
     }
 
-    /// PSS/E's initial rotor angle of the three-bus GENROU cases (psse-models.md §0.8).
+    /// PSS/E's initial rotor angle of the three-bus GENROU cases (docs/models.md#validation).
     #[test]
     fn delta0_matches_psse() {
         let Some(dir) = validation_dir() else { return };

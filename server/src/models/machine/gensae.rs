@@ -1,4 +1,4 @@
-//! GENSAE: salient-pole synchronous machine with exponential saturation (psse-models-2.md §2).
+//! GENSAE: salient-pole synchronous machine with exponential saturation (PSS/E Model Library: GENSAE; docs/models.md#gensae).
 //! The record and the states are GENSAL's (`gensal.rs`), and so are the stator, the swing
 //! equation and the d-axis circuits. Saturation differs in both curve and place: the
 //! exponential `SE(x) = B·x^A` of |ψ''| multiplies E''q in XadIfd and adds `Sat·γqd·E''d` to the
@@ -18,7 +18,7 @@ use super::gensal::{GensalParams, SalientSaturation, STATES};
 use crate::models::params::{at_least, greater, positive, CheckParams, ParamError};
 
 dyr_params! {
-    /// GENSAE: salient-pole synchronous machine with exponential saturation (psse-models-2.md §2).
+    /// GENSAE: salient-pole synchronous machine with exponential saturation (PSS/E Model Library: GENSAE; docs/models.md#gensae).
     /// The record layout is GENSAL's. Reactances are pu on MBASE; X''q = X''d = ZX of ZSORCE.
     pub struct GensaeParams = "GENSAE" {
         icons {}
@@ -101,7 +101,7 @@ impl DynamicModel for GensaeParams {
     }
 }
 
-/// GENSAE equations (psse-models-2.md §2.2; states δ, Δω, E'q, ψkd, E''d as GENSAL):
+/// GENSAE equations (PSS/E Model Library: GENSAE; docs/models.md#gensae; states δ, Δω, E'q, ψkd, E''d as GENSAL):
 /// ```text
 /// E''q   = γd1·E'q + (1−γd1)·ψkd          Sat = S(1.0)·|ψ''|^A,  |ψ''| = |E''d + jE''q|
 /// XadIfd = E'q + (Xd−X'd)·[id + γd2·(E'q − ψkd − (X'd−Xl)·id)] + Sat·E''q

@@ -1,5 +1,5 @@
 //! GENSAL: salient-pole synchronous machine, quadratic saturation on the d axis
-//! (psse-models.md §1.4). Reactances are pu on MBASE; X''q = X''d = ZX.
+//! (PSS/E Model Library: GENSAL; docs/models.md#gensal). Reactances are pu on MBASE; X''q = X''d = ZX.
 //! The state layout, initialisation and equations follow the parameters below.
 
 use faer::c64;
@@ -13,7 +13,7 @@ use crate::models::params::{at_least, greater, positive, CheckParams, ParamError
 
 dyr_params! {
     /// GENSAL: salient-pole synchronous machine, quadratic saturation on the d axis
-    /// (psse-models.md §1.4). Reactances are pu on MBASE; X''q = X''d = ZX.
+    /// (PSS/E Model Library: GENSAL; docs/models.md#gensal). Reactances are pu on MBASE; X''q = X''d = ZX.
     pub struct GensalParams = "GENSAL" {
         icons {}
         cons {
@@ -82,7 +82,7 @@ pub(crate) enum SalientSaturation {
     /// GENSAL: `SE(E'q)·E'q` added to XadIfd, d axis only (quadratic curve).
     Field(Option<QuadraticSaturation>),
     /// GENSAE: `Sat = SE(|ψ''|)` multiplies E''q in XadIfd and `γqd·E''d` in the q-axis
-    /// subtransient equation (psse-models-2.md §2.2).
+    /// subtransient equation (PSS/E Model Library: GENSAE; docs/models.md#gensae).
     AirGap(Option<MachineSaturation>),
 }
 
@@ -185,13 +185,13 @@ impl DynamicModel for GensalParams {
     }
 }
 
-/// GENSAL equations (psse-models.md §1.2, §1.4; confirmed against PSS/E traces).
+/// GENSAL equations (docs/models.md#swing-equation, docs/models.md#gensal; confirmed against PSS/E traces).
 ///
 /// States ([`STATES`]): δ (rad), Δω (pu), E'q, ψkd, E''d (pu). There is no q-axis transient
 /// circuit.
 ///
 /// With X'' = X''d = X''q, `γd1 = (X''−Xl)/(X'd−Xl)`, `γd2 = (X'd−X'')/(X'd−Xl)²` and the dq frame
-/// of §0.3:
+/// of docs/models.md#per-unit-and-signs:
 /// ```text
 /// E''q   = γd1·E'q + (1−γd1)·ψkd            (E''d is a state)
 /// XadIfd = E'q + (Xd−X'd)·[id + γd2·(E'q − ψkd − (X'd−Xl)·id)] + SE(E'q)·E'q
@@ -202,7 +202,7 @@ impl DynamicModel for GensalParams {
 /// dψkd/dt  = (E'q − ψkd − (X'd−Xl)·id)/T''do
 /// dE''d/dt = (−E''d + (Xq−X'')·iq)/T''qo
 /// ```
-/// Decisions: saturation is a function of E'q and multiplies E'q, d axis only (PSS/E; §0.8 shows
+/// Decisions: saturation is a function of E'q and multiplies E'q, d axis only (PSS/E; docs/models.md#validation shows
 /// |ψ''| or ψ''d as argument is far off). `SE(E'q)·E'q = B(E'q − A)²` is
 /// `QuadraticSaturation::excess`. E'' is not multiplied by speed; Ra = ZR, X'' = DYR X''d.
 impl MachineModel for GensalParams {

@@ -10,10 +10,10 @@
 //! reads them at [`DELTA`] and [`SPEED_DEV`] without asking the model. The model-specific states
 //! follow (see each model's `STATES`).
 //!
-//! **Rotor frame** (psse-models.md §0.3): the q axis sits at δ in the network frame, so a network
+//! **Rotor frame** (docs/models.md#per-unit-and-signs): the q axis sits at δ in the network frame, so a network
 //! phasor X has dq components `Xd + jXq = X·exp(−j(δ − π/2))` ([`to_dq`]) and back
 //! `X = (Xd + jXq)·exp(j(δ − π/2))` ([`rotor_frame`]). GENCLS is the exception: its E' sits at δ
-//! itself (§1.5).
+//! itself (docs/models.md#gencls).
 //!
 //! **Source impedance.** `zsorce` is the RAW ZR + jZX on MBASE. Ra = ZR for every model; GENROU and
 //! GENSAL take the reactance from the DYR X''d (PSS/E requires ZX = X''d; the engine should log a
@@ -300,7 +300,7 @@ mod tests {
 
     /// Replays a PSID trace (infinite bus 101 = GENCLS H = 0, machine at 102, constant-impedance
     /// loads; circuit 1 of line 101-102 trips at t = 1 s) with RK4 at 5 ms and the partitioned
-    /// network solution of psse-models.md §8. Returns the largest |δ102 − δ_PSS/E| in degrees.
+    /// network solution of docs/models.md#network-solution. Returns the largest |δ102 − δ_PSS/E| in degrees.
     fn replay(dir: &Path, raw: &str, dyr: &str, csv: &str) -> f64 {
         let net = read_raw(&dir.join(raw)).unwrap();
         let sb = net.sbase_mva;
@@ -399,7 +399,7 @@ mod tests {
     }
 
     /// Dynamic check of the GENROU/GENSAL equations against PSS/E's rotor-angle traces
-    /// (psse-models.md §0.8 reports 0.0017-0.0045° for its own replay).
+    /// (an independent replay of these traces reached 0.0017-0.0045°; docs/models.md#validation).
     #[test]
     fn three_bus_traces_match_psse() {
         let Some(root) = validation_dir() else { return };
@@ -415,7 +415,7 @@ mod tests {
         }
     }
 
-    /// GENCLS against the PSS/E OMIB trace (§1.2: 0.063° with an exact integrator; PSS/E's own
+    /// GENCLS against the PSS/E OMIB trace (docs/models.md#swing-equation; 0.063° with an exact integrator; PSS/E's own
     /// fixed-step method accounts for most of the gap).
     #[test]
     fn omib_gencls_trace_matches_psse() {

@@ -1,4 +1,4 @@
-//! The electrical-control equations REECA1 and REECB1 share (psse-models-2.md §11.3, §12.2):
+//! The electrical-control equations REECA1 and REECB1 share (WECC REEC_A, REEC_B; docs/models.md#reeca1, docs/models.md#reecb1):
 //! both models hand their parameters to [`ReecCore`], REECA1 with its voltage-dependent current
 //! limits (VDL1, VDL2) and its voltage bias Vref1. The transfer-function blocks themselves live
 //! in [`crate::models::blocks`].

@@ -1,4 +1,4 @@
-//! DERA1: aggregated distributed energy resources, WECC DER_A (psse-models-2.md §14).
+//! DERA1: aggregated distributed energy resources, WECC DER_A (PSS/E Model Library: DERA1; docs/models.md#dera1).
 //! 6 ICONs + 41 CONs, in the order of PowerSystems.jl's PSS/E parser (not checked against PSS/E's
 //! own documentation, MANIFEST.md).
 //!
@@ -22,7 +22,7 @@ use crate::models::params::{limits_ordered, positive, CheckParams, ParamError};
 use crate::models::renewable::repca1::{wrap, FREQ_FILTER_S};
 
 dyr_params! {
-    /// DERA1: aggregated distributed energy resources, DER_A (psse-models-2.md §14).
+    /// DERA1: aggregated distributed energy resources, DER_A (PSS/E Model Library: DERA1; docs/models.md#dera1).
     pub struct Dera1Params = "DERA1" {
         icons {
             /// 1: constant power factor; 0: constant reactive power.
@@ -422,7 +422,7 @@ impl DynamicModel for Dera1Params {
     }
 }
 
-/// DERA1 equations (psse-models-2.md §14.2, with its three corrections of PSID's form):
+/// DERA1 equations (WECC DER_A; PSS/E Model Library: DERA1; docs/models.md#dera1, with its three corrections of PSID's form):
 ///
 /// ```text
 /// Vmeas = 1/(1+sTrv) of |V| ;  Vp = max(Vmeas, 0.01) ;  Pmeas = 1/(1+sTp) of PELEC
@@ -467,7 +467,7 @@ impl DynamicModel for Dera1Params {
 /// Timers count accepted steps (the engine's `update_discrete`, once per step at the accepted
 /// state): a timer setting is met to within one step, and a state that trips acts from the next
 /// step on. These are the meanings of the DER_A parameters as the WECC specification's parameter
-/// list describes them (psse-models-2.md §14.1), with the timer roles read as in Dynawo's der_a
+/// list describes them (WECC DER_A; docs/models.md#dera1), with the timer roles read as in Dynawo's der_a
 /// (tvl1: after it, the units cut out at vl1..vl0 that will not recover stay out; tvl0: after
 /// it, all stay out); no PSS/E trace exercises them (the DERA case's voltage stays within 5e-3
 /// pu of 1 and its frequency timers are 99 s).

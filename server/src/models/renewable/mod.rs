@@ -1,4 +1,4 @@
-//! Renewable (converter-interfaced) models, WECC second generation (psse-models-2.md §10-13).
+//! Renewable (converter-interfaced) models, WECC second generation (WECC REGC_A, REEC_A, REEC_B, REPC_A; docs/models.md#renewables).
 //!
 //! A renewable unit sits on a RAW generator record without a machine model. Its models play
 //! three roles, each a family of its own ([`crate::models::ModelFamily`]):

@@ -1,4 +1,4 @@
-//! REECA1: renewable electrical control, WECC REEC_A (wind and general; psse-models-2.md §11).
+//! REECA1: renewable electrical control, WECC REEC_A (wind and general; PSS/E Model Library: REECA1; docs/models.md#reeca1).
 //! 6 ICONs + 45 CONs.
 //!
 //! **Network representation**: none of its own. It turns the plant controller's Pref and Qext
@@ -22,7 +22,7 @@ use crate::models::params::dyr_params;
 use crate::models::params::{limits_ordered, CheckParams, ParamError};
 
 dyr_params! {
-    /// REECA1: renewable electrical control, type A (psse-models-2.md §11).
+    /// REECA1: renewable electrical control, type A (WECC REEC_A; PSS/E Model Library: REECA1; docs/models.md#reeca1).
     pub struct Reeca1Params = "REECA1" {
         icons {
             /// bus whose voltage is controlled (0: the unit's terminal; only 0 is supported).
@@ -189,7 +189,7 @@ impl DynamicModel for Reeca1Params {
     }
 }
 
-/// REECA1 equations (psse-models-2.md §11.3): REECB1's (see [`super::reecb1`]) with
+/// REECA1 equations (WECC REEC_A; PSS/E Model Library: REECA1; docs/models.md#reeca1): REECB1's (see [`super::reecb1`]) with
 ///
 /// ```text
 /// QFLAG 1, VFLAG 0:  Vcmd = clamp(Vref1 + Qsel, Vmin, Vmax)

@@ -1,4 +1,4 @@
-//! REECB1: renewable electrical control, WECC REEC_B (PV plants; psse-models-2.md §12).
+//! REECB1: renewable electrical control, WECC REEC_B (PV plants; PSS/E Model Library: REECB1; docs/models.md#reecb1).
 //! 5 ICONs + 25 CONs.
 //!
 //! **Network representation**: none of its own. It turns the plant controller's Pref and Qext
@@ -16,7 +16,7 @@ use crate::models::params::dyr_params;
 use crate::models::params::{limits_ordered, CheckParams, ParamError};
 
 dyr_params! {
-    /// REECB1: renewable electrical control, type B (psse-models-2.md §12).
+    /// REECB1: renewable electrical control, type B (WECC REEC_B; PSS/E Model Library: REECB1; docs/models.md#reecb1).
     pub struct Reecb1Params = "REECB1" {
         icons {
             /// bus whose voltage is controlled (0: the unit's terminal; only 0 is supported).
@@ -147,7 +147,7 @@ impl DynamicModel for Reecb1Params {
     }
 }
 
-/// REECB1 equations (psse-models-2.md §11.3 with the differences of §12.2):
+/// REECB1 equations (WECC REEC_B; docs/models.md#reecb1: REECA1's with the differences of type B):
 ///
 /// ```text
 /// Vt_filt = 1/(1+sTrv) of |V| ;  Vp = max(Vt_filt, 0.01) ;  Pe_filt = 1/(1+sTp) of PELEC
@@ -164,8 +164,8 @@ impl DynamicModel for Reecb1Params {
 /// PQFLAG 0: Iqmax = Imax, Ipmax = sqrt(Imax² − Iqcmd²) ;  1: Ipmax = Imax, Iqmax = sqrt(Imax² − Ipcmd²)
 /// ```
 ///
-/// In a dip the Tiq lag, both PIs and Pord are frozen (psse-models-2.md §11.3; PSID, the only
-/// PSS/E-traced implementation, has no dip logic at all, §12.3). Vref0 = 0 stands for the
+/// In a dip the Tiq lag, both PIs and Pord are frozen (WECC REEC_B; docs/models.md#reecb1; PSID, the only
+/// PSS/E-traced implementation, has no dip logic at all, docs/models.md#validation). Vref0 = 0 stands for the
 /// initial terminal voltage. The priority axis is evaluated first, so the limiter has no
 /// algebraic loop. Time constants of 0 bypass their lags.
 ///

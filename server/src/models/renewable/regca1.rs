@@ -1,4 +1,4 @@
-//! REGCA1: renewable generator/converter, WECC REGC_A (psse-models-2.md §10). 1 ICON + 14 CONs.
+//! REGCA1: renewable generator/converter, WECC REGC_A (PSS/E Model Library: REGCA1; docs/models.md#regca1). 1 ICON + 14 CONs.
 //!
 //! **Network representation**: a current source. The unit injects
 //! `I = (Ip_out − j·Iq_out)·V/|V|` (pu on MBASE, scaled by MBASE/SBASE by the engine) and has no
@@ -18,7 +18,7 @@ use crate::models::params::dyr_params;
 use crate::models::params::{greater, positive, CheckParams, ParamError};
 
 dyr_params! {
-    /// REGCA1: renewable generator/converter (psse-models-2.md §10).
+    /// REGCA1: renewable generator/converter (WECC REGC_A; PSS/E Model Library: REGCA1; docs/models.md#regca1).
     pub struct Regca1Params = "REGCA1" {
         icons {
             /// 1: low-voltage power logic (LVPL) on; 0: off.
@@ -99,8 +99,9 @@ impl Regca1Params {
         }
     }
 
-    /// High-voltage reactive-current management (psse-models-2.md §10.3 "Form A"): above Volim
-    /// the reactive injection is reduced by Khv·(|V| − Volim), and absorption is capped at |Iolim|.
+    /// High-voltage reactive-current management (WECC REGC_A; docs/models.md#regca1, the form adopted where
+    /// the published diagrams differ): above Volim the reactive injection is reduced by Khv·(|V| − Volim),
+    /// and absorption is capped at |Iolim|.
     pub fn hv_management(&self, iq: f64, vm: f64) -> f64 {
         if self.khv == 0.0 {
             return iq;
@@ -134,7 +135,8 @@ impl DynamicModel for Regca1Params {
     }
 }
 
-/// REGCA1 equations (psse-models-2.md §10.2; Iq injection-positive, §0.3):
+/// REGCA1 equations (WECC REGC_A; PSS/E Model Library: REGCA1; docs/models.md#regca1; Iq injection-positive,
+/// docs/models.md#converter-current-convention):
 ///
 /// ```text
 /// Vf   = 1/(1+sTfltr) of |V|                        (Tfltr = 0: Vf = |V|)
@@ -145,8 +147,8 @@ impl DynamicModel for Regca1Params {
 /// I    = (Ip_out − j·Iq_out)·V/|V|                  P = |V|·Ip_out, Q = |V|·Iq_out
 /// ```
 ///
-/// * Rate limits are on the derivatives (pu/s), as the parameters are documented (§10.3 row
-///   16); the Ip ramp limits rises only, the Iq limits act on both sides.
+/// * Rate limits are on the derivatives (pu/s), as the parameters are documented (WECC REGC_A;
+///   docs/models.md#regca1); the Ip ramp limits rises only, the Iq limits act on both sides.
 /// * Initialisation: `Ip = P0/|V0|`, `Iq = Q0/|V0|`, `Vf = |V0|`; the commands returned are
 ///   `Ipcmd = Ip/LVACM(|V0|)` and `Iqcmd = Iq` (inverting the HV term when it is active).
 ///   Violations reported: "LVACM" (|V0| at or below Lvpnt0: no active current can flow) and

@@ -1,4 +1,4 @@
-//! REPCA1: renewable plant controller, WECC REPC_A (psse-models-2.md §13). 7 ICONs + 27 CONs.
+//! REPCA1: renewable plant controller, WECC REPC_A (PSS/E Model Library: REPCA1; docs/models.md#repca1). 7 ICONs + 27 CONs.
 //!
 //! **Network representation**: none of its own. It measures the unit's output (or the
 //! regulated-bus voltage) and hands the electrical controller (REECA1/REECB1) its Pref and
@@ -19,7 +19,7 @@ use crate::models::params::dyr_params;
 use crate::models::params::{limits_ordered, CheckParams, ParamError};
 
 dyr_params! {
-    /// REPCA1: renewable plant controller, type A (psse-models-2.md §13).
+    /// REPCA1: renewable plant controller, type A (WECC REPC_A; PSS/E Model Library: REPCA1; docs/models.md#repca1).
     pub struct Repca1Params = "REPCA1" {
         icons {
             /// regulated bus (0: the unit's terminal).
@@ -173,7 +173,7 @@ impl DynamicModel for Repca1Params {
     }
 }
 
-/// REPCA1 equations (psse-models-2.md §13.2):
+/// REPCA1 equations (WECC REPC_A; PSS/E Model Library: REPCA1; docs/models.md#repca1):
 ///
 /// ```text
 /// Vc   = |Vreg − (Rc + jXc)·I| (VCFLAG 1) | |Vreg| + Kc·Q (VCFLAG 0)

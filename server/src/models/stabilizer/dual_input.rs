@@ -1,5 +1,5 @@
 //! The signal chain the IEEE dual-input stabilizers share (PSS2A, PSS2B, PSS2C;
-//! psse-models-2.md §5–7): two input paths of washouts and a lag, the ramp-tracking filter, the
+//! IEEE 421.5; docs/models.md#dual-input-stabilizers): two input paths of washouts and a lag, the ramp-tracking filter, the
 //! gain and a chain of two to four lead-lags, then the output clamp. Each model file maps its
 //! record onto a [`DualInputChain`] and adds what is its own (PSS2C's output switch).
 //!
@@ -20,8 +20,8 @@
 //! * The ramp-tracking filter is N copies of M lags 1/(1+sT9), the last one with the lead
 //!   (1+sT8) on top (`blocks::lead_lag`); T9 = 0 makes it a gain of 1. It has 8 states, of
 //!   which M·N are used.
-//! * The input clamps are static, before the first washouts (psse-models-2.md §6.2): the washout
-//!   states start at the clamped steady inputs.
+//! * The input clamps are static, before the first washouts (IEEE 421.5-2005 PSS2B; PSS/E Model Library:
+//!   PSS2B; docs/models.md#pss2b): the washout states start at the clamped steady inputs.
 //! * Init: the first washouts at the steady (clamped) inputs, every other state at 0: output 0.
 
 use crate::models::blocks::{lag, lead_lag, washout, BlockOut};

@@ -1,4 +1,4 @@
-//! IEEEST: IEEE standard power system stabilizer (psse-models.md §4). 2 ICONs + 17 CONs.
+//! IEEEST: IEEE standard power system stabilizer (PSS/E Model Library: IEEEST; docs/models.md#ieeest). 2 ICONs + 17 CONs.
 //!
 //! The DYR parameters, then the states, initialisation and equations (see the doc comment on
 //! the `DynamicModel` implementation).
@@ -9,7 +9,7 @@ use crate::models::params::dyr_params;
 use crate::models::params::{limits_ordered, CheckParams, ParamError};
 
 dyr_params! {
-    /// IEEEST: IEEE standard power system stabilizer (psse-models.md §4). 2 ICONs + 17 CONs.
+    /// IEEEST: IEEE standard power system stabilizer (PSS/E Model Library: IEEEST; docs/models.md#ieeest). 2 ICONs + 17 CONs.
     pub struct IeeestParams = "IEEEST" {
         icons {
             /// input signal: 1 speed deviation, 2 bus frequency deviation, 3 electrical power, 4 accelerating power, 5 bus voltage, 6 derivative of bus voltage.
@@ -65,7 +65,7 @@ impl CheckParams for IeeestParams {
     }
 }
 
-/// IEEEST equations (psse-models.md §4, confirmed against PSS/E traces there for MODE 1 with and
+/// IEEEST equations (PSS/E Model Library: IEEEST; docs/models.md#ieeest; confirmed against PSS/E traces for MODE 1 with and
 /// without the A-filter).
 ///
 /// Block diagram, in words:
@@ -88,10 +88,10 @@ impl CheckParams for IeeestParams {
 ///   order (unused states stay constant); a numerator term of higher order than the denominator
 ///   cannot be realised and is dropped (e.g. A6 with A2 = A4 = 0 and A1·A3 = 0), as is the
 ///   whole numerator when every A1…A4 is 0 (F = 1).
-/// * The lead-lags bypass with T2 = 0 / T4 = 0 (§0.4); the washout needs T6 > 0 (T6 = 0 gives
+/// * The lead-lags bypass with T2 = 0 / T4 = 0 (docs/models.md#zero-time-constants); the washout needs T6 > 0 (T6 = 0 gives
 ///   an output of 0).
 /// * The output limit is a **static clamp** (no states behind it), so `enforce_limits` has
-///   nothing to do. VCU = 0 / VCL = 0 disable that cut-off (§9 #31).
+///   nothing to do. VCU = 0 / VCL = 0 disable that cut-off (docs/models.md#ieeest).
 /// * Init: z = u0 with its derivatives 0, lead-lag and washout states at u0: output 0 for any
 ///   steady input.
 impl DynamicModel for IeeestParams {

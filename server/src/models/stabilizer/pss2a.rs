@@ -1,4 +1,4 @@
-//! PSS2A: IEEE dual-input stabilizer (psse-models-2.md §5). 6 ICONs + 17 CONs.
+//! PSS2A: IEEE dual-input stabilizer (PSS/E Model Library: PSS2A; docs/models.md#pss2a). 6 ICONs + 17 CONs.
 //!
 //! The DYR parameters, then the states, initialisation and equations (see the doc comment on
 //! the `DynamicModel` implementation).
@@ -9,7 +9,7 @@ use crate::models::params::dyr_params;
 use crate::models::params::{limits_ordered, positive, CheckParams, ParamError};
 
 dyr_params! {
-    /// PSS2A: IEEE dual-input stabilizer (psse-models-2.md §5).
+    /// PSS2A: IEEE dual-input stabilizer (PSS/E Model Library: PSS2A; docs/models.md#pss2a).
     pub struct Pss2aParams = "PSS2A" {
         icons {
             /// input 1: 1 speed deviation, 2 bus frequency deviation, 3 electrical power, 4 accelerating power, 5 bus voltage, 6 derivative of bus voltage.
@@ -75,8 +75,8 @@ impl CheckParams for Pss2aParams {
     }
 }
 
-/// PSS2A equations (psse-models-2.md §5.2; PSID and OpenIPSL agree): the dual-input chain of
-/// [`super::dual_input`] with two lead-lags and no input clamps.
+/// PSS2A equations (IEEE 421.5-1992 PSS2A; PSS/E Model Library: PSS2A; docs/models.md#pss2a; PSID and
+/// OpenIPSL agree): the dual-input chain of [`super::dual_input`] with two lead-lags and no input clamps.
 ///
 /// ```text
 /// path 1: y1 = u1 ─► sTW1/(1+sTW1) ─► sTW2/(1+sTW2) ─► 1/(1+sT6)

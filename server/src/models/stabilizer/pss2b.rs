@@ -1,5 +1,5 @@
 //! PSS2B: IEEE dual-input stabilizer, PSS2A with a third lead-lag and input limits
-//! (psse-models-2.md §6). 6 ICONs + 23 CONs.
+//! (IEEE 421.5-2005 PSS2B; PSS/E Model Library: PSS2B; docs/models.md#pss2b). 6 ICONs + 23 CONs.
 //!
 //! The DYR parameters, then the states, initialisation and equations (see the doc comment on
 //! the `DynamicModel` implementation).
@@ -10,7 +10,7 @@ use crate::models::params::dyr_params;
 use crate::models::params::{limits_ordered, positive, CheckParams, ParamError};
 
 dyr_params! {
-    /// PSS2B: IEEE dual-input stabilizer with input limits (psse-models-2.md §6).
+    /// PSS2B: IEEE dual-input stabilizer with input limits (PSS/E Model Library: PSS2B; docs/models.md#pss2b).
     pub struct Pss2bParams = "PSS2B" {
         icons {
             /// input 1: 1 speed deviation, 2 bus frequency deviation, 3 electrical power, 4 accelerating power, 5 bus voltage, 6 derivative of bus voltage.
@@ -90,7 +90,7 @@ impl CheckParams for Pss2bParams {
     }
 }
 
-/// PSS2B equations (psse-models-2.md §6.2; PSID and OpenIPSL agree, PSID's trace with the
+/// PSS2B equations (IEEE 421.5-2005 PSS2B; PSS/E Model Library: PSS2B; docs/models.md#pss2b; PSID and OpenIPSL agree, PSID's trace with the
 /// input limits active): the dual-input chain of [`super::dual_input`] (as PSS2A) with
 ///
 /// ```text

@@ -1,5 +1,5 @@
 //! PSS2C: IEEE 421.5-2016 dual-input stabilizer, PSS2B with a fourth lead-lag and an output
-//! switch on electrical power (psse-models-2.md §7). 6 ICONs + 29 CONs.
+//! switch on electrical power (IEEE 421.5-2016 PSS2C; PSS/E Model Library: PSS2C; docs/models.md#pss2c). 6 ICONs + 29 CONs.
 //!
 //! The DYR parameters, then the states, initialisation and equations (see the doc comment on
 //! the `DynamicModel` implementation).
@@ -10,7 +10,7 @@ use crate::models::params::dyr_params;
 use crate::models::params::{limits_ordered, positive, CheckParams, ParamError};
 
 dyr_params! {
-    /// PSS2C: IEEE 421.5-2016 dual-input stabilizer (psse-models-2.md §7).
+    /// PSS2C: IEEE 421.5-2016 dual-input stabilizer (PSS/E Model Library: PSS2C; docs/models.md#pss2c).
     pub struct Pss2cParams = "PSS2C" {
         icons {
             /// input 1: 1 speed deviation, 2 bus frequency deviation, 3 electrical power, 4 accelerating power, 5 bus voltage, 6 derivative of bus voltage, 7 compensated frequency.
@@ -102,8 +102,8 @@ impl CheckParams for Pss2cParams {
     }
 }
 
-/// PSS2C equations (psse-models-2.md §7.2; as PSID implements them): the dual-input chain of
-/// [`super::dual_input`] with the input clamps of PSS2B, four lead-lags and an output switch.
+/// PSS2C equations (IEEE 421.5-2016 PSS2C; PSS/E Model Library: PSS2C; docs/models.md#pss2c; as PSID
+/// implements them): the dual-input chain of [`super::dual_input`] with the input clamps of PSS2B, four lead-lags and an output switch.
 ///
 /// ```text
 /// VST  = (1+sT1)/(1+sT2) · (1+sT3)/(1+sT4) · (1+sT10)/(1+sT11) · (1+sT12)/(1+sT13) of KS1·(yR − y2)
@@ -120,7 +120,7 @@ impl CheckParams for Pss2cParams {
 ///   updates once per accepted step from the inputs there
 ///   ([`StabilizerModel::update_discrete`]). The logic is off (always on) when PSSON < 0 (PSID's
 ///   convention) or PSSON = PSSOFF = 0 (a common way of writing "none" in PSS/E data).
-/// * Init: as PSS2B, and the switch on unless PELEC0 ≤ PSSOFF (psse-models-2.md §7.2's adopted
+/// * Init: as PSS2B, and the switch on unless PELEC0 ≤ PSSOFF (docs/models.md#pss2c; the adopted
 ///   rule: PSS/E's initial state is not documented; PSID starts on).
 impl DynamicModel for Pss2cParams {
     fn model_name(&self) -> &'static str {

@@ -1,4 +1,4 @@
-//! STAB1: speed-sensitive stabilizer (psse-models-2.md §8). 7 CONs.
+//! STAB1: speed-sensitive stabilizer (PSS/E Model Library: STAB1; docs/models.md#stab1). 7 CONs.
 //!
 //! The DYR parameters, then the states, initialisation and equations (see the doc comment on
 //! the `DynamicModel` implementation).
@@ -9,7 +9,7 @@ use crate::models::params::dyr_params;
 use crate::models::params::{positive, CheckParams, ParamError};
 
 dyr_params! {
-    /// STAB1: speed-sensitive stabilizer (psse-models-2.md §8).
+    /// STAB1: speed-sensitive stabilizer (PSS/E Model Library: STAB1; docs/models.md#stab1).
     pub struct Stab1Params = "STAB1" {
         icons {}
         cons {
@@ -40,7 +40,7 @@ impl CheckParams for Stab1Params {
     }
 }
 
-/// STAB1 equations (psse-models-2.md §8.2; PSID, whose implementation passes this trace, and
+/// STAB1 equations (PSS/E Model Library: STAB1; docs/models.md#stab1; PSID, whose implementation passes this trace, and
 /// GridPACK agree).
 ///
 /// ```text
@@ -52,7 +52,7 @@ impl CheckParams for Stab1Params {
 /// * The first lead T1 goes with the lag T3, the second lead T2 with the lag T4 (the record
 ///   gives each lead as a ratio to its lag). The washout's high-frequency gain is K/T itself.
 /// * T = 0 gives an output of 0 (the washout needs T > 0); T3 = 0, T4 = 0 bypass their
-///   lead-lag (§0.4 of part 1). The output clamp is static (no states behind it).
+///   lead-lag (docs/models.md#zero-time-constants). The output clamp is static (no states behind it).
 /// * Init: the washout state at Δω0 (0 at equilibrium), the lead-lag states at 0: output 0.
 impl DynamicModel for Stab1Params {
     fn model_name(&self) -> &'static str {
