@@ -697,7 +697,7 @@ impl Simulation {
         Ok(sim)
     }
 
-    /// Sets every state at equilibrium with the power-flow solution (psse-models.md §0.7).
+    /// Sets every state at equilibrium with the power-flow solution (docs/models.md#initialisation).
     fn initialise(&mut self, pf: &PowerFlowSolution, v0: &[c64]) -> Result<(), SimError> {
         for u in &mut self.units {
             let v = v0[u.bus];
@@ -962,7 +962,7 @@ impl Simulation {
             let rm = u.machine_states();
             // `u.source` is from the network solution at this same `x` (see `derivatives`).
             u.out = machine.outputs_at_with(&u.machine_consts, u.zsorce, &u.source, &x[rm.clone()], self.v[u.bus]);
-            // Stabilizer, then exciter, then governor (psse-models.md §7).
+            // Stabilizer, then exciter, then governor (docs/models.md#evaluation-order).
             u.vothsg = 0.0;
             if let Some(s) = &u.stabilizer {
                 let r = u.stabilizer_states();

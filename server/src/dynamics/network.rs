@@ -1,4 +1,4 @@
-//! The network solution of the partitioned scheme (psse-models.md §8): machines as Norton sources
+//! The network solution of the partitioned scheme (docs/models.md#network-solution): machines as Norton sources
 //! behind their source impedance, loads as admittances plus voltage-dependent current injections,
 //! one complex sparse LU per admittance change, fixed-point iterations for the nonlinear loads.
 

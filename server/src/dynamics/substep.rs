@@ -4,7 +4,7 @@
 //! Why: the explicit trapezoidal (Heun) method is stable for a mode λ only where
 //! |1 + λh + (λh)²/2| ≤ 1. Some exciter data have an internal mode far outside that region at
 //! h = 1/120 s: the ACTIVSg2000 EXAC2 records with KA = 1000, TA = 0.05, KF = 0.49, TE = 0.55
-//! (psse-models.md §2.5) close a rate-feedback loop with a lightly damped mode near 21 Hz
+//! (PSS/E Model Library: EXAC2; docs/models.md#exciter-substepping) close a rate-feedback loop with a lightly damped mode near 21 Hz
 //! (|λ|h ≈ 1.1, ζ ≈ 0.08): Heun amplifies it by about 5 % per step and a no-disturbance run
 //! drifts until the amplifier limits hold it. The mode lives inside the exciter (regulator,
 //! exciter integrator, rate feedback); the machine sees it only through EFD.
