@@ -855,6 +855,18 @@ impl Simulation {
     /// Refactorises the network matrix after an admittance change.
     fn rebuild_network(&mut self) -> Result<(), SimError> {
         let zero = c64::new(0.0, 0.0);
+        for u in self.units.iter_mut() {
+            if let Some(r) = &u.renewable {
+                // A converter's current as a Norton equivalent, I/V at the present state and
+                // voltage (its magnitude follows the converter's states, its angle the terminal
+                // voltage, like a constant-current load's): in the matrix, and the same admittance
+                // times the voltage estimate added back to its injection (`compute_norton`), so
+                // the solution is unchanged and the voltage-source iterations only correct what
+                // the admittance misses.
+                let v = self.v[u.bus];
+                u.y_source = if v.norm_sqr() > 1e-6 { -(r.current(&self.x, v) * u.scale) / v } else { zero };
+            }
+        }
         self.source_shunt.iter_mut().for_each(|y| *y = zero);
         for u in self.units.iter().filter(|u| u.in_service) {
             self.source_shunt[u.bus] += u.y_source;
@@ -871,8 +883,10 @@ impl Simulation {
         self.norton.iter_mut().for_each(|i| *i = zero);
         for u in self.units.iter_mut().filter(|u| u.in_service) {
             if let Some(r) = &u.renewable {
-                // A current source (REGCA1), at the latest voltage estimate.
-                self.norton[u.bus] += r.current(x, self.v[u.bus]) * u.scale;
+                // A current source (REGCA1), at the latest voltage estimate, less its Norton
+                // admittance's share (`rebuild_network`).
+                let v = self.v[u.bus];
+                self.norton[u.bus] += r.current(x, v) * u.scale + u.y_source * v;
                 continue;
             }
             let e = match &u.machine {
