@@ -1,5 +1,5 @@
 //! `gridsim`: the offline tool — power flow (`pf`), case summaries (`info`), dynamic simulation
-//! (`simulate`) — and `health`, a gridsim-server's grpc.health.v1 status (the container's HEALTHCHECK).
+//! (`simulate`), RAW revision conversion (`convert`) — and `health`, a gridsim-server's grpc.health.v1 status (the container's HEALTHCHECK).
 
 use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
@@ -118,6 +118,21 @@ enum Command {
         #[arg(long, default_value = "widen")]
         initial_limits: String,
     },
+    /// Write a RAW case in another RAW revision (33, 34 or 35), as gridsim reads it: read back, it
+    /// solves to the same power flow. Converted values are written with the codes that say so
+    /// (transformer CW = 1, CZ = 1, CM = 1; impedance corrections applied, TAB = 0);
+    /// docs/raw-format.md lists what is written.
+    Convert {
+        /// PSS/E RAW file (revisions 30 to 35).
+        #[arg(long)]
+        raw: PathBuf,
+        /// RAW revision to write: 33, 34 or 35.
+        #[arg(long, default_value_t = 35)]
+        to_version: u32,
+        /// Output RAW file.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Print record counts of a RAW case and, with --dyr, model counts of its dynamic data.
     Info {
         /// PSS/E RAW file (revisions 30 to 35).
@@ -186,6 +201,7 @@ fn main() -> ExitCode {
             };
             run_pf(&raw, &opts, json.as_deref(), repeat.max(1))
         }
+        Command::Convert { raw, to_version, out } => run_convert(&raw, to_version, &out),
         Command::Info { raw, dyr, skip_unknown_models } => run_info(&raw, &dyr, skip_unknown_models),
         Command::Simulate { raw, dyr, events, t_end, dt, load_model, channels, out, skip_unknown_models, initial_limits } => run_simulate(
             &raw,
@@ -212,6 +228,23 @@ fn main() -> ExitCode {
             ExitCode::from(2)
         }
     }
+}
+
+/// `gridsim convert`: reads `raw` and writes it as RAW revision `version` to `out`.
+fn run_convert(raw: &std::path::Path, version: u32, out: &std::path::Path) -> Result<ExitCode, String> {
+    let net = read_raw(raw).map_err(|e| e.to_string())?;
+    let text = gridsim::io::raw_writer::write_raw(&net, version).map_err(|e| format!("{}: cannot write RAW {version}: {e}", raw.display()))?;
+    std::fs::write(out, text).map_err(|e| format!("{}: {e}", out.display()))?;
+    write_stdout(&format!(
+        "{}: RAW revision {} written as revision {version} to {} ({} buses, {} branches, {} transformers of which {} three-winding)\n",
+        raw.display(),
+        net.version,
+        out.display(),
+        net.raw_buses().count(),
+        net.lines.len() + net.jumpers.len(),
+        net.transformers.len() - 2 * net.three_winding_count,
+        net.three_winding_count
+    ))
 }
 
 /// `gridsim health`: one grpc.health.v1 Check of `service` at `target`.

@@ -2,3 +2,4 @@
 
 pub mod dyr;
 pub mod raw;
+pub mod raw_writer;

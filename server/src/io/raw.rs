@@ -1324,7 +1324,8 @@ fn read_vsc_dc(reader: &mut RecordReader, net: &mut Network) -> Result<(), RawEr
             if on && kind != 0 && !(1..=2).contains(&mode) {
                 return Err(c.bad("MODE", &mode.to_string(), "converter AC control mode (1 voltage, 2 power factor)"));
             }
-            let (remot_at, rmpct_at) = if v34 { (14, 15) } else { (13, 14) };
+            // Revisions 34 and 35: ..., MINQ, VSREG, NREG, RMPCT (NREG is a node of the substation data).
+            let (remot_at, rmpct_at) = if v34 { (13, 15) } else { (13, 14) };
             let conv = VscConverter {
                 bus: if on { c.bus(0, "IBUS", net)? } else { c.int_or(0, "IBUS", 0)?.unsigned_abs() as u32 },
                 kind: kind as u8,
@@ -1339,7 +1340,7 @@ fn read_vsc_dc(reader: &mut RecordReader, net: &mut Network) -> Result<(), RawEr
                 pwf: c.f64_or(10, "PWF", 1.0)?,
                 maxq_mvar: c.f64_or(11, "MAXQ", 9999.0)?,
                 minq_mvar: c.f64_or(12, "MINQ", -9999.0)?,
-                remote_bus: if on { c.bus_or_none(remot_at, if v34 { "NREG" } else { "REMOT" }, net)? } else { 0 },
+                remote_bus: if on { c.bus_or_none(remot_at, if v34 { "VSREG" } else { "REMOT" }, net)? } else { 0 },
                 rmpct: c.f64_or(rmpct_at, "RMPCT", 100.0)?,
             };
             if on && conv.kind == 1 && conv.dcset <= 0.0 {
