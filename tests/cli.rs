@@ -1,4 +1,4 @@
-//! End-to-end tests of the `gridsim` binary: `pf` and `info`, their JSON and text output, exit
+//! End-to-end tests of the `gridsim` binary: `pf`, `info` and `convert`, their JSON and text output, exit
 //! codes, and the error messages for bad input files; `health` against the real gridsim-server.
 //!
 //! Exit codes: 0 success, 1 power flow did not converge (a result, not a failure), 2 bad input.
@@ -827,4 +827,99 @@ fn health_is_serving_on_a_live_server_and_fails_otherwise() {
     let o = gridsim(&["health", "--target", &target, "--timeout", "0"]);
     assert_code(&o, 1, "a zero timeout");
     assert!(stderr(&o).contains("--timeout must be a positive"), "{}", stderr(&o));
+}
+
+// ---------------------------------------------------------------------------------------------
+// convert: RAW revisions 33 to 35 written from the network as read
+
+/// Runs `gridsim convert` of `raw` to `version` into `dir` and returns the file written.
+fn convert(raw: &Path, version: u32, dir: &TempDir) -> PathBuf {
+    let out = dir.0.join(format!("{}_v{version}.raw", raw.file_stem().unwrap().to_string_lossy()));
+    let o = gridsim(&["convert", "--raw", path_str(raw), "--to-version", &version.to_string(), "--out", path_str(&out)]);
+    assert_code(&o, 0, &format!("convert {} to {version}", raw.display()));
+    assert!(stdout(&o).contains(&format!("written as revision {version}")), "{}", stdout(&o));
+    let head = read(&out);
+    let rev: Vec<&str> = head.lines().next().unwrap().split(',').map(str::trim).collect();
+    assert_eq!(rev[2], version.to_string(), "REV field of the header written");
+    out
+}
+
+/// Solves both cases (from their stored voltages) and returns the largest |ΔV| (pu) and |Δθ|
+/// (rad) over the original's RAW buses, and the largest generator |ΔP|, |ΔQ| (MW, Mvar).
+fn power_flow_difference(original: &Path, converted: &Path) -> (f64, f64, f64) {
+    use gridsim::io::raw::read_raw;
+    use gridsim::powerflow::{solve, PowerFlowOptions};
+    let (a, b) = (read_raw(original).unwrap(), read_raw(converted).unwrap());
+    let opts = PowerFlowOptions::default();
+    let (sa, sb) = (solve(&a, &opts).unwrap(), solve(&b, &opts).unwrap());
+    assert!(sa.converged && sb.converged, "{:?} / {:?}", sa.message, sb.message);
+    assert_eq!(a.raw_buses().count(), b.raw_buses().count());
+    let (mut dv, mut da) = (0.0f64, 0.0f64);
+    for bus in a.raw_buses() {
+        let i = a.bus_index(bus.number).unwrap();
+        let j = b.bus_index(bus.number).unwrap_or_else(|| panic!("bus {} missing after conversion", bus.number));
+        dv = dv.max((sa.vm[i] - sb.vm[j]).abs());
+        da = da.max((sa.va[i] - sb.va[j]).abs());
+    }
+    assert_eq!(a.generators.len(), b.generators.len());
+    let mut dg = 0.0f64;
+    for (k, g) in a.generators.iter().enumerate() {
+        let m = b.generator_index(g.bus, &g.id).unwrap();
+        dg = dg.max((sa.gen_p_mw[k] - sb.gen_p_mw[m]).abs()).max((sa.gen_q_mvar[k] - sb.gen_q_mvar[m]).abs());
+    }
+    (dv, da, dg)
+}
+
+#[test]
+fn convert_ieee9_to_35_and_34_solves_the_same() {
+    let dir = TempDir::new("convert9");
+    for version in [35, 34, 33] {
+        let out = convert(&ieee9_raw(), version, &dir);
+        let (dv, da, dg) = power_flow_difference(&ieee9_raw(), &out);
+        println!("ieee9 -> v{version}: max |dV| {dv:.2e} pu, |dθ| {da:.2e} rad, generator {dg:.2e} MW/Mvar");
+        assert!(dv <= 1e-10 && da <= 1e-10 && dg <= 1e-8, "v{version}: dV {dv}, dθ {da}, dgen {dg}");
+        // The pf command's report of the converted case: the same 9-bus solution.
+        let o = gridsim(&["pf", "--raw", path_str(&out), "--json", "-"]);
+        assert_code(&o, 0, "pf of the converted case");
+        check_ieee9_solution(&parse_json(&stdout(&o), "pf --json of the converted case"));
+    }
+}
+
+#[test]
+fn convert_ieee9_revisions_and_dc_cases_to_35_solve_the_same() {
+    let dir = TempDir::new("convertrev");
+    let folder = common::repo_root().join("cases/ieee9/revisions");
+    let mut files: Vec<PathBuf> =
+        std::fs::read_dir(&folder).unwrap().map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|x| x == "raw")).collect();
+    files.sort();
+    assert_eq!(files.len(), 4, "v30, v31, v34, v35 files in {}", folder.display());
+    // And the DC-line cases (two-terminal LCC and VSC lines).
+    files.extend(["ieee9_lcc.raw", "ieee9_vsc.raw"].map(|f| common::repo_root().join("cases/ieee9/hvdc").join(f)));
+    for raw in &files {
+        let out = convert(raw, 35, &dir);
+        let (dv, da, dg) = power_flow_difference(raw, &out);
+        println!("{} -> v35: max |dV| {dv:.2e} pu, |dθ| {da:.2e} rad, generator {dg:.2e} MW/Mvar", raw.display());
+        assert!(dv <= 1e-10 && da <= 1e-10 && dg <= 1e-8, "{}: dV {dv}, dθ {da}, dgen {dg}", raw.display());
+    }
+}
+
+#[test]
+fn convert_activsg2000_to_35_solves_the_same() {
+    let Some(raw) = common::require_data(&common::activsg2000_dir().join("ACTIVSg2000.RAW"), "ACTIVSg2000 RAW") else { return };
+    let dir = TempDir::new("convert2000");
+    let out = convert(&raw, 35, &dir);
+    let (dv, da, dg) = power_flow_difference(&raw, &out);
+    println!("ACTIVSg2000 -> v35: max |dV| {dv:.2e} pu, |dθ| {da:.2e} rad, generator {dg:.2e} MW/Mvar");
+    assert!(dv <= 1e-8 && da <= 1e-8, "dV {dv} pu, dθ {da} rad");
+    assert!(dg <= 1e-6, "generator outputs differ by {dg} MW/Mvar");
+}
+
+#[test]
+fn convert_refuses_a_revision_it_cannot_write() {
+    let dir = TempDir::new("convertbad");
+    let out = dir.0.join("x.raw");
+    let o = gridsim(&["convert", "--raw", path_str(&ieee9_raw()), "--to-version", "32", "--out", path_str(&out)]);
+    assert_code(&o, 2, "convert to 32");
+    assert!(stderr(&o).contains("RAW revision 32 cannot be written"), "{}", stderr(&o));
+    assert!(!out.exists(), "nothing is written on an error");
 }

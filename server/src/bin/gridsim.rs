@@ -233,7 +233,8 @@ fn main() -> ExitCode {
 /// `gridsim convert`: reads `raw` and writes it as RAW revision `version` to `out`.
 fn run_convert(raw: &std::path::Path, version: u32, out: &std::path::Path) -> Result<ExitCode, String> {
     let net = read_raw(raw).map_err(|e| e.to_string())?;
-    let text = gridsim::io::raw_writer::write_raw(&net, version).map_err(|e| format!("{}: cannot write RAW {version}: {e}", raw.display()))?;
+    let text =
+        gridsim::io::raw_writer::write_raw(&net, version).map_err(|e| format!("{}: cannot write RAW {version}: {e}", raw.display()))?;
     std::fs::write(out, text).map_err(|e| format!("{}: {e}", out.display()))?;
     write_stdout(&format!(
         "{}: RAW revision {} written as revision {version} to {} ({} buses, {} branches, {} transformers of which {} three-winding)\n",

@@ -280,7 +280,8 @@ impl Writer {
     fn winding_line(&self, ratio: f64, angle_deg: f64, rate: f64, cod: i64, cont: i64) -> String {
         // Taps are held: the control mode is written negative (adjustment suppressed), the limits
         // include the held value (angles for COD 3 and 5, ratios otherwise).
-        let (rma, rmi) = if matches!(cod.abs(), 3 | 5) { (angle_deg.max(30.0), angle_deg.min(-30.0)) } else { (ratio.max(1.1), ratio.min(0.9)) };
+        let (rma, rmi) =
+            if matches!(cod.abs(), 3 | 5) { (angle_deg.max(30.0), angle_deg.min(-30.0)) } else { (ratio.max(1.1), ratio.min(0.9)) };
         let cod = -cod.abs();
         let rates = if self.version >= 34 {
             format!("{}, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0", num(rate))
@@ -327,7 +328,10 @@ impl Writer {
             };
             let group = net.transformers.get(k..k + 3).filter(|g| g.iter().all(|x| x.three_winding_of == Some(line)));
             let Some(group) = group else {
-                return Err(WriteError::ThreeWinding { line, message: "the network does not hold its three star windings together".into() });
+                return Err(WriteError::ThreeWinding {
+                    line,
+                    message: "the network does not hold its three star windings together".into(),
+                });
             };
             let star = t.w2.bus;
             if group.iter().any(|x: &Transformer| x.w2.bus != star || x.w2.ratio != 1.0 || x.w2.angle_deg != 0.0) {
@@ -571,6 +575,44 @@ Q
                 assert_eq!((a.w1.ratio, a.w1.angle_deg), (b.w1.ratio, b.w1.angle_deg));
             }
             assert_eq!(back.loads[0].pl_mw, 50.0);
+            let opts = crate::powerflow::PowerFlowOptions::default();
+            let (sa, sb) = (crate::powerflow::solve(&net, &opts).unwrap(), crate::powerflow::solve(&back, &opts).unwrap());
+            assert!(sa.converged && sb.converged);
+            for bus in [1, 2, 3] {
+                let (i, j) = (net.bus_index(bus).unwrap(), back.bus_index(bus).unwrap());
+                assert!((sa.vm[i] - sb.vm[j]).abs() <= 1e-12 && (sa.va[i] - sb.va[j]).abs() <= 1e-12, "v{version} bus {bus}");
+            }
         }
+    }
+
+    /// The VSC converter's regulated bus comes back in every revision (REMOT in 33, VSREG in 34
+    /// and 35), and so do the two-terminal line's fields.
+    #[test]
+    fn dc_lines_round_trip() {
+        let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../cases/ieee9/hvdc/");
+        let mut vsc = parse_raw(&std::fs::read_to_string(format!("{root}ieee9_vsc.raw")).unwrap(), "vsc.raw").unwrap();
+        vsc.vsc_dc[0].converters[0].remote_bus = 9;
+        vsc.vsc_dc[0].converters[1].remote_bus = 4;
+        let lcc = parse_raw(&std::fs::read_to_string(format!("{root}ieee9_lcc.raw")).unwrap(), "lcc.raw").unwrap();
+        for version in [33, 34, 35] {
+            let back = parse_raw(&write_raw(&vsc, version).unwrap(), "back.raw").unwrap();
+            let remotes: Vec<u32> = back.vsc_dc[0].converters.iter().map(|c| c.remote_bus).collect();
+            assert_eq!(remotes, [9, 4], "v{version}");
+            let strip_vsc = |n: &Network| n.vsc_dc.iter().map(|d| crate::network::VscDc { line: 0, ..d.clone() }).collect::<Vec<_>>();
+            assert_eq!(format!("{:?}", strip_vsc(&back)), format!("{:?}", strip_vsc(&vsc)), "v{version}");
+            let back = parse_raw(&write_raw(&lcc, version).unwrap(), "back.raw").unwrap();
+            let strip =
+                |n: &Network| n.two_terminal_dc.iter().map(|d| crate::network::TwoTerminalDc { line: 0, ..d.clone() }).collect::<Vec<_>>();
+            assert_eq!(format!("{:?}", strip(&back)), format!("{:?}", strip(&lcc)), "v{version}");
+        }
+    }
+
+    #[test]
+    fn a_non_default_threshold_needs_revision_34() {
+        let mut net = Network::default();
+        net.zero_impedance_threshold_pu = 0.0;
+        assert!(matches!(write_raw(&net, 33), Err(WriteError::Threshold { version: 33, .. })));
+        net.title = ["a".into(), "b".into()];
+        assert!(write_raw(&net, 34).unwrap().contains("GENERAL, THRSHZ=0.0,"));
     }
 }
