@@ -834,25 +834,36 @@ fn read_transformers(reader: &mut RecordReader, net: &mut Network) -> Result<Vec
                 _ => w.windv,
             }
         };
-        // Converts a winding-pair impedance to system base (CZ code).
-        let impedance = |rec: &Record, ri: usize, xi: usize, si: usize, names: [&'static str; 3]| -> Result<(f64, f64), RawError> {
-            let rv = rec.f64_or(ri, names[0], 0.0)?;
-            let xv = rec.f64_req(xi, names[1])?;
-            let sw = rec.f64_or(si, names[2], sbase)?;
-            if cz != 1 && sw <= 0.0 {
-                return Err(rec.bad(names[2], &sw.to_string(), "positive winding MVA base"));
+        // Converts a winding-pair impedance to system base (CZ code). With CZ = 2 or 3 it is in pu
+        // on the winding MVA base and the winding's nominal voltage (NOMV of its first winding,
+        // 0: the bus base), so the base change is SBASE/SBASEw · (NOMV/BASKV)².
+        let voltage_factor = |w: &WindingData, bus: u32| {
+            let kv = base_kv(bus);
+            if cz != 1 && w.nomv > 0.0 && kv > 0.0 {
+                (w.nomv / kv).powi(2)
+            } else {
+                1.0
             }
-            Ok(match cz {
-                2 => (rv * sbase / sw, xv * sbase / sw),
-                3 => {
-                    // R is the load loss in W, X the impedance magnitude in pu on the winding base.
-                    let r_w = rv / 1.0e6 / sw;
-                    let x_w = (xv * xv - r_w * r_w).max(0.0).sqrt();
-                    (r_w * sbase / sw, x_w * sbase / sw)
-                }
-                _ => (rv, xv),
-            })
         };
+        let impedance =
+            |rec: &Record, ri: usize, xi: usize, si: usize, names: [&'static str; 3], volt: f64| -> Result<(f64, f64), RawError> {
+                let rv = rec.f64_or(ri, names[0], 0.0)?;
+                let xv = rec.f64_req(xi, names[1])?;
+                let sw = rec.f64_or(si, names[2], sbase)?;
+                if cz != 1 && sw <= 0.0 {
+                    return Err(rec.bad(names[2], &sw.to_string(), "positive winding MVA base"));
+                }
+                Ok(match cz {
+                    2 => (rv * sbase / sw * volt, xv * sbase / sw * volt),
+                    3 => {
+                        // R is the load loss in W, X the impedance magnitude in pu on the winding base.
+                        let r_w = rv / 1.0e6 / sw;
+                        let x_w = (xv * xv - r_w * r_w).max(0.0).sqrt();
+                        (r_w * sbase / sw * volt, x_w * sbase / sw * volt)
+                    }
+                    _ => (rv, xv),
+                })
+            };
         let sbase12 = r2.f64_or(2, "SBASE1-2", sbase)?;
         // Magnetising admittance at bus I in pu on the system base and bus I's base voltage.
         let magnetizing = |nomv1: f64| -> (f64, f64) {
@@ -875,7 +886,7 @@ fn read_transformers(reader: &mut RecordReader, net: &mut Network) -> Result<Vec
             let w1 = read_winding(&r3, true, 1, windv_default(i), version)?;
             let w2 = read_winding(&r4, false, 2, windv_default(j), version)?;
             let (g_mag, b_mag) = magnetizing(w1.nomv);
-            let (rs, xs) = impedance(&r2, 0, 1, 2, ["R1-2", "X1-2", "SBASE1-2"])?;
+            let (rs, xs) = impedance(&r2, 0, 1, 2, ["R1-2", "X1-2", "SBASE1-2"], voltage_factor(&w1, i))?;
             if rs == 0.0 && xs == 0.0 {
                 return Err(r2.invalid("fields R1-2, X1-2: zero impedance transformers are not supported".into()));
             }
@@ -913,9 +924,9 @@ fn read_transformers(reader: &mut RecordReader, net: &mut Network) -> Result<Vec
                 read_winding(&r5, true, 3, windv_default(k), version)?,
             ];
             let (g_mag, b_mag) = magnetizing(wd[0].nomv);
-            let z12 = impedance(&r2, 0, 1, 2, ["R1-2", "X1-2", "SBASE1-2"])?;
-            let z23 = impedance(&r2, 3, 4, 5, ["R2-3", "X2-3", "SBASE2-3"])?;
-            let z31 = impedance(&r2, 6, 7, 8, ["R3-1", "X3-1", "SBASE3-1"])?;
+            let z12 = impedance(&r2, 0, 1, 2, ["R1-2", "X1-2", "SBASE1-2"], voltage_factor(&wd[0], i))?;
+            let z23 = impedance(&r2, 3, 4, 5, ["R2-3", "X2-3", "SBASE2-3"], voltage_factor(&wd[1], j))?;
+            let z31 = impedance(&r2, 6, 7, 8, ["R3-1", "X3-1", "SBASE3-1"], voltage_factor(&wd[2], k))?;
             let vm_star = r2.f64_or(9, "VMSTAR", 1.0)?;
             let va_star = r2.f64_or(10, "ANSTAR", 0.0)?;
             // Star-equivalent impedances of the three windings.
@@ -1957,6 +1968,23 @@ Q
         let t = single(two_winding(1, 3, 1, "0,0", "250000.0,0.1,50", &w1, "1.0,0"));
         close(t.r_pu, 0.01, "R (CZ = 3)");
         close(t.x_pu, 2.0 * 0.009975f64.sqrt(), "X (CZ = 3)");
+    }
+
+    #[test]
+    fn two_winding_cz2_and_cz3_on_a_nominal_voltage_off_the_bus_base() {
+        // CZ = 2 with NOMV1 = 220 kV on a 230 kV bus: 0.005 + j0.05 pu on (50 MVA, 220 kV) is
+        // that times 100/50 · (220/230)² on (100 MVA, 230 kV).
+        let f = 2.0 * (220.0f64 / 230.0).powi(2);
+        let w1 = winding("1.0", "220", "0");
+        let t = single(two_winding(1, 2, 1, "0,0", "0.005,0.05,50", &w1, "1.0,0"));
+        close(t.r_pu, 0.005 * f, "R (CZ = 2, NOMV1 220 kV)");
+        close(t.x_pu, 0.05 * f, "X (CZ = 2, NOMV1 220 kV)");
+        let t = single(two_winding(1, 3, 1, "0,0", "250000.0,0.1,50", &w1, "1.0,0"));
+        close(t.r_pu, 0.005 * f, "R (CZ = 3, NOMV1 220 kV)");
+        close(t.x_pu, 0.009975f64.sqrt() * f, "X (CZ = 3, NOMV1 220 kV)");
+        // CZ = 1 is on the system base already: NOMV1 does not change it.
+        let t = single(two_winding(1, 1, 1, "0,0", "0.005,0.05,100", &w1, "1.0,0"));
+        close(t.x_pu, 0.05, "X (CZ = 1)");
     }
 
     #[test]
