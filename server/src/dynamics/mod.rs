@@ -1094,11 +1094,8 @@ impl Simulation {
                 refactor = true;
             }
             EventKind::SetVref { bus, id, value } => {
-                let u = self.unit_index(*bus, id)?;
-                if self.units[u].exciter.is_none() {
-                    return Err(SimError::NotFound { what: "exciter", name: format!("bus {bus} id {id}") });
-                }
-                self.units[u].vref = *value;
+                let unit = self.unit_id(*bus, id)?;
+                self.set_vref(unit, *value)?;
             }
             EventKind::SetPref { bus, id, value } => {
                 let u = self.unit_index(*bus, id)?;
@@ -1140,8 +1137,8 @@ impl Simulation {
         self.units.iter().enumerate().map(|(k, u)| (UnitId(k), u.bus_number, u.id.as_str()))
     }
 
-    /// Sets the exciter voltage reference of a generator (an agent's action), absolute pu: what
-    /// [`Self::apply`] does for [`EventKind::SetVref`], without the search for the unit.
+    /// Sets the exciter voltage reference of a generator (an agent's action, or
+    /// [`EventKind::SetVref`] through [`Self::apply`]), absolute pu.
     pub fn set_vref(&mut self, unit: UnitId, value: f64) -> Result<(), SimError> {
         let u = &mut self.units[unit.0];
         if u.exciter.is_none() {

@@ -353,6 +353,32 @@ mod tests {
         assert!(lookup("").is_none());
     }
 
+    /// The models that share a record layout share its checks, reported under their own name.
+    #[test]
+    fn shared_checks_report_the_model_they_ran_for() {
+        let broken = [
+            ("GENROU", "tpdo", 0.0, "T'do"),
+            ("GENROE", "tpdo", 0.0, "T'do"),
+            ("GENSAL", "h", 0.0, "H"),
+            ("GENSAE", "h", 0.0, "H"),
+            ("REECA1", "qmax", -10.0, "Qmax"),
+            ("REECB1", "qmax", -10.0, "Qmax"),
+            ("PSS2A", "vstmax", -10.0, "VSTMAX"),
+            ("PSS2B", "vs1max", -10.0, "VS1MAX"),
+            ("PSS2C", "tw3", 0.0, "TW3"),
+            ("GENCLS", "h", -1.0, "H"),
+        ];
+        for (name, rust_field, value, symbol) in broken {
+            let e = lookup(name).unwrap();
+            let mut values = sample_values(e);
+            values[e.rust_field_names.iter().position(|f| *f == rust_field).unwrap()] = value;
+            match (e.build)(&values) {
+                Err(ParamError::Invalid { model, field, .. }) => assert_eq!((model, field), (name, symbol)),
+                other => panic!("{name} with {rust_field} = {value}: {other:?}"),
+            }
+        }
+    }
+
     #[test]
     fn every_entry_builds_its_own_model() {
         for e in REGISTRY {

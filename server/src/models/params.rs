@@ -59,6 +59,15 @@ pub fn positive(model: &'static str, field: &'static str, value: f64, why: &str)
     }
 }
 
+/// `value >= 0` (finite): e.g. GENCLS's H, where 0 is an infinite bus.
+pub fn non_negative(model: &'static str, field: &'static str, value: f64, why: &str) -> Result<(), ParamError> {
+    if value >= 0.0 && value.is_finite() {
+        Ok(())
+    } else {
+        Err(ParamError::Invalid { model, field, value, rule: format!("must be >= 0 ({why})") })
+    }
+}
+
 /// `value != 0`: a droop or gain that the model divides by (either sign).
 pub fn nonzero(model: &'static str, field: &'static str, value: f64, why: &str) -> Result<(), ParamError> {
     if value != 0.0 && value.is_finite() {

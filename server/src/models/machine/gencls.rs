@@ -8,7 +8,7 @@ use crate::models::interface::{DynamicModel, MachineInit, MachineModel, MachineO
 use crate::models::params::dyr_params;
 
 use super::{stator_outputs, DELTA, SPEED_DEV};
-use crate::models::params::{at_least, CheckParams, ParamError};
+use crate::models::params::{non_negative, CheckParams, ParamError};
 
 dyr_params! {
     /// GENCLS: classical machine, constant voltage behind the RAW source reactance ZSORCE
@@ -28,7 +28,7 @@ impl CheckParams for GenclsParams {
     /// What the equations cannot run with (see the doc comments of the fields).
     fn check(&self) -> Result<(), ParamError> {
         let m = Self::NAME;
-        at_least(m, ("H", self.h), ("0", 0.0), "0 is an infinite bus")?;
+        non_negative(m, "H", self.h, "0 is an infinite bus")?;
         Ok(())
     }
 }

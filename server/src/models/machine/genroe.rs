@@ -14,7 +14,7 @@ use crate::models::interface::{DynamicModel, MachineInit, MachineModel, MachineO
 use crate::models::params::dyr_params;
 
 use super::genrou::{GenrouConsts, GenrouParams, STATES};
-use crate::models::params::{at_least, greater, positive, CheckParams, ParamError};
+use crate::models::params::{CheckParams, ParamError};
 
 dyr_params! {
     /// GENROE: round-rotor synchronous machine with exponential saturation (PSS/E Model Library: GENROE; docs/models.md#genroe).
@@ -55,21 +55,9 @@ dyr_params! {
 }
 
 impl CheckParams for GenroeParams {
-    /// What the equations cannot run with (see the doc comments of the fields).
+    /// GENROU's checks: the record is the same (only the saturation differs).
     fn check(&self) -> Result<(), ParamError> {
-        let m = Self::NAME;
-        positive(m, "H", self.h, "the swing equation divides by 2H")?;
-        positive(m, "T'do", self.tpdo, "the field winding's lag")?;
-        positive(m, "T''do", self.tppdo, "the d-axis damper lag")?;
-        positive(m, "T'qo", self.tpqo, "the q-axis field lag")?;
-        positive(m, "T''qo", self.tppqo, "the q-axis damper lag")?;
-        greater(m, ("X'd", self.xpd), ("Xl", self.xl), "the flux coefficients divide by X'd − Xl")?;
-        greater(m, ("X'q", self.xpq), ("Xl", self.xl), "the flux coefficients divide by X'q − Xl")?;
-        at_least(m, ("Xd", self.xd), ("X'd", self.xpd), "a machine reactance ordering")?;
-        at_least(m, ("X'd", self.xpd), ("X''d", self.xppd), "a machine reactance ordering")?;
-        at_least(m, ("Xq", self.xq), ("X'q", self.xpq), "a machine reactance ordering")?;
-        at_least(m, ("X'q", self.xpq), ("X''d", self.xppd), "a machine reactance ordering")?;
-        Ok(())
+        self.round_rotor().check_round_rotor(Self::NAME)
     }
 }
 

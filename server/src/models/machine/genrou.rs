@@ -49,10 +49,9 @@ dyr_params! {
     }
 }
 
-impl CheckParams for GenrouParams {
-    /// What the equations cannot run with (see the doc comments of the fields).
-    fn check(&self) -> Result<(), ParamError> {
-        let m = Self::NAME;
+impl GenrouParams {
+    /// The checks of a round-rotor record (GENROU's layout, also GENROE's), reported under `m`.
+    pub(crate) fn check_round_rotor(&self, m: &'static str) -> Result<(), ParamError> {
         positive(m, "H", self.h, "the swing equation divides by 2H")?;
         positive(m, "T'do", self.tpdo, "the field winding's lag")?;
         positive(m, "T''do", self.tppdo, "the d-axis damper lag")?;
@@ -65,6 +64,13 @@ impl CheckParams for GenrouParams {
         at_least(m, ("Xq", self.xq), ("X'q", self.xpq), "a machine reactance ordering")?;
         at_least(m, ("X'q", self.xpq), ("X''d", self.xppd), "a machine reactance ordering")?;
         Ok(())
+    }
+}
+
+impl CheckParams for GenrouParams {
+    /// What the equations cannot run with (see the doc comments of the fields).
+    fn check(&self) -> Result<(), ParamError> {
+        self.check_round_rotor(Self::NAME)
     }
 }
 

@@ -15,7 +15,7 @@ use crate::models::interface::{DynamicModel, MachineInit, MachineModel, MachineO
 use crate::models::params::dyr_params;
 
 use super::gensal::{GensalParams, SalientSaturation, STATES};
-use crate::models::params::{at_least, greater, positive, CheckParams, ParamError};
+use crate::models::params::{CheckParams, ParamError};
 
 dyr_params! {
     /// GENSAE: salient-pole synchronous machine with exponential saturation (PSS/E Model Library: GENSAE; docs/models.md#gensae).
@@ -52,18 +52,9 @@ dyr_params! {
 }
 
 impl CheckParams for GensaeParams {
-    /// What the equations cannot run with (see the doc comments of the fields).
+    /// GENSAL's checks: the record is the same (only the saturation differs).
     fn check(&self) -> Result<(), ParamError> {
-        let m = Self::NAME;
-        positive(m, "H", self.h, "the swing equation divides by 2H")?;
-        positive(m, "T'do", self.tpdo, "the field winding's lag")?;
-        positive(m, "T''do", self.tppdo, "the d-axis damper lag")?;
-        positive(m, "T''qo", self.tppqo, "the q-axis damper lag")?;
-        greater(m, ("X'd", self.xpd), ("Xl", self.xl), "the flux coefficients divide by X'd − Xl")?;
-        at_least(m, ("Xd", self.xd), ("X'd", self.xpd), "a machine reactance ordering")?;
-        at_least(m, ("X'd", self.xpd), ("X''d", self.xppd), "a machine reactance ordering")?;
-        greater(m, ("Xd", self.xd), ("Xl", self.xl), "the q-axis coefficient divides by Xd − Xl")?;
-        Ok(())
+        self.salient_pole().check_salient_pole(Self::NAME)
     }
 }
 

@@ -45,10 +45,9 @@ dyr_params! {
     }
 }
 
-impl CheckParams for GensalParams {
-    /// What the equations cannot run with (see the doc comments of the fields).
-    fn check(&self) -> Result<(), ParamError> {
-        let m = Self::NAME;
+impl GensalParams {
+    /// The checks of a salient-pole record (GENSAL's layout, also GENSAE's), reported under `m`.
+    pub(crate) fn check_salient_pole(&self, m: &'static str) -> Result<(), ParamError> {
         positive(m, "H", self.h, "the swing equation divides by 2H")?;
         positive(m, "T'do", self.tpdo, "the field winding's lag")?;
         positive(m, "T''do", self.tppdo, "the d-axis damper lag")?;
@@ -58,6 +57,13 @@ impl CheckParams for GensalParams {
         at_least(m, ("X'd", self.xpd), ("X''d", self.xppd), "a machine reactance ordering")?;
         greater(m, ("Xd", self.xd), ("Xl", self.xl), "the q-axis coefficient divides by Xd − Xl")?;
         Ok(())
+    }
+}
+
+impl CheckParams for GensalParams {
+    /// What the equations cannot run with (see the doc comments of the fields).
+    fn check(&self) -> Result<(), ParamError> {
+        self.check_salient_pole(Self::NAME)
     }
 }
 

@@ -5,6 +5,7 @@
 
 use crate::models::blocks::{deadband, pi_nonwindup};
 use crate::models::interface::{check_limit, CurrentCommands, ElectricalControlInputs, LimitViolation, PlantReferences};
+use crate::models::params::{limits_ordered, ParamError};
 
 /// State names of both electrical controllers. The last two hold what initialisation derives
 /// (the dip-injection reference and the power-factor angle): constant, zero derivatives.
@@ -102,6 +103,18 @@ fn filtered(x: f64, u: f64, t: f64) -> (f64, f64) {
 }
 
 impl ReecCore {
+    /// The checks of the electrical-control record (REECA1's and REECB1's shared part), reported
+    /// under `m`: its limit pairs the right way round.
+    pub(crate) fn check(&self, m: &'static str) -> Result<(), ParamError> {
+        limits_ordered(m, ("Vdip", self.vdip), ("Vup", self.vup))?;
+        limits_ordered(m, ("Iql1", self.iql1), ("Iqh1", self.iqh1))?;
+        limits_ordered(m, ("Qmin", self.qmin), ("Qmax", self.qmax))?;
+        limits_ordered(m, ("Vmin", self.vmin), ("Vmax", self.vmax))?;
+        limits_ordered(m, ("dPmin", self.dpmin), ("dPmax", self.dpmax))?;
+        limits_ordered(m, ("Pmin", self.pmin), ("Pmax", self.pmax))?;
+        limits_ordered(m, ("dbd1", self.dbd1), ("dbd2", self.dbd2))
+    }
+
     pub fn in_dip(&self, vt: f64) -> bool {
         vt < self.vdip || vt > self.vup
     }

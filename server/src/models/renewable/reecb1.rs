@@ -13,7 +13,7 @@ use crate::models::interface::{
     CurrentCommands, DynamicModel, ElectricalControlInputs, ElectricalControlModel, LimitViolation, PlantReferences,
 };
 use crate::models::params::dyr_params;
-use crate::models::params::{limits_ordered, CheckParams, ParamError};
+use crate::models::params::{CheckParams, ParamError};
 
 dyr_params! {
     /// REECB1: renewable electrical control, type B (WECC REEC_B; PSS/E Model Library: REECB1; docs/models.md#reecb1).
@@ -80,17 +80,9 @@ dyr_params! {
 }
 
 impl CheckParams for Reecb1Params {
-    /// What the equations cannot run with (see the doc comments of the fields).
+    /// The shared electrical-control checks ([`ReecCore::check`]).
     fn check(&self) -> Result<(), ParamError> {
-        let m = Self::NAME;
-        limits_ordered(m, ("Vdip", self.vdip), ("Vup", self.vup))?;
-        limits_ordered(m, ("Iql1", self.iql1), ("Iqh1", self.iqh1))?;
-        limits_ordered(m, ("Qmin", self.qmin), ("Qmax", self.qmax))?;
-        limits_ordered(m, ("Vmin", self.vmin), ("Vmax", self.vmax))?;
-        limits_ordered(m, ("dPmin", self.dpmin), ("dPmax", self.dpmax))?;
-        limits_ordered(m, ("Pmin", self.pmin), ("Pmax", self.pmax))?;
-        limits_ordered(m, ("dbd1", self.dbd1), ("dbd2", self.dbd2))?;
-        Ok(())
+        self.core().check(Self::NAME)
     }
 }
 

@@ -26,6 +26,7 @@
 
 use crate::models::blocks::{lag, lead_lag, washout, BlockOut};
 use crate::models::interface::StabilizerInputs;
+use crate::models::params::{limits_ordered, positive, ParamError};
 
 /// State slots, in the order every dual-input model lays them out (its own states follow).
 pub(crate) const W1: usize = 0;
@@ -67,6 +68,19 @@ pub(crate) struct DualInputChain {
     pub vs: [(f64, f64); 2],
     /// Output clamp (min, max).
     pub vst: (f64, f64),
+}
+
+impl DualInputChain {
+    /// The checks of every PSS2x record, reported under `m`: the first washout of each input
+    /// divides its path, and the input and output clamps are the right way round (PSS2A has no
+    /// input clamps: (−∞, ∞) passes).
+    pub(crate) fn check(&self, m: &'static str) -> Result<(), ParamError> {
+        positive(m, "TW1", self.tw1, "the first washout of input 1")?;
+        positive(m, "TW3", self.tw3, "the first washout of input 2")?;
+        limits_ordered(m, ("VS1MIN", self.vs[0].0), ("VS1MAX", self.vs[0].1))?;
+        limits_ordered(m, ("VS2MIN", self.vs[1].0), ("VS2MAX", self.vs[1].1))?;
+        limits_ordered(m, ("VSTMIN", self.vst.0), ("VSTMAX", self.vst.1))
+    }
 }
 
 /// `clamp` with bounds given in either order.

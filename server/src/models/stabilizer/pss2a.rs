@@ -6,7 +6,7 @@
 use super::dual_input::DualInputChain;
 use crate::models::interface::{DynamicModel, StabilizerInputs, StabilizerModel};
 use crate::models::params::dyr_params;
-use crate::models::params::{limits_ordered, positive, CheckParams, ParamError};
+use crate::models::params::{CheckParams, ParamError};
 
 dyr_params! {
     /// PSS2A: IEEE dual-input stabilizer (PSS/E Model Library: PSS2A; docs/models.md#pss2a).
@@ -65,13 +65,9 @@ dyr_params! {
 }
 
 impl CheckParams for Pss2aParams {
-    /// What the equations cannot run with (see the doc comments of the fields).
+    /// The dual-input chain's checks ([`DualInputChain::check`]).
     fn check(&self) -> Result<(), ParamError> {
-        let m = Self::NAME;
-        positive(m, "TW1", self.tw1, "the first washout of input 1")?;
-        positive(m, "TW3", self.tw3, "the first washout of input 2")?;
-        limits_ordered(m, ("VSTMIN", self.vstmin), ("VSTMAX", self.vstmax))?;
-        Ok(())
+        self.chain().check(Self::NAME)
     }
 }
 

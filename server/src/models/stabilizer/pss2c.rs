@@ -7,7 +7,7 @@
 use super::dual_input::DualInputChain;
 use crate::models::interface::{DynamicModel, StabilizerInputs, StabilizerModel};
 use crate::models::params::dyr_params;
-use crate::models::params::{limits_ordered, positive, CheckParams, ParamError};
+use crate::models::params::{CheckParams, ParamError};
 
 dyr_params! {
     /// PSS2C: IEEE 421.5-2016 dual-input stabilizer (PSS/E Model Library: PSS2C; docs/models.md#pss2c).
@@ -90,15 +90,9 @@ dyr_params! {
 }
 
 impl CheckParams for Pss2cParams {
-    /// What the equations cannot run with (see the doc comments of the fields).
+    /// The dual-input chain's checks ([`DualInputChain::check`]).
     fn check(&self) -> Result<(), ParamError> {
-        let m = Self::NAME;
-        positive(m, "TW1", self.tw1, "the first washout of input 1")?;
-        positive(m, "TW3", self.tw3, "the first washout of input 2")?;
-        limits_ordered(m, ("VS1MIN", self.vs1min), ("VS1MAX", self.vs1max))?;
-        limits_ordered(m, ("VS2MIN", self.vs2min), ("VS2MAX", self.vs2max))?;
-        limits_ordered(m, ("VSTMIN", self.vstmin), ("VSTMAX", self.vstmax))?;
-        Ok(())
+        self.chain().check(Self::NAME)
     }
 }
 
