@@ -3,50 +3,16 @@
 //! the engine torque reaches PMECH exactly TD late.
 
 mod common;
-
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-use std::sync::atomic::{AtomicUsize, Ordering};
+mod counting_allocator;
 
 use gridsim::dynamics::events::{Event, EventKind};
 use gridsim::dynamics::{build, SimOptions};
 use gridsim::io::dyr::{parse_dyr, DyrOptions};
 use gridsim::io::raw::read_raw;
 
-struct Counting;
-/// Allocations on the stepping thread only (the harness allocates on its own threads at times of
-/// its choosing; see tests/step_allocations.rs).
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-thread_local! {
-    static COUNTED_THREAD: Cell<bool> = const { Cell::new(false) };
-}
-
-fn count() {
-    if COUNTED_THREAD.try_with(Cell::get).unwrap_or(false) {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-    }
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        count();
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        count();
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
-
 #[test]
 fn a_dead_time_steps_without_allocating_and_delays_pmech() {
-    COUNTED_THREAD.with(|c| c.set(true));
+    counting_allocator::count_this_thread();
     let Some(dir) = common::require_data(&common::shared_dir().join("validation/psse/DEGOV"), "PSS/E DEGOV case") else { return };
     let net = read_raw(&dir.join("ThreeBusMulti.raw")).unwrap();
     // The DEGOV of the validation case with TD = 0.5 s instead of 0.
@@ -59,11 +25,11 @@ fn a_dead_time_steps_without_allocating_and_delays_pmech() {
     sim.run_until(1.1, |_| {}).unwrap();
     // Stepping a copy through the dead time: no allocation.
     let mut counted = sim.clone();
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let before = counting_allocator::allocations();
     for _ in 0..480 {
         counted.step().unwrap();
     }
-    let during = ALLOCATIONS.load(Ordering::Relaxed) - before;
+    let during = counting_allocator::allocations() - before;
     assert_eq!(during, 0, "{during} allocations in 480 steps through a dead time");
     // The actuator moves from the trip on (t = 1 s); PMECH only from t = 1.5 s.
     let mut pmech = Vec::new();

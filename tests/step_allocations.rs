@@ -1,54 +1,18 @@
 //! The integration step loop does not allocate: counted with a global allocator wrapper.
 
 mod common;
-
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-use std::sync::atomic::{AtomicUsize, Ordering};
+mod counting_allocator;
 
 use gridsim::dynamics::events::{Event, EventKind};
 use gridsim::dynamics::{build, SimOptions};
 use gridsim::io::dyr::{read_dyr, DyrOptions};
 use gridsim::io::raw::read_raw;
 
-struct Counting;
-/// Allocations made on the thread that steps (the test's own): the test harness allocates on its
-/// own threads at times of its choosing (seen: 4 allocations on another thread in some runs,
-/// while the steps made none), and those are not the step loop's.
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-thread_local! {
-    // `const`: reading it from inside the allocator never allocates.
-    static COUNTED_THREAD: Cell<bool> = const { Cell::new(false) };
-}
-
-fn count() {
-    if COUNTED_THREAD.try_with(Cell::get).unwrap_or(false) {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-    }
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        count();
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        count();
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
-
 /// One test only: the counter is global, and the harness allocates on its own thread when a
 /// test ends (a second test would count those).
 #[test]
 fn stepping_does_not_allocate() {
-    COUNTED_THREAD.with(|c| c.set(true));
+    counting_allocator::count_this_thread();
     stepping_the_9_bus_case_does_not_allocate();
     stepping_a_case_with_renewable_units_does_not_allocate();
     stepping_a_der_a_unit_with_tripping_does_not_allocate();
@@ -62,11 +26,11 @@ fn stepping_the_9_bus_case_does_not_allocate() {
     // Warm up past a load step (its refactorisation may size buffers once).
     sim.schedule(&[Event { time: 0.5, kind: EventKind::ChangeLoad { bus: 5, id: None, delta_p_mw: 0.0, delta_q_mvar: 90.0 } }]);
     sim.run_until(1.0, |_| {}).unwrap();
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let before = counting_allocator::allocations();
     for _ in 0..1200 {
         sim.step().unwrap();
     }
-    let during = ALLOCATIONS.load(Ordering::Relaxed) - before;
+    let during = counting_allocator::allocations() - before;
     assert_eq!(during, 0, "{during} allocations in 1200 integration steps");
 }
 
@@ -80,11 +44,11 @@ fn stepping_a_case_with_renewable_units_does_not_allocate() {
     let mut sim = build(&net, &dyr, SimOptions::default()).unwrap();
     sim.schedule(&[Event { time: 0.5, kind: EventKind::TripBranch { from_bus: 101, to_bus: 103, circuit: "1".into() } }]);
     sim.run_until(1.0, |_| {}).unwrap();
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let before = counting_allocator::allocations();
     for _ in 0..600 {
         sim.step().unwrap();
     }
-    let during = ALLOCATIONS.load(Ordering::Relaxed) - before;
+    let during = counting_allocator::allocations() - before;
     assert_eq!(during, 0, "{during} allocations in 600 integration steps");
 }
 
@@ -97,10 +61,10 @@ fn stepping_a_der_a_unit_with_tripping_does_not_allocate() {
     let mut sim = build(&net, &dyr, SimOptions::default()).unwrap();
     sim.schedule(&[Event { time: 0.5, kind: EventKind::TripBranch { from_bus: 101, to_bus: 102, circuit: "1".into() } }]);
     sim.run_until(1.0, |_| {}).unwrap();
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let before = counting_allocator::allocations();
     for _ in 0..600 {
         sim.step().unwrap();
     }
-    let during = ALLOCATIONS.load(Ordering::Relaxed) - before;
+    let during = counting_allocator::allocations() - before;
     assert_eq!(during, 0, "{during} allocations in 600 integration steps");
 }
