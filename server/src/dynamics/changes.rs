@@ -68,6 +68,13 @@ impl ChangeQueue {
         }
     }
 
+    /// Whether a change is due at time `now` (what each integration step asks first: no change is
+    /// due at almost every step).
+    #[inline]
+    pub fn has_due(&self, now: f64) -> bool {
+        self.items.get(self.next).is_some_and(|c| c.time <= now + TIME_EPS_S)
+    }
+
     /// Takes the next change off the queue if it is due at time `now`.
     pub fn pop_due(&mut self, now: f64) -> Option<&TimedChange> {
         let k = self.next;

@@ -229,12 +229,11 @@ fn disturbance_mean(f0: &mut [f64], f_pre: &[f64], fast_lag_gain: &[f64]) {
 /// input held (`fast_lag_gain` its gain over the step, h·(e^{λh} − 1)/(λh), 0 for every other
 /// state); `f_hist` becomes `f0`, the next step's history.
 fn adams_bashforth_update(x: &mut [f64], f0: &[f64], f_hist: &mut [f64], fast_lag_gain: &[f64], h: f64) {
-    for (((s, d), dh), &g) in x.iter_mut().zip(f0).zip(f_hist.iter_mut()).zip(fast_lag_gain) {
-        if g == 0.0 {
-            *s += h * (1.5 * *d - 0.5 * *dh);
-        } else {
-            *s += g * *d;
-        }
-        *dh = *d;
+    // Both updates computed and one selected: no branch per state, so the loop vectorises.
+    for (((s, &d), dh), &g) in x.iter_mut().zip(f0).zip(f_hist.iter_mut()).zip(fast_lag_gain) {
+        let multistep = h * (1.5 * d - 0.5 * *dh);
+        let exact = g * d;
+        *s += if g == 0.0 { multistep } else { exact };
+        *dh = d;
     }
 }

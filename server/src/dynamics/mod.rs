@@ -1180,6 +1180,9 @@ impl Simulation {
     /// (what [`Self::step`] does first). A change that fails is dropped from the queue and
     /// returned with its error; the changes after it stay queued.
     pub fn apply_due_changes(&mut self) -> Result<(), ChangeError> {
+        if !self.changes.has_due(self.time) {
+            return Ok(());
+        }
         // The queue is taken out while its changes apply to the simulation (no copy of a change).
         let mut queue = std::mem::take(&mut self.changes);
         let mut result = Ok(());
@@ -1350,7 +1353,8 @@ impl Simulation {
         // taken out of the simulation for the step so that the stages borrow them beside it.
         let mut buf = std::mem::take(&mut self.buf);
         let result = self.integrate(&mut buf, h);
-        self.buf = buf;
+        // The empty buffers left in its place hold no memory: forgotten, not dropped.
+        std::mem::forget(std::mem::replace(&mut self.buf, buf));
         // 5. The clock; a failed stage or a divergence check ends the run.
         self.finish_step(h, result)
     }
@@ -1418,34 +1422,17 @@ impl Simulation {
 
     #[allow(clippy::eq_op)] // `s − s` is the finite test, on purpose
     fn check_divergence(&self) -> Option<String> {
-        // Branch-free scans first (they run every step; the processor does them eight lanes at
-        // a time): `s − s` is 0 for a finite state and NaN otherwise, and the largest squared
-        // voltage magnitude (no square root per bus) is compared once. The offending entry is
-        // looked for only when a scan fails.
-        let mut lanes = [0.0f64; 8];
-        let mut chunks = self.buf.x.chunks_exact(8);
-        for c in &mut chunks {
-            for (l, &s) in lanes.iter_mut().zip(c) {
-                *l += s - s;
-            }
-        }
-        let tail: f64 = chunks.remainder().iter().map(|&s| s - s).sum();
-        if !(lanes.iter().sum::<f64>() + tail).is_finite() {
+        // Branch-free scans first (they run every step; the compiler vectorises the boolean
+        // reductions): `s − s` is 0 for a finite state and NaN otherwise (`NaN != 0` holds), and
+        // every squared voltage magnitude (no square root per bus) is compared with the limit
+        // (a NaN fails `<=`). The offending entry is looked for only when a scan fails.
+        let non_finite = self.buf.x.iter().fold(false, |bad, &s| bad | (s - s != 0.0));
+        if non_finite {
             let k = self.buf.x.iter().position(|v| !v.is_finite()).unwrap_or(0);
             return Some(format!("state {k} is not finite"));
         }
-        let mut vm2_max = [0.0f64; 8];
-        let mut chunks = self.v.chunks_exact(8);
-        for c in &mut chunks {
-            for (m, v) in vm2_max.iter_mut().zip(c) {
-                // NaN-propagating: a NaN magnitude fails the test below.
-                let vm2 = v.norm_sqr();
-                *m = if vm2 > *m || vm2.is_nan() { vm2 } else { *m };
-            }
-        }
-        let largest =
-            chunks.remainder().iter().map(|v| v.norm_sqr()).chain(vm2_max).fold(0.0f64, |m, x| if x > m || x.is_nan() { x } else { m });
-        if !(largest <= 4.0) {
+        let out_of_range = self.v.iter().fold(false, |bad, v| bad | !(v.norm_sqr() <= 4.0));
+        if out_of_range {
             for (i, v) in self.v.iter().enumerate() {
                 let vm2 = v.norm_sqr();
                 if !vm2.is_finite() || vm2 > 4.0 {

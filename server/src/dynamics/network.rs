@@ -325,7 +325,8 @@ struct DenseImpedance {
     n: usize,
     /// Column-major: `z[j n + i] = Z[i][j]`.
     z: Vec<c64>,
-    /// `z_ll[l m + k] = Z[L_k][L_l]` for the m current loads in `current_loads` order.
+    /// `z_ll[k m + l] = Z[L_k][L_l]` for the m current loads in `current_loads` order (row by
+    /// row: each load bus's iteration reads one contiguous row).
     z_ll: Vec<c64>,
     /// `Z I_norton`, the load-bus voltages of the iteration, and their load-current corrections.
     v0: Vec<c64>,
@@ -344,9 +345,9 @@ impl DenseImpedance {
         }
         let m = loads.len();
         let mut z_ll = vec![zero; m * m];
-        for (l, cl) in loads.iter().enumerate() {
-            for (k, ck) in loads.iter().enumerate() {
-                z_ll[l * m + k] = z[cl.bus * n + ck.bus];
+        for (k, ck) in loads.iter().enumerate() {
+            for (l, cl) in loads.iter().enumerate() {
+                z_ll[k * m + l] = z[cl.bus * n + ck.bus];
             }
         }
         Ok(Self { n, z, z_ll, v0: vec![zero; n], v_load: vec![zero; m], di: vec![zero; m] })
@@ -385,14 +386,24 @@ impl DenseImpedance {
         let mut change = f64::INFINITY;
         while iterations < max_iterations {
             iterations += 1;
-            for ((d, &x), c) in self.di.iter_mut().zip(&self.v_load).zip(loads) {
-                *d = c.load.current(x) - c.compensation * x;
+            // Two loads at a time, as in the sparse path: their square roots and divisions share
+            // one instruction each (the same IEEE operations, so the same currents).
+            let mut pairs = self.di.chunks_exact_mut(2).zip(self.v_load.chunks_exact(2)).zip(loads.chunks_exact(2));
+            for ((d, x), c) in &mut pairs {
+                let (vm2a, vm2b) = (x[0].norm_sqr(), x[1].norm_sqr());
+                let [inv_a, inv_b] = inverse_square_roots([vm2a, vm2b]);
+                d[0] = c[0].load.current_with(x[0], vm2a, inv_a) - c[0].compensation * x[0];
+                d[1] = c[1].load.current_with(x[1], vm2b, inv_b) - c[1].compensation * x[1];
+            }
+            if m % 2 == 1 {
+                let (x, c) = (self.v_load[m - 1], &loads[m - 1]);
+                self.di[m - 1] = c.load.current(x) - c.compensation * x;
             }
             let mut change_sq = 0.0f64;
-            for (k, c) in loads.iter().enumerate() {
+            for (k, (c, row)) in loads.iter().zip(self.z_ll.chunks_exact(m.max(1))).enumerate() {
                 let mut x = self.v0[c.bus];
-                for (l, &d) in self.di.iter().enumerate() {
-                    x -= self.z_ll[l * m + k] * d;
+                for (&zkl, &d) in row.iter().zip(&self.di) {
+                    x -= zkl * d;
                 }
                 let step = (x - self.v_load[k]).norm_sqr();
                 if step > change_sq {
