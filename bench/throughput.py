@@ -80,25 +80,25 @@ def episodes_per_second(envs, n: int, steps: int, min_s: float, hold: np.ndarray
     and of this one (the client) over the same interval, in microseconds: unlike the rate, these
     hardly depend on what else the machine runs."""
     actions = np.tile(hold, (n, 1))
-    done_steps, elapsed, seed = 0, 0.0, 0
-    server_cpu = client_cpu = 0.0
-    episodes = 0
-    while elapsed < min_s or episodes < max(min_episodes, 1):
+
+    def clocks() -> np.ndarray:
+        """Wall time, this process's CPU time, the server's CPU time (s)."""
+        return np.array([time.perf_counter(), time.process_time(), process_cpu_s(server_pid) if server_pid else 0.0])
+
+    done_steps, seed, episodes = 0, 0, 0
+    spent = np.zeros(3)  # wall, client CPU, server CPU
+    while spent[0] < min_s or episodes < max(min_episodes, 1):
         episodes += 1
-        t = time.perf_counter()
-        c0, s0 = time.process_time(), (process_cpu_s(server_pid) if server_pid else 0.0)
+        start = clocks()
         envs.reset(seed=seed)
         if not count_reset:
-            t = time.perf_counter()
-            c0, s0 = time.process_time(), (process_cpu_s(server_pid) if server_pid else 0.0)
+            start = clocks()
         for _ in range(steps):
             envs.step(actions)
-        elapsed += time.perf_counter() - t
-        client_cpu += time.process_time() - c0
-        if server_pid:
-            server_cpu += process_cpu_s(server_pid) - s0
+        spent += clocks() - start
         done_steps += n * steps
         seed += n
+    elapsed, client_cpu, server_cpu = spent
     cpu = {"client_cpu_us": 1e6 * client_cpu / done_steps}
     if server_pid:
         cpu["server_cpu_us"] = 1e6 * server_cpu / done_steps
@@ -132,10 +132,13 @@ def measure(target: str, case: str, counts: list[int], steps: int, min_s: float,
 def best_row(rows: list[dict]) -> dict:
     """Of several measurements of one row, the one with each kind's best rate (its CPU figures
     with it)."""
+    def kind_of(key: str) -> str | None:  # "step_batch_steps" -> "step_batch", "step" -> "step"
+        return next((kind for kind in ("step_batch", "step") if key == kind or key.startswith(kind + "_")), None)
+
     best = dict(rows[0])
     for kind in ("step", "step_batch"):
         top = max(rows, key=lambda r: r[kind])
-        best.update({k: v for k, v in top.items() if k == kind or (k.startswith(kind + "_") and not (kind == "step" and k.startswith("step_batch")))})
+        best.update({k: v for k, v in top.items() if kind_of(k) == kind})
     return best
 
 
@@ -191,6 +194,16 @@ def main() -> int:
     p.add_argument("--server", default=None, metavar="PATH", help="this gridsim-server binary instead of target/release (or target/debug)")
     p.add_argument("--server-arg", action="append", default=[], help="extra gridsim-server argument (repeatable, e.g. --server-arg=--threads=2)")
     a = p.parse_args()
+    for flag in ("min_seconds", "steps_2000", "episodes_2000", "rounds_2000", "train_episodes"):
+        value = getattr(a, flag)
+        if not value >= (0 if flag == "min_seconds" else 1):
+            p.error(f"--{flag.replace('_', '-')} {value}: must be {'>= 0' if flag == 'min_seconds' else 'at least 1'}")
+    try:
+        counts = [int(x) for x in a.envs.split(",")]
+    except ValueError:
+        counts = []
+    if not counts or min(counts) < 1:
+        p.error(f"--envs {a.envs!r}: expected environment counts >= 1, comma-separated (e.g. 1,8,32,128)")
 
     binary, profile = server_binary(a.server)
     print(f"gridsim-server: {binary} ({profile} build{'' if profile == 'release' else ': NOT the release build, figures not comparable'})")
@@ -206,7 +219,6 @@ def main() -> int:
             threads = c._call(c._stub.ListCases, pb.ListCasesRequest(), "ListCases").threads
         result["server_threads"] = threads
         print(f"server at {srv.target}, {cores} cores, {threads or '?'} StepBatch worker threads")
-        counts = [int(x) for x in a.envs.split(",")]
         print("9-bus (reset + 50 steps per episode):")
         pid = srv.proc.pid if Path(f"/proc/{srv.proc.pid}/stat").is_file() else None
         result["ieee9"] = measure(srv.target, "ieee9", counts, 50, a.min_seconds, server_pid=pid)

@@ -51,6 +51,21 @@ fn long_server() -> TestServer {
     TestServer::start(&["--threads", "1", "--max-warmup-s", "100000", "--max-integration-steps", "100000000"])
 }
 
+type StepCall = tokio::task::JoinHandle<Result<tonic::Response<pb::StepResponse>, tonic::Status>>;
+
+/// A new session whose one Step takes seconds (an 8000 s agent step: about 1e6 integration
+/// steps), sent from a client of its own: the session id and the running call, 200 ms after it
+/// was sent (the step then holds the session's episode).
+async fn start_long_step(server: &TestServer, c: &mut Client) -> (String, StepCall) {
+    let r = c.reset(scenario_reset("", pb::Scenario { agent_step_s: Some(8000.0), ..Default::default() })).await.unwrap().into_inner();
+    let (id, aref): (String, Vec<f64>) = (r.session_id, r.action_bounds.iter().map(|b| b.initial_vref).collect());
+    let mut stepper = server.client().await;
+    let req = pb::StepRequest { session_id: id.clone(), action: aref };
+    let call = tokio::spawn(async move { stepper.step(req).await });
+    tokio::time::sleep(Duration::from_millis(200)).await;
+    (id, call)
+}
+
 #[tokio::test]
 async fn requests_beyond_a_limit_are_refused_naming_the_limit_and_its_flag() {
     let server = TestServer::start(&[
@@ -303,12 +318,7 @@ async fn a_client_that_goes_away_stops_its_work() {
     // A long Step (1e6 integration steps, seconds of work): a call that waits for its session
     // meanwhile ends at its own deadline; then the stepping client goes away, its step stops in
     // the middle and the session is closed.
-    let r = c.reset(scenario_reset("", pb::Scenario { agent_step_s: Some(8000.0), ..Default::default() })).await.unwrap().into_inner();
-    let (id, aref): (String, Vec<f64>) = (r.session_id, r.action_bounds.iter().map(|b| b.initial_vref).collect());
-    let mut stepper = server.client().await;
-    let req = pb::StepRequest { session_id: id.clone(), action: aref };
-    let call = tokio::spawn(async move { stepper.step(req).await });
-    tokio::time::sleep(Duration::from_millis(200)).await;
+    let (id, call) = start_long_step(&server, &mut c).await;
     let s = c.observe(with_timeout(pb::ObserveRequest { session_id: id.clone() }, Duration::from_millis(300))).await.unwrap_err();
     assert_eq!(s.code(), Code::DeadlineExceeded, "{}", s.message());
     assert!(s.message().contains("busy with another call"), "{}", s.message());
@@ -341,12 +351,7 @@ async fn a_client_that_goes_away_stops_its_work() {
 async fn a_call_waiting_for_a_session_closed_meanwhile_is_not_found() {
     let server = long_server();
     let mut c = server.client().await;
-    let r = c.reset(scenario_reset("", pb::Scenario { agent_step_s: Some(8000.0), ..Default::default() })).await.unwrap().into_inner();
-    let (id, aref): (String, Vec<f64>) = (r.session_id, r.action_bounds.iter().map(|b| b.initial_vref).collect());
-    let mut stepper = server.client().await;
-    let req = pb::StepRequest { session_id: id.clone(), action: aref };
-    let step = tokio::spawn(async move { stepper.step(req).await });
-    tokio::time::sleep(Duration::from_millis(200)).await;
+    let (id, step) = start_long_step(&server, &mut c).await;
     let mut observer = server.client().await;
     let oid = id.clone();
     let observe = tokio::spawn(async move { observer.observe(pb::ObserveRequest { session_id: oid }).await });

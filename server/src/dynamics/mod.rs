@@ -1353,8 +1353,7 @@ impl Simulation {
         // taken out of the simulation for the step so that the stages borrow them beside it.
         let mut buf = std::mem::take(&mut self.buf);
         let result = self.integrate(&mut buf, h);
-        // The empty buffers left in its place hold no memory: forgotten, not dropped.
-        std::mem::forget(std::mem::replace(&mut self.buf, buf));
+        self.buf = buf;
         // 5. The clock; a failed stage or a divergence check ends the run.
         self.finish_step(h, result)
     }

@@ -106,6 +106,25 @@ struct CurrentLoad {
     compensation: c64,
 }
 
+impl CurrentLoad {
+    /// What the fixed-point iterations subtract from this bus's injection at voltage `v`: the
+    /// load's current less the part its matrix admittance already draws.
+    #[inline]
+    fn correction(&self, v: c64) -> c64 {
+        self.load.current(v) - self.compensation * v
+    }
+
+    /// [`Self::correction`] of two loads at once: their square roots and divisions share one
+    /// instruction each (the divider, not the arithmetic, sets the iterations' pace), the same
+    /// IEEE operations as one at a time.
+    #[inline]
+    fn corrections(a: &Self, va: c64, b: &Self, vb: c64) -> [c64; 2] {
+        let (vm2a, vm2b) = (va.norm_sqr(), vb.norm_sqr());
+        let [inv_a, inv_b] = inverse_square_roots([vm2a, vm2b]);
+        [a.load.current_with(va, vm2a, inv_a) - a.compensation * va, b.load.current_with(vb, vm2b, inv_b) - b.compensation * vb]
+    }
+}
+
 #[derive(Debug, thiserror::Error)]
 pub enum NetworkError {
     #[error(transparent)]
@@ -261,20 +280,16 @@ impl NetworkSolver {
             for (r, &bus) in self.rhs.iter_mut().zip(self.lu.row_order()) {
                 *r = norton[bus];
             }
-            // Two loads at a time: their square roots and divisions share one instruction each
-            // (the divider, not the arithmetic, sets this loop's pace).
+            // Two loads at a time (`CurrentLoad::corrections`).
             let mut pairs = self.current_loads.chunks_exact(2);
             for pair in &mut pairs {
                 let (a, b) = (&pair[0], &pair[1]);
-                let (va, vb) = (v[a.bus], v[b.bus]);
-                let (vm2a, vm2b) = (va.norm_sqr(), vb.norm_sqr());
-                let [inv_a, inv_b] = inverse_square_roots([vm2a, vm2b]);
-                self.rhs[a.row_at] -= a.load.current_with(va, vm2a, inv_a) - a.compensation * va;
-                self.rhs[b.row_at] -= b.load.current_with(vb, vm2b, inv_b) - b.compensation * vb;
+                let [da, db] = CurrentLoad::corrections(a, v[a.bus], b, v[b.bus]);
+                self.rhs[a.row_at] -= da;
+                self.rhs[b.row_at] -= db;
             }
             for c in pairs.remainder() {
-                let vb = v[c.bus];
-                self.rhs[c.row_at] -= c.load.current(vb) - c.compensation * vb;
+                self.rhs[c.row_at] -= c.correction(v[c.bus]);
             }
             self.lu.solve_pivot_order(&mut self.rhs);
             self.iterations += 1;
@@ -386,18 +401,13 @@ impl DenseImpedance {
         let mut change = f64::INFINITY;
         while iterations < max_iterations {
             iterations += 1;
-            // Two loads at a time, as in the sparse path: their square roots and divisions share
-            // one instruction each (the same IEEE operations, so the same currents).
-            let mut pairs = self.di.chunks_exact_mut(2).zip(self.v_load.chunks_exact(2)).zip(loads.chunks_exact(2));
-            for ((d, x), c) in &mut pairs {
-                let (vm2a, vm2b) = (x[0].norm_sqr(), x[1].norm_sqr());
-                let [inv_a, inv_b] = inverse_square_roots([vm2a, vm2b]);
-                d[0] = c[0].load.current_with(x[0], vm2a, inv_a) - c[0].compensation * x[0];
-                d[1] = c[1].load.current_with(x[1], vm2b, inv_b) - c[1].compensation * x[1];
+            // Two loads at a time, as in the sparse path (`CurrentLoad::corrections`).
+            let pairs = self.di.chunks_exact_mut(2).zip(self.v_load.chunks_exact(2)).zip(loads.chunks_exact(2));
+            for ((d, x), c) in pairs {
+                d.copy_from_slice(&CurrentLoad::corrections(&c[0], x[0], &c[1], x[1]));
             }
             if m % 2 == 1 {
-                let (x, c) = (self.v_load[m - 1], &loads[m - 1]);
-                self.di[m - 1] = c.load.current(x) - c.compensation * x;
+                self.di[m - 1] = loads[m - 1].correction(self.v_load[m - 1]);
             }
             let mut change_sq = 0.0f64;
             for (k, (c, row)) in loads.iter().zip(self.z_ll.chunks_exact(m.max(1))).enumerate() {

@@ -118,6 +118,13 @@ impl SessionSet {
         Ok(())
     }
 
+    /// After `s` left the map: keeps why it was closed, then marks it closed (in that order, so a
+    /// waiter that sees the flag finds the reason). Every way out of the set ends here.
+    fn retire(&self, s: &Session, why: String) {
+        self.remember_closed(&s.id, why);
+        s.closed.store(true, Ordering::Release);
+    }
+
     /// NOT_FOUND for `id`, with why it was closed when it is one of the last sessions closed.
     fn not_found(&self, id: &str) -> SessionError {
         let key = id.trim();
@@ -140,9 +147,7 @@ impl SessionSet {
     pub fn close(&self, id: &str, why: String) -> bool {
         let removed = lock(&self.sessions).remove(id);
         if let Some(s) = &removed {
-            // Why first, then the flag: a waiter that sees the flag finds the reason.
-            self.remember_closed(id, why);
-            s.closed.store(true, Ordering::Release);
+            self.retire(s, why);
         }
         removed.is_some()
     }
@@ -161,8 +166,7 @@ impl SessionSet {
         let removed = lock(&self.sessions).remove(id.trim());
         match removed {
             Some(s) => {
-                self.remember_closed(&s.id, "by CloseSession".into());
-                s.closed.store(true, Ordering::Release);
+                self.retire(&s, "by CloseSession".into());
                 Ok(s)
             }
             None => Err(self.not_found(id)),
@@ -182,14 +186,13 @@ impl SessionSet {
         let reaped: Vec<Arc<Session>> = idle.iter().filter_map(|id| map.remove(id)).collect();
         drop(map);
         for s in &reaped {
-            self.remember_closed(
-                &s.id,
+            self.retire(
+                s,
                 format!(
                     "reaped after more than {} s without a request (gridsim-server --session-idle-timeout)",
                     self.idle_timeout.as_secs_f64()
                 ),
             );
-            s.closed.store(true, Ordering::Release);
         }
         idle
     }
