@@ -717,6 +717,42 @@ fn simulate_ieee9_writes_the_requested_channels_every_step() {
 }
 
 #[test]
+fn simulate_digits_sets_the_channel_decimals() {
+    let dir = TempDir::new("sim-digits");
+    let (raw, dyr) = (ieee9_raw(), ieee9_dyr());
+    let run = |digits: Option<&str>, name: &str| {
+        let out = dir.0.join(name);
+        let mut args = vec!["simulate", "--raw", path_str(&raw), "--dyr", path_str(&dyr), "--t-end", "0.05"];
+        args.extend(["--channel", "vm:5", "--channel", "angle:2:1", "--out", path_str(&out)]);
+        if let Some(d) = digits {
+            args.extend(["--digits", d]);
+        }
+        assert_code(&gridsim(&args), 0, name);
+        read(&out).lines().skip(1).map(|l| l.split(',').map(str::to_owned).collect::<Vec<_>>()).collect::<Vec<_>>()
+    };
+    let decimals = |field: &str| field.split_once('.').map_or(0, |(_, d)| d.len());
+    // Default 8 decimals; the time column keeps its 6.
+    let default = run(None, "default.csv");
+    assert!(default.iter().all(|r| decimals(&r[0]) == 6 && r[1..].iter().all(|f| decimals(f) == 8)), "{:?}", default[0]);
+    // 17 decimals: the same values to the rounding of the shorter ones, and each f64 exact
+    // enough to tell two runs apart bit for bit (|x| < 1e3 here).
+    let exact = run(Some("17"), "exact.csv");
+    assert_eq!(exact.len(), default.len());
+    for (a, b) in exact.iter().zip(&default) {
+        for (x, y) in a[1..].iter().zip(&b[1..]) {
+            assert_eq!(decimals(x), 17);
+            let (x, y): (f64, f64) = (x.parse().unwrap(), y.parse().unwrap());
+            assert!((x - y).abs() <= 5e-9, "{x} vs {y}");
+        }
+    }
+    assert!(decimals(&run(Some("0"), "none.csv")[0][1]) == 0);
+    // Out of range: refused by the argument parser, naming the flag.
+    let o = gridsim(&["simulate", "--raw", path_str(&ieee9_raw()), "--dyr", path_str(&ieee9_dyr()), "--digits", "18"]);
+    assert_code(&o, 2, "--digits 18");
+    assert_mentions(&stderr(&o), &["--digits", "18"]);
+}
+
+#[test]
 fn simulate_refuses_unknown_channels_before_simulating() {
     for (spec, part) in [
         ("vm:77", "bus 77"),

@@ -32,3 +32,4 @@ pub mod rpc;
 pub mod scenario;
 pub mod solver;
 pub mod sync;
+pub(crate) mod vector;

@@ -122,6 +122,10 @@ enum Command {
         /// per step) or `heun` (explicit trapezoidal predictor–corrector, two per step).
         #[arg(long, default_value = "ab2")]
         integration: String,
+        /// Decimals of the channel values in the CSV (0-17; 17 writes every f64 exactly enough
+        /// to compare two runs bit for bit).
+        #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u8).range(0..=17))]
+        digits: u8,
     },
     /// Write a RAW case in another RAW revision (33, 34 or 35), as gridsim reads it: read back, it
     /// solves to the same power flow. Converted values are written with the codes that say so
@@ -208,21 +212,33 @@ fn main() -> ExitCode {
         }
         Command::Convert { raw, to_version, out } => run_convert(&raw, to_version, &out),
         Command::Info { raw, dyr, skip_unknown_models } => run_info(&raw, &dyr, skip_unknown_models),
-        Command::Simulate { raw, dyr, events, t_end, dt, load_model, channels, out, skip_unknown_models, initial_limits, integration } => {
-            run_simulate(
-                &raw,
-                &dyr,
-                events.as_deref(),
-                t_end,
-                dt,
-                &load_model,
-                &initial_limits,
-                &integration,
-                &channels,
-                out.as_deref(),
-                skip_unknown_models,
-            )
-        }
+        Command::Simulate {
+            raw,
+            dyr,
+            events,
+            t_end,
+            dt,
+            load_model,
+            channels,
+            out,
+            skip_unknown_models,
+            initial_limits,
+            integration,
+            digits,
+        } => run_simulate(
+            &raw,
+            &dyr,
+            events.as_deref(),
+            t_end,
+            dt,
+            &load_model,
+            &initial_limits,
+            &integration,
+            &channels,
+            out.as_deref(),
+            skip_unknown_models,
+            usize::from(digits),
+        ),
         // Exit codes of a health check: 0 healthy, 1 not (Docker reserves 2).
         Command::Health { target, service, timeout } => Ok(run_health(&target, &service, timeout).unwrap_or_else(|message| {
             eprintln!("error: {message}");
@@ -590,6 +606,7 @@ fn run_simulate(
     channels: &[String],
     out: Option<&std::path::Path>,
     skip_unknown: bool,
+    digits: usize,
 ) -> Result<ExitCode, String> {
     use gridsim::dynamics::{channels as ch, events::read_events, SimOptions};
     let load_model: gridsim::dynamics::LoadModel = load_model.parse().map_err(|e| format!("--load-model: {e}"))?;
@@ -660,7 +677,7 @@ fn run_simulate(
         use std::fmt::Write as _;
         let _ = write!(line, "{:.6}", sim.time());
         for v in &row {
-            let _ = write!(line, ",{v:.8}");
+            let _ = write!(line, ",{v:.digits$}");
         }
         writeln!(w, "{line}").map_err(|e| e.to_string())
     };

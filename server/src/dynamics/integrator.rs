@@ -8,6 +8,7 @@
 //! update) is in the small kernels at the end of this file.
 
 use super::{substep, SimError, Simulation};
+use crate::vector::multiversion;
 
 /// The fixed-step integration method of a simulation.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
@@ -146,7 +147,7 @@ impl Simulation {
         for &k in &self.substepped {
             let u = &self.units[k];
             if let (true, Some(e)) = (u.in_service, &u.exciter) {
-                let model = e.model().expect("checked at build");
+                let model = e.model();
                 let r = u.exciter_states();
                 substep::integrate_exciter(model, &mut x_sub[r.clone()], &u.ex_inputs, &u.ex_inputs, h, u.exciter_substeps);
                 x[r.clone()].copy_from_slice(&x_sub[r]);
@@ -166,7 +167,7 @@ impl Simulation {
             let u = &mut self.units[k];
             u.ex_inputs0 = u.ex_inputs;
             if let (true, Some(e)) = (u.in_service, &u.exciter) {
-                let model = e.model().expect("checked at build");
+                let model = e.model();
                 let r = u.exciter_states();
                 x_pred[r.clone()].copy_from_slice(&x[r.clone()]);
                 substep::integrate_exciter(model, &mut x_pred[r], &u.ex_inputs0, &u.ex_inputs0, h, u.exciter_substeps);
@@ -180,7 +181,7 @@ impl Simulation {
         for &k in &self.substepped {
             let u = &self.units[k];
             if let (true, Some(e)) = (u.in_service, &u.exciter) {
-                let model = e.model().expect("checked at build");
+                let model = e.model();
                 let r = u.exciter_states();
                 x_sub[r.clone()].copy_from_slice(&x[r.clone()]);
                 substep::integrate_exciter(model, &mut x_sub[r], &u.ex_inputs0, &u.ex_inputs, h, u.exciter_substeps);
@@ -201,39 +202,47 @@ impl Simulation {
     }
 }
 
-/// Heun's predictor, `x_pred = x + h·f0`.
-fn heun_predict(x_pred: &mut [f64], x: &[f64], f0: &[f64], h: f64) {
-    for ((p, &s), &d) in x_pred.iter_mut().zip(x).zip(f0) {
-        *p = s + h * d;
-    }
-}
-
-/// Heun's corrector, `x += h/2·(f0 + f1)`.
-fn heun_correct(x: &mut [f64], f0: &[f64], f1: &[f64], h: f64) {
-    for ((s, &d0), &d1) in x.iter_mut().zip(f0).zip(f1) {
-        *s += 0.5 * h * (d0 + d1);
-    }
-}
-
-/// The derivative at a discontinuity: the mean of the two sides, `f0` after and `f_pre` before
-/// it (a fast lag, which the exact update advances with the new inputs, takes the side after it).
-fn disturbance_mean(f0: &mut [f64], f_pre: &[f64], fast_lag_gain: &[f64]) {
-    for ((d, &p), &l) in f0.iter_mut().zip(f_pre).zip(fast_lag_gain) {
-        if l == 0.0 {
-            *d = 0.5 * (*d + p);
+multiversion! {
+    /// Heun's predictor, `x_pred = x + h·f0`.
+    fn heun_predict(x_pred: &mut [f64], x: &[f64], f0: &[f64], h: f64) {
+        for ((p, &s), &d) in x_pred.iter_mut().zip(x).zip(f0) {
+            *p = s + h * d;
         }
     }
 }
 
-/// The Adams–Bashforth update `x += h·(1.5·f0 − 0.5·f_hist)`, a fast lag exactly with its
-/// input held (`fast_lag_gain` its gain over the step, h·(e^{λh} − 1)/(λh), 0 for every other
-/// state); `f_hist` becomes `f0`, the next step's history.
-fn adams_bashforth_update(x: &mut [f64], f0: &[f64], f_hist: &mut [f64], fast_lag_gain: &[f64], h: f64) {
-    // Both updates computed and one selected: no branch per state, so the loop vectorises.
-    for (((s, &d), dh), &g) in x.iter_mut().zip(f0).zip(f_hist.iter_mut()).zip(fast_lag_gain) {
-        let multistep = h * (1.5 * d - 0.5 * *dh);
-        let exact = g * d;
-        *s += if g == 0.0 { multistep } else { exact };
-        *dh = d;
+multiversion! {
+    /// Heun's corrector, `x += h/2·(f0 + f1)`.
+    fn heun_correct(x: &mut [f64], f0: &[f64], f1: &[f64], h: f64) {
+        for ((s, &d0), &d1) in x.iter_mut().zip(f0).zip(f1) {
+            *s += 0.5 * h * (d0 + d1);
+        }
+    }
+}
+
+multiversion! {
+    /// The derivative at a discontinuity: the mean of the two sides, `f0` after and `f_pre` before
+    /// it (a fast lag, which the exact update advances with the new inputs, takes the side after it).
+    fn disturbance_mean(f0: &mut [f64], f_pre: &[f64], fast_lag_gain: &[f64]) {
+        for ((d, &p), &l) in f0.iter_mut().zip(f_pre).zip(fast_lag_gain) {
+            if l == 0.0 {
+                *d = 0.5 * (*d + p);
+            }
+        }
+    }
+}
+
+multiversion! {
+    /// The Adams–Bashforth update `x += h·(1.5·f0 − 0.5·f_hist)`, a fast lag exactly with its
+    /// input held (`fast_lag_gain` its gain over the step, h·(e^{λh} − 1)/(λh), 0 for every other
+    /// state); `f_hist` becomes `f0`, the next step's history.
+    fn adams_bashforth_update(x: &mut [f64], f0: &[f64], f_hist: &mut [f64], fast_lag_gain: &[f64], h: f64) {
+        // Both updates computed and one selected: no branch per state, so the loop vectorises.
+        for (((s, &d), dh), &g) in x.iter_mut().zip(f0).zip(f_hist.iter_mut()).zip(fast_lag_gain) {
+            let multistep = h * (1.5 * d - 0.5 * *dh);
+            let exact = g * d;
+            *s += if g == 0.0 { multistep } else { exact };
+            *dh = d;
+        }
     }
 }

@@ -47,6 +47,7 @@ use crate::models::stabilizer::StabilizerConsts;
 use crate::models::{ExciterParams, GovernorParams, MachineParams, ModelFamily, ModelParams, RenewableParams, StabilizerParams};
 use crate::network::Network;
 use crate::powerflow::{PowerFlowOptions, PowerFlowSolution};
+use crate::vector::multiversion;
 use changes::{Change, ChangeError, ChangeQueue};
 use events::{Event, EventKind};
 use integrator::StepBuffers;
@@ -667,7 +668,7 @@ impl Simulation {
             }
             unit.y_source = unit.scale / unit.z_source;
             if let Some((e, _)) = exciter {
-                let model = e.model().map_err(unsupported)?;
+                let model = e.model();
                 unit.at_exciter = n_states;
                 unit.n_exciter = model.n_states();
                 n_states += unit.n_exciter;
@@ -675,7 +676,7 @@ impl Simulation {
                 unit.exciter = Some(e);
             }
             if let Some((gv, _)) = governor {
-                let model = gv.model().map_err(unsupported)?;
+                let model = gv.model();
                 unit.at_governor = n_states;
                 unit.n_governor = model.n_states();
                 n_states += unit.n_governor;
@@ -834,7 +835,7 @@ impl Simulation {
             if let Some(e) = u.exciter.clone() {
                 let inputs = exciter_inputs(&u.out, 0.0, 0.0);
                 let init_with = |p: &ExciterParams, v: &mut Vec<LimitViolation>, x: &mut [f64]| {
-                    let model = p.model().expect("checked at build");
+                    let model = p.model();
                     model.init(init.efd0, &inputs, &mut x[..model.n_states()], v)
                 };
                 let xs = &mut self.buf.x[u.at_exciter..];
@@ -856,7 +857,7 @@ impl Simulation {
                 }
                 // Fast internal modes the network step cannot integrate: sub-step this exciter.
                 let e = u.exciter.as_ref().expect("set above");
-                let model = e.model().expect("checked at build");
+                let model = e.model();
                 let inputs = exciter_inputs(&u.out, 0.0, u.vref);
                 let xe = &self.buf.x[u.at_exciter..u.at_exciter + model.n_states()];
                 u.exciter_substeps = substep::exciter_substeps(model, xe, &inputs, self.opts.dt, self.opts.max_exciter_substeps);
@@ -883,7 +884,7 @@ impl Simulation {
             if let Some(g) = u.governor.clone() {
                 let inputs = GovernorInputs { speed_dev: 0.0, pelec: u.out.pelec, mbase_mva: u.mbase, pref: 0.0, delayed: 0.0 };
                 let init_with = |p: &GovernorParams, v: &mut Vec<LimitViolation>, x: &mut [f64]| {
-                    let model = p.model().expect("checked at build");
+                    let model = p.model();
                     model.init(init.pmech0, &inputs, &mut x[..model.n_states()], v)
                 };
                 let xs = &mut self.buf.x[u.at_governor..];
@@ -1019,11 +1020,7 @@ impl Simulation {
     /// solution); after a change (voltages jump there) from the present ones.
     fn extrapolate_voltages(&mut self) {
         if self.v_previous_valid {
-            for (v, p) in self.v.iter_mut().zip(self.v_previous.iter_mut()) {
-                let now = *v;
-                *v = now + (now - *p);
-                *p = now;
-            }
+            extrapolate(&mut self.v, &mut self.v_previous);
         } else {
             self.v_previous.copy_from_slice(&self.v);
             self.v_previous_valid = true;
@@ -1099,15 +1096,18 @@ impl Simulation {
                     // costs a cache line each).
                     u.ex_inputs = inputs;
                 }
-                u.efd = e.efd_and_derivatives_with(&u.exciter_consts, &x[r.clone()], &inputs, &mut dx[r.clone()]);
-                if lagged_outputs {
-                    // PSS/E computes a controller's output from its states before the network
-                    // solution of the step: EFD sees the terminal quantities of the previous one
-                    // (an EFD ceiling proportional to ETERM, SEXS's TE = 0 feed-through).
-                    if let Some(prev) = u.ex_prev {
-                        let prev = ExciterInputs { vref: inputs.vref, vothsg: inputs.vothsg, ..prev };
-                        u.efd = e.efd(&x[r], &prev);
+                // PSS/E computes a controller's output from its states before the network
+                // solution of the step: under Adams–Bashforth EFD sees the terminal quantities of
+                // the previous one (an EFD ceiling proportional to ETERM, SEXS's TE = 0
+                // feed-through), the derivatives the present ones.
+                u.efd = match u.ex_prev.filter(|_| lagged_outputs) {
+                    Some(prev) => {
+                        let lagged = ExciterInputs { vref: inputs.vref, vothsg: inputs.vothsg, ..prev };
+                        e.efd_lagged_and_derivatives_with(&u.exciter_consts, &x[r.clone()], &inputs, &lagged, &mut dx[r])
                     }
+                    None => e.efd_and_derivatives_with(&u.exciter_consts, &x[r.clone()], &inputs, &mut dx[r]),
+                };
+                if lagged_outputs {
                     u.ex_prev = Some(inputs);
                 }
             }
@@ -1419,19 +1419,14 @@ impl Simulation {
         Ok(())
     }
 
-    #[allow(clippy::eq_op)] // `s − s` is the finite test, on purpose
     fn check_divergence(&self) -> Option<String> {
-        // Branch-free scans first (they run every step; the compiler vectorises the boolean
-        // reductions): `s − s` is 0 for a finite state and NaN otherwise (`NaN != 0` holds), and
-        // every squared voltage magnitude (no square root per bus) is compared with the limit
-        // (a NaN fails `<=`). The offending entry is looked for only when a scan fails.
-        let non_finite = self.buf.x.iter().fold(false, |bad, &s| bad | (s - s != 0.0));
-        if non_finite {
+        // Branch-free scans first (they run every step); the offending entry is looked for only
+        // when a scan fails.
+        if any_non_finite(&self.buf.x) {
             let k = self.buf.x.iter().position(|v| !v.is_finite()).unwrap_or(0);
             return Some(format!("state {k} is not finite"));
         }
-        let out_of_range = self.v.iter().fold(false, |bad, v| bad | !(v.norm_sqr() <= 4.0));
-        if out_of_range {
+        if any_magnitude_above(&self.v, 2.0) {
             for (i, v) in self.v.iter().enumerate() {
                 let vm2 = v.norm_sqr();
                 if !vm2.is_finite() || vm2 > 4.0 {
@@ -1559,8 +1554,8 @@ impl Simulation {
             governor: u.governor.clone(),
             stabilizer: u.stabilizer.clone(),
             x_machine: u.machine.as_ref().map_or(vec![], |m| slice(u.at_machine, m.model().n_states())),
-            x_exciter: u.exciter.as_ref().map_or(vec![], |m| slice(u.at_exciter, m.model().expect("checked").n_states())),
-            x_governor: u.governor.as_ref().map_or(vec![], |m| slice(u.at_governor, m.model().expect("checked").n_states())),
+            x_exciter: u.exciter.as_ref().map_or(vec![], |m| slice(u.at_exciter, m.model().n_states())),
+            x_governor: u.governor.as_ref().map_or(vec![], |m| slice(u.at_governor, m.model().n_states())),
             x_stabilizer: u.stabilizer.as_ref().map_or(vec![], |m| slice(u.at_stabilizer, m.model().expect("checked").n_states())),
             out: u.out,
             efd: u.efd,
@@ -1600,11 +1595,11 @@ impl Simulation {
                 }
             }
             if let Some(e) = &u.exciter {
-                let model = e.model().expect("checked at build");
+                let model = e.model();
                 push(u.at_exciter, model.model_name(), model.state_names());
             }
             if let Some(g) = &u.governor {
-                let model = g.model().expect("checked at build");
+                let model = g.model();
                 push(u.at_governor, model.model_name(), model.state_names());
             }
             if let Some(s) = &u.stabilizer {
@@ -1613,6 +1608,45 @@ impl Simulation {
             }
         }
         Ok(out)
+    }
+}
+
+multiversion! {
+    /// `v ← v + (v − previous)` and `previous ← v`: the voltages one step ahead of the last two
+    /// accepted steps ([`Simulation::extrapolate_voltages`]).
+    fn extrapolate(v: &mut [c64], previous: &mut [c64]) {
+        for (v, p) in v.iter_mut().zip(previous.iter_mut()) {
+            let now = *v;
+            *v = now + (now - *p);
+            *p = now;
+        }
+    }
+}
+
+multiversion! {
+    /// Whether an entry of `x` is not finite: `s − s` is 0 for a finite value and NaN otherwise,
+    /// so their sum is 0 while every entry is finite and NaN otherwise (NaN spreads; `NaN != 0`
+    /// holds). Eight independent sums, so the loop vectorises.
+    #[allow(clippy::eq_op)] // `s − s` is the finite test, on purpose
+    fn any_non_finite(x: &[f64]) -> bool {
+        let mut sums = [0.0f64; 8];
+        let mut chunks = x.chunks_exact(8);
+        for c in &mut chunks {
+            for k in 0..8 {
+                sums[k] += c[k] - c[k];
+            }
+        }
+        let total = chunks.remainder().iter().fold(sums.iter().sum::<f64>(), |t, &s| t + (s - s));
+        total != 0.0
+    }
+}
+
+multiversion! {
+    /// Whether a voltage of `v` is above `limit` in magnitude or not finite: every squared
+    /// magnitude (no square root per bus) is compared with the squared limit, and a NaN fails `<=`.
+    fn any_magnitude_above(v: &[c64], limit: f64) -> bool {
+        let limit_sq = limit * limit;
+        v.iter().fold(false, |bad, v| bad | !(v.norm_sqr() <= limit_sq))
     }
 }
 
@@ -1713,5 +1747,30 @@ mod tests {
     fn simulation_is_send() {
         fn assert_send<T: Send>() {}
         assert_send::<super::Simulation>();
+    }
+
+    #[test]
+    fn the_divergence_scans_find_every_bad_entry() {
+        use super::{any_magnitude_above, any_non_finite, c64};
+        for n in [0, 1, 7, 8, 9, 100, 1003] {
+            let x = vec![1.5e300; n];
+            assert!(!any_non_finite(&x), "{n} finite states");
+            for k in 0..n {
+                for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+                    let mut y = x.clone();
+                    y[k] = bad;
+                    assert!(any_non_finite(&y), "{bad} at {k} of {n}");
+                }
+            }
+            let v = vec![c64::new(1.2, -1.4); n];
+            assert!(!any_magnitude_above(&v, 2.0));
+            for k in 0..n {
+                for bad in [c64::new(1.5, 1.5), c64::new(f64::NAN, 0.0), c64::new(0.0, f64::INFINITY)] {
+                    let mut w = v.clone();
+                    w[k] = bad;
+                    assert!(any_magnitude_above(&w, 2.0), "{bad} at {k} of {n}");
+                }
+            }
+        }
     }
 }

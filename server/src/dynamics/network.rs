@@ -125,6 +125,134 @@ impl CurrentLoad {
     }
 }
 
+/// The voltage-dependent loads four at a time, by component (structure of arrays), for the
+/// vector kernel of the load corrections ([`LoadLanes::subtract_corrections`]); the loads past
+/// the last full group of four stay with the scalar code.
+#[derive(Clone, Default)]
+struct LoadLanes {
+    /// Per group of four loads, their buses and their rows in the pivot-order right-hand side.
+    bus: Vec<[usize; 4]>,
+    row_at: Vec<[usize; 4]>,
+    /// Per group, per lane: the constant-current part (ip, −iq), the constant-power part's
+    /// conjugate (p, −q), whether that part is there (p ≠ 0 or q ≠ 0, as the scalar test; a
+    /// blend mask, all bits set where it is), and the matrix admittance of the current parts.
+    ip: Vec<[f64; 4]>,
+    neg_iq: Vec<[f64; 4]>,
+    p: Vec<[f64; 4]>,
+    neg_q: Vec<[f64; 4]>,
+    has_power: Vec<[f64; 4]>,
+    compensation_re: Vec<[f64; 4]>,
+    compensation_im: Vec<[f64; 4]>,
+}
+
+impl LoadLanes {
+    /// The groups of four of `loads`, in order (the last `loads.len() % 4` are left out).
+    fn new(loads: &[CurrentLoad]) -> Self {
+        let mut lanes = Self::default();
+        for g in loads.chunks_exact(4) {
+            let each = |f: &dyn Fn(&CurrentLoad) -> f64| [f(&g[0]), f(&g[1]), f(&g[2]), f(&g[3])];
+            lanes.bus.push([g[0].bus, g[1].bus, g[2].bus, g[3].bus]);
+            lanes.row_at.push([g[0].row_at, g[1].row_at, g[2].row_at, g[3].row_at]);
+            lanes.ip.push(each(&|c| c.load.ip));
+            lanes.neg_iq.push(each(&|c| -c.load.iq));
+            lanes.p.push(each(&|c| c.load.p));
+            lanes.neg_q.push(each(&|c| -c.load.q));
+            lanes.has_power.push(each(&|c| if c.load.p != 0.0 || c.load.q != 0.0 { f64::from_bits(u64::MAX) } else { 0.0 }));
+            lanes.compensation_re.push(each(&|c| c.compensation.re));
+            lanes.compensation_im.push(each(&|c| c.compensation.im));
+        }
+        lanes
+    }
+
+    /// Loads handled here (a multiple of four).
+    fn len(&self) -> usize {
+        4 * self.bus.len()
+    }
+
+    fn heap_bytes(&self) -> usize {
+        use crate::heap::vec_bytes;
+        vec_bytes(&self.bus)
+            + vec_bytes(&self.row_at)
+            + vec_bytes(&self.ip)
+            + vec_bytes(&self.neg_iq)
+            + vec_bytes(&self.p)
+            + vec_bytes(&self.neg_q)
+            + vec_bytes(&self.has_power)
+            + vec_bytes(&self.compensation_re)
+            + vec_bytes(&self.compensation_im)
+    }
+
+    /// `rhs[row] −= correction(v[bus])` for every load of the groups, where the processor has
+    /// AVX (four loads per instruction); `false` (nothing done) otherwise. The same IEEE
+    /// operations in the same order as [`CurrentLoad::correction`], lane by lane (no fused
+    /// multiply-add), so the same results to the bit.
+    fn subtract_corrections(&self, v: &[c64], rhs: &mut [c64]) -> bool {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx") {
+            // SAFETY: the processor has AVX.
+            unsafe { self.subtract_corrections_avx(v, rhs) };
+            return true;
+        }
+        let _ = (v, rhs);
+        false
+    }
+
+    /// [`Self::subtract_corrections`] with AVX.
+    ///
+    /// # Safety
+    /// The processor must have AVX.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    unsafe fn subtract_corrections_avx(&self, v: &[c64], rhs: &mut [c64]) {
+        use std::arch::x86_64::*;
+        // SAFETY (the intrinsics): AVX is present (the caller's guarantee); every load and
+        // store is of a local or group array of four f64.
+        unsafe {
+            let one = _mm256_set1_pd(1.0);
+            let breakpoint = _mm256_set1_pd(CONSTANT_POWER_BREAKPOINT_PU);
+            let inv_breakpoint_sq = _mm256_set1_pd(INV_BREAKPOINT_SQ);
+            let tiny = _mm256_set1_pd(1e-18);
+            let load = |a: &[f64; 4]| _mm256_loadu_pd(a.as_ptr());
+            for g in 0..self.bus.len() {
+                let bus = &self.bus[g];
+                let vr = _mm256_set_pd(v[bus[3]].re, v[bus[2]].re, v[bus[1]].re, v[bus[0]].re);
+                let vi = _mm256_set_pd(v[bus[3]].im, v[bus[2]].im, v[bus[1]].im, v[bus[0]].im);
+                // |V|² and 1/|V| (`BusLoadModel::current`).
+                let vm2 = _mm256_add_pd(_mm256_mul_pd(vr, vr), _mm256_mul_pd(vi, vi));
+                let inv = _mm256_div_pd(one, _mm256_sqrt_pd(vm2));
+                // Constant current: (ip − j iq)·(V/|V|).
+                let (ur, ui) = (_mm256_mul_pd(vr, inv), _mm256_mul_pd(vi, inv));
+                let (ip, niq) = (load(&self.ip[g]), load(&self.neg_iq[g]));
+                let mut ir = _mm256_sub_pd(_mm256_mul_pd(ip, ur), _mm256_mul_pd(niq, ui));
+                let mut ii = _mm256_add_pd(_mm256_mul_pd(ip, ui), _mm256_mul_pd(niq, ur));
+                // Constant power: conj(S)·V·scale, scale 1/|V|² above the breakpoint.
+                let above = _mm256_cmp_pd::<_CMP_LE_OQ>(_mm256_mul_pd(inv, breakpoint), one);
+                let scale = _mm256_blendv_pd(inv_breakpoint_sq, _mm256_mul_pd(inv, inv), above);
+                let (p, nq) = (load(&self.p[g]), load(&self.neg_q[g]));
+                let sr = _mm256_mul_pd(_mm256_sub_pd(_mm256_mul_pd(p, vr), _mm256_mul_pd(nq, vi)), scale);
+                let si = _mm256_mul_pd(_mm256_add_pd(_mm256_mul_pd(p, vi), _mm256_mul_pd(nq, vr)), scale);
+                let power = load(&self.has_power[g]);
+                ir = _mm256_blendv_pd(ir, _mm256_add_pd(ir, sr), power);
+                ii = _mm256_blendv_pd(ii, _mm256_add_pd(ii, si), power);
+                // No current at (almost) zero voltage.
+                let dead = _mm256_cmp_pd::<_CMP_LT_OQ>(vm2, tiny);
+                ir = _mm256_blendv_pd(ir, _mm256_setzero_pd(), dead);
+                ii = _mm256_blendv_pd(ii, _mm256_setzero_pd(), dead);
+                // Less what the matrix admittance already draws.
+                let (cr, ci) = (load(&self.compensation_re[g]), load(&self.compensation_im[g]));
+                let dr = _mm256_sub_pd(ir, _mm256_sub_pd(_mm256_mul_pd(cr, vr), _mm256_mul_pd(ci, vi)));
+                let di = _mm256_sub_pd(ii, _mm256_add_pd(_mm256_mul_pd(cr, vi), _mm256_mul_pd(ci, vr)));
+                let (mut re, mut im) = ([0.0f64; 4], [0.0f64; 4]);
+                _mm256_storeu_pd(re.as_mut_ptr(), dr);
+                _mm256_storeu_pd(im.as_mut_ptr(), di);
+                for (k, &row) in self.row_at[g].iter().enumerate() {
+                    rhs[row] -= c64::new(re[k], im[k]);
+                }
+            }
+        }
+    }
+}
+
 #[derive(Debug, thiserror::Error)]
 pub enum NetworkError {
     #[error(transparent)]
@@ -146,6 +274,8 @@ pub struct NetworkSolver {
     /// its current part put in the matrix at the last refactorisation, side by side (the
     /// iterations sweep them in order).
     current_loads: Vec<CurrentLoad>,
+    /// The same loads in groups of four by component, for the vector kernel of the iterations.
+    load_lanes: LoadLanes,
     /// Right-hand side and solution, in the factors' pivot order.
     rhs: Vec<c64>,
     /// For a small network, its impedance matrix (`DenseImpedance`), built at each
@@ -185,6 +315,7 @@ impl NetworkSolver {
             diag_pos,
             lu,
             current_loads: Vec::new(),
+            load_lanes: LoadLanes::default(),
             rhs: vec![zero; n],
             dense: None,
             tolerance: 1e-6,
@@ -204,6 +335,7 @@ impl NetworkSolver {
             + vec_bytes(&self.diag_pos)
             + self.lu.heap_bytes()
             + vec_bytes(&self.current_loads)
+            + self.load_lanes.heap_bytes()
             + vec_bytes(&self.rhs)
             + self.dense.as_ref().map_or(0, DenseImpedance::heap_bytes)
     }
@@ -256,6 +388,7 @@ impl NetworkSolver {
             c.row_at = row_position[c.bus];
             c.at = col_position[c.bus];
         }
+        self.load_lanes = LoadLanes::new(&self.current_loads);
         self.dense = if self.n <= DENSE_MAX_BUSES { Some(DenseImpedance::new(&mut self.lu, &self.current_loads)?) } else { None };
         self.factorisations += 1;
         Ok(())
@@ -280,8 +413,10 @@ impl NetworkSolver {
             for (r, &bus) in self.rhs.iter_mut().zip(self.lu.row_order()) {
                 *r = norton[bus];
             }
-            // Two loads at a time (`CurrentLoad::corrections`).
-            let mut pairs = self.current_loads.chunks_exact(2);
+            // Four loads at a time where the processor has AVX (`LoadLanes`), the others two at a
+            // time (`CurrentLoad::corrections`).
+            let vectorised = if self.load_lanes.subtract_corrections(v, &mut self.rhs) { self.load_lanes.len() } else { 0 };
+            let mut pairs = self.current_loads[vectorised..].chunks_exact(2);
             for pair in &mut pairs {
                 let (a, b) = (&pair[0], &pair[1]);
                 let [da, db] = CurrentLoad::corrections(a, v[a.bus], b, v[b.bus]);
@@ -445,5 +580,48 @@ impl DenseImpedance {
         } else {
             Err(NetworkError::NotConverged { iterations, change })
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Loads of every kind (constant current, constant power, both; p or q alone) at voltages
+    /// above and below the constant-power breakpoint and at (almost) zero.
+    fn loads_and_voltages() -> (Vec<CurrentLoad>, Vec<c64>) {
+        let kinds = [(0.8, 0.0, 0.0, 0.0), (0.0, 0.0, 0.6, 0.2), (0.5, -0.3, 0.4, 0.1), (0.0, 0.0, 0.0, -0.2), (1.1, 0.2, 0.0, 0.0)];
+        let mut loads = Vec::new();
+        let mut v = Vec::new();
+        for k in 0..23 {
+            let (ip, iq, p, q) = kinds[k % kinds.len()];
+            let load = BusLoadModel { ip, iq, p, q, yp: 0.1, yq: 0.05 };
+            let vm = [1.03, 0.95, 0.62, 1e-10, 0.0, 1.2][k % 6];
+            v.push(c64::from_polar(vm, 0.1 * k as f64 - 1.0));
+            let compensation = load.linearised_admittance(0.97 + 0.01 * (k % 3) as f64);
+            loads.push(CurrentLoad { bus: k, row_at: (7 * k + 3) % 23, at: k, load, compensation });
+        }
+        (loads, v)
+    }
+
+    #[test]
+    fn the_vector_load_corrections_are_the_scalar_ones_to_the_bit() {
+        let (loads, v) = loads_and_voltages();
+        let lanes = LoadLanes::new(&loads);
+        assert_eq!(lanes.len(), 20);
+        let start: Vec<c64> = (0..23).map(|k| c64::new(0.3 * k as f64, -0.1 * k as f64)).collect();
+        let mut expected = start.clone();
+        for c in &loads[..lanes.len()] {
+            expected[c.row_at] -= c.correction(v[c.bus]);
+        }
+        let mut rhs = start.clone();
+        if !lanes.subtract_corrections(&v, &mut rhs) {
+            eprintln!("skipping: no AVX on this processor (the scalar path runs instead)");
+            return;
+        }
+        let bits = |x: &[c64]| x.iter().map(|z| (z.re.to_bits(), z.im.to_bits())).collect::<Vec<_>>();
+        assert_eq!(bits(&rhs), bits(&expected));
+        // The loads past the last group are left to the scalar code.
+        assert!(loads[lanes.len()..].iter().all(|c| rhs[c.row_at] == start[c.row_at]));
     }
 }

@@ -227,6 +227,27 @@ pub trait ExciterModel: DynamicModel {
         self.derivatives(x, inputs, dx);
         self.efd(x, inputs)
     }
+    /// The Adams–Bashforth step's evaluation (docs/models.md#integration): the derivatives with
+    /// the present inputs `now`, and EFD with `lagged`, the terminal quantities of the previous
+    /// network solution (with the present VREF and VOTHSG). Models whose regulator sees the
+    /// terminal quantities only through a transducer state override it, so that their signals
+    /// are computed once instead of twice; the result must equal `derivatives(x, now)` and
+    /// `efd(x, lagged)` called apart, to the bit.
+    fn efd_lagged_and_derivatives(&self, x: &[f64], now: &ExciterInputs, lagged: &ExciterInputs, dx: &mut [f64]) -> f64 {
+        self.efd_and_derivatives(x, now, dx);
+        self.efd(x, lagged)
+    }
+}
+
+impl ExciterInputs {
+    /// Whether `self` and `other` hold the same controller-side signals (VREF, VOTHSG, VUEL,
+    /// VOEL), bit for bit: what a model that shares one evaluation between the present and the
+    /// lagged inputs ([`ExciterModel::efd_lagged_and_derivatives`]) needs besides its own
+    /// conditions.
+    pub fn same_controls(&self, other: &Self) -> bool {
+        let same = |a: f64, b: f64| a.to_bits() == b.to_bits();
+        same(self.vref, other.vref) && same(self.vothsg, other.vothsg) && same(self.vuel, other.vuel) && same(self.voel, other.voel)
+    }
 }
 
 /// Signals a turbine-governor reads.

@@ -228,6 +228,40 @@ pub(crate) mod test_util {
         (x, inp, viol)
     }
 
+    /// An EFD and derivatives as bits, to compare evaluations exactly.
+    pub fn efd_and_dx_bits(efd: f64, dx: &[f64]) -> (u64, Vec<u64>) {
+        (efd.to_bits(), dx.iter().map(|d| d.to_bits()).collect())
+    }
+
+    /// The contract of the shared evaluations: [`ExciterModel::efd_lagged_and_derivatives`] and
+    /// [`ExciterModel::efd_and_derivatives`] give the bits of `derivatives` and `efd` called
+    /// apart (the lagged one with EFD at `lagged`).
+    pub fn assert_shared_evaluations_match(m: &dyn ExciterModel, x: &[f64], now: &ExciterInputs, lagged: &ExciterInputs) {
+        let bits = efd_and_dx_bits;
+        let mut dx_apart = vec![f64::NAN; m.n_states()];
+        m.derivatives(x, now, &mut dx_apart);
+        let mut dx = vec![f64::NAN; m.n_states()];
+        let efd = m.efd_lagged_and_derivatives(x, now, lagged, &mut dx);
+        assert_eq!(bits(efd, &dx), bits(m.efd(x, lagged), &dx_apart), "{}: lagged evaluation at {x:?}", m.model_name());
+        let mut dx = vec![f64::NAN; m.n_states()];
+        let efd = m.efd_and_derivatives(x, now, &mut dx);
+        assert_eq!(bits(efd, &dx), bits(m.efd(x, now), &dx_apart), "{}: evaluation at {x:?}", m.model_name());
+    }
+
+    /// States moved off `x` by a few percent each (and off zero), and the inputs of a later
+    /// network solution, `now`, beside `lagged` (its controls, as the engine builds it): a point
+    /// where the shared evaluations are checked away from equilibrium.
+    pub fn moved_point(x: &[f64], lagged: &ExciterInputs) -> (Vec<f64>, ExciterInputs, ExciterInputs) {
+        let x: Vec<f64> = x.iter().enumerate().map(|(k, &s)| s * (1.0 + 0.013 * (k + 1) as f64) + 0.002).collect();
+        let now = ExciterInputs {
+            vref: lagged.vref + 0.01,
+            vothsg: 0.004,
+            ..inputs_at(c64::from_polar(0.97, 0.25), c64::from_polar(0.9, 0.02), lagged.xadifd * 1.05)
+        };
+        let lagged = ExciterInputs { vref: now.vref, vothsg: now.vothsg, ..*lagged };
+        (x, now, lagged)
+    }
+
     /// Exciter inputs at a real operating point (terminal phasors on MBASE, field current).
     pub fn inputs_at(v: c64, i: c64, xadifd: f64) -> ExciterInputs {
         ExciterInputs { ecomp: v.norm(), eterm: v.norm(), v, i, xadifd, ..inputs(xadifd) }
@@ -239,7 +273,7 @@ pub(crate) mod test_util {
     /// Returns the violations found first and the derivatives of the unwidened model at its
     /// initial state (which show the t = 0+ jump the violation causes).
     pub fn widened_at_rest(p: &ExciterParams, efd0: f64, inp: ExciterInputs) -> (Vec<LimitViolation>, Vec<f64>, f64) {
-        let m = p.model().unwrap();
+        let m = p.model();
         let mut x = vec![f64::NAN; m.n_states()];
         let mut viol = Vec::new();
         let mut inp0 = inp;
@@ -253,7 +287,7 @@ pub(crate) mod test_util {
         m.derivatives(&x, &inp0, &mut dx);
         let efd_unwidened = m.efd(&x, &inp0);
         let ModelParams::Exciter(w) = ModelParams::Exciter(p.clone()).with_limits_widened(&viol) else { unreachable!() };
-        let (_, _, left) = init_at_rest(w.model().unwrap(), efd0, inp);
+        let (_, _, left) = init_at_rest(w.model(), efd0, inp);
         assert!(left.is_empty(), "{}: violations left after widening: {left:?}", m.model_name());
         (viol, dx, efd_unwidened)
     }

@@ -111,32 +111,49 @@ impl Esst4bParams {
         (rectified_voltage(ve, self.kc, inputs.xadifd)).min(self.vbmax)
     }
 
-    /// Outer PI (output VRPI, integrator derivative).
-    fn outer_pi(&self, xr: f64, verr: f64) -> BlockOut {
-        let xr = if self.kir == 0.0 { 0.0 } else { xr };
-        let p = self.kpr * verr;
-        let i = integrator_nonwindup(xr, verr, self.kir, self.vrmin - p, self.vrmax - p);
+    /// One of the two PI stages (outer: VRPI from Verr; inner: VM from uM): `Kp·u` plus the
+    /// integrator state, which is held inside `[lo − Kp·u, hi − Kp·u]` (non-windup on the sum);
+    /// with KI = 0 the pure-gain form (the state reads as 0).
+    fn pi_stage(x: f64, u: f64, kp: f64, ki: f64, lo: f64, hi: f64) -> BlockOut {
+        let x = if ki == 0.0 { 0.0 } else { x };
+        let p = kp * u;
+        let i = integrator_nonwindup(x, u, ki, lo - p, hi - p);
         BlockOut { y: p + i.y, dx: i.dx }
+    }
+
+    /// The regulator ahead of the inner loop: transducer, outer PI and bridge lag (the Vm, VRPI
+    /// and VR blocks), which do not see the source VB.
+    fn regulator(&self, x: &[f64], inputs: &ExciterInputs) -> (BlockOut, BlockOut, BlockOut) {
+        let vm = lag(x[0], inputs.ecomp, 1.0, self.tr);
+        let verr = inputs.vref - vm.y + inputs.vothsg + summing(inputs.vuel);
+        let vrpi = Self::pi_stage(x[1], verr, self.kpr, self.kir, self.vrmin, self.vrmax);
+        let vr = lag(x[2], vrpi.y, 1.0, self.ta);
+        (vm, vrpi, vr)
+    }
+
+    /// The derivatives when KG = 0, without the source VB: the same values as [`Self::signals`]
+    /// gives, whose inner PI input `VR − KG·EFD` is then VR (but for the sign of a zero VR).
+    fn regulator_derivatives(&self, x: &[f64], inputs: &ExciterInputs, dx: &mut [f64]) {
+        let (vm, vrpi, vr) = self.regulator(x, inputs);
+        dx[0] = vm.dx;
+        dx[1] = vrpi.dx;
+        dx[2] = vr.dx;
+        dx[3] = Self::pi_stage(x[3], vr.y, self.kpm, self.kim, self.vmmin, self.vmmax).dx;
     }
 
     /// All signals: (EFD, VRPI block, VR block, inner PI block).
     fn signals(&self, x: &[f64], inputs: &ExciterInputs) -> (f64, BlockOut, BlockOut, BlockOut) {
-        let vm = lag(x[0], inputs.ecomp, 1.0, self.tr);
-        let verr = inputs.vref - vm.y + inputs.vothsg + summing(inputs.vuel);
-        let vrpi = self.outer_pi(x[1], verr);
-        let vr = lag(x[2], vrpi.y, 1.0, self.ta);
+        let (_, vrpi, vr) = self.regulator(x, inputs);
         let vb = self.vb(inputs);
         let xm = if self.kim == 0.0 { 0.0 } else { x[3] };
         // Solve the KG loop: VM = clamp(KPM·(VR − KG·VB·VM) + xM).
         // (KG = 0, every ACTIVSg2000 record: no loop, and no division by exactly 1.)
         let vm_free = if self.kg == 0.0 { self.kpm * vr.y + xm } else { (self.kpm * vr.y + xm) / (1.0 + self.kpm * self.kg * vb) };
         let efd_loop = vb * vm_free.clamp(self.vmmin.min(self.vmmax), self.vmmax.max(self.vmmin));
-        let um = vr.y - self.kg * efd_loop;
-        let p = self.kpm * um;
-        let i = integrator_nonwindup(xm, um, self.kim, self.vmmin - p, self.vmmax - p);
-        let vm_out = lv_gate(p + i.y, inputs.voel);
+        let inner = Self::pi_stage(x[3], vr.y - self.kg * efd_loop, self.kpm, self.kim, self.vmmin, self.vmmax);
+        let vm_out = lv_gate(inner.y, inputs.voel);
         let efd = vb * vm_out;
-        (efd, vrpi, vr, BlockOut { y: vm_out, dx: i.dx })
+        (efd, vrpi, vr, BlockOut { y: vm_out, dx: inner.dx })
     }
 }
 
@@ -199,6 +216,18 @@ impl ExciterModel for Esst4bParams {
         dx[3] = vm.dx;
         efd
     }
+
+    /// With KG = 0 the regulator (transducer, outer PI, bridge lag, inner PI) does not see the
+    /// source VB, which only EFD needs: the derivatives come from the regulator alone at the
+    /// present inputs, and VB and EFD from one evaluation at the lagged ones.
+    fn efd_lagged_and_derivatives(&self, x: &[f64], now: &ExciterInputs, lagged: &ExciterInputs, dx: &mut [f64]) -> f64 {
+        if self.kg != 0.0 {
+            self.efd_and_derivatives(x, now, dx);
+            return self.efd(x, lagged);
+        }
+        self.regulator_derivatives(x, now, dx);
+        self.signals(x, lagged).0
+    }
 }
 
 #[cfg(test)]
@@ -225,6 +254,24 @@ mod tests {
         assert_eq!(p.vbmax, 8.7286);
         assert_eq!(p.kc, 0.08);
         assert_eq!(p.thetap, 0.0);
+    }
+
+    #[test]
+    fn shares_its_evaluations_to_the_bit() {
+        use super::super::common::test_util::{assert_shared_evaluations_match, init_at_rest, inputs, moved_point};
+        let ModelParams::Exciter(ExciterParams::Esst4b(record)) = parse_one(RECORD) else {
+            panic!("not a ESST4B record");
+        };
+        // The ACTIVSg2000 record (TR = 0, KG = 0, KIM = 0: the regulator-only derivatives), then
+        // with a transducer lag and the inner integrator, then with the KG loop (two evaluations).
+        let mut variants = vec![record.clone()];
+        variants.push(Esst4bParams { tr: 0.02, kim: 0.5, ta: 0.01, ..record.clone() });
+        variants.push(Esst4bParams { kg: 0.2, ..record.clone() });
+        for p in &variants {
+            let (x, lagged, _) = init_at_rest(p, 2.0, inputs(2.0));
+            let (x, now, lagged) = moved_point(&x, &lagged);
+            assert_shared_evaluations_match(p, &x, &now, &lagged);
+        }
     }
 
     #[test]

@@ -215,7 +215,36 @@ impl ExciterModel for Expic1Params {
     }
 
     fn derivatives(&self, x: &[f64], inputs: &ExciterInputs, dx: &mut [f64]) {
-        let [vr, pi, a2, a4, w, l] = self.signals(x, inputs);
+        self.derivatives_from(&self.signals(x, inputs), x, inputs, dx);
+    }
+
+    /// The signals (the PI's bisection with the direct feedback) once for both.
+    fn efd_and_derivatives(&self, x: &[f64], inputs: &ExciterInputs, dx: &mut [f64]) -> f64 {
+        self.efd_lagged_and_derivatives(x, inputs, inputs, dx)
+    }
+
+    /// One evaluation of the signals where both input sets give the same ones: with TR > 0 the
+    /// transducer's output is its state, so the terminal quantities enter only the source VB
+    /// (EFD with TE = 0, the exciter's input with TE > 0) and the transducer's derivative.
+    fn efd_lagged_and_derivatives(&self, x: &[f64], now: &ExciterInputs, lagged: &ExciterInputs, dx: &mut [f64]) -> f64 {
+        if !(std::ptr::eq(now, lagged) || (self.tr != 0.0 && now.same_controls(lagged))) {
+            self.derivatives(x, now, dx);
+            return self.efd(x, lagged);
+        }
+        let s = self.signals(x, now);
+        self.derivatives_from(&s, x, now, dx);
+        if self.te != 0.0 {
+            x[6]
+        } else {
+            self.e0(s[0].y, lagged)
+        }
+    }
+}
+
+impl Expic1Params {
+    /// The derivatives given the signals at `x` and `inputs`.
+    fn derivatives_from(&self, signals: &[BlockOut; 6], x: &[f64], inputs: &ExciterInputs, dx: &mut [f64]) {
+        let [vr, pi, a2, a4, w, l] = *signals;
         dx[0] = lag(x[0], inputs.ecomp, 1.0, self.tr).dx;
         dx[1] = pi.dx;
         dx[2] = a2.dx;
@@ -294,6 +323,20 @@ mod tests {
         q.ke = 1.0;
         q.ki = 0.2;
         init_at_rest(&q, 2.0, inputs(2.0));
+    }
+
+    #[test]
+    fn shares_its_evaluations_to_the_bit() {
+        use super::super::common::test_util::{assert_shared_evaluations_match, moved_point};
+        // The ACTIVSg2000 record (TR = 0, TE = 0: two evaluations), with a transducer lag (one),
+        // and with the DC exciter (TE > 0: EFD is a state).
+        let p = record();
+        let variants = [p.clone(), Expic1Params { tr: 0.02, ..p.clone() }, Expic1Params { tr: 0.02, te: 0.5, ke: 1.0, ..p.clone() }];
+        for p in &variants {
+            let (x, lagged, _) = init_at_rest(p, 2.0, inputs(2.0));
+            let (x, now, lagged) = moved_point(&x, &lagged);
+            assert_shared_evaluations_match(p, &x, &now, &lagged);
+        }
     }
 
     #[test]

@@ -117,6 +117,25 @@ impl ExciterParams {
         }
     }
 
+    /// [`ExciterModel::efd_lagged_and_derivatives`] with `c = self.consts()`.
+    #[inline]
+    pub fn efd_lagged_and_derivatives_with(
+        &self,
+        c: &ExciterConsts,
+        x: &[f64],
+        now: &ExciterInputs,
+        lagged: &ExciterInputs,
+        dx: &mut [f64],
+    ) -> f64 {
+        match (self, c) {
+            (Self::Ieeet1(p), ExciterConsts::Ieeet1(c)) => {
+                p.efd_and_derivatives_with(c, x, now, dx);
+                p.efd(x, lagged)
+            }
+            _ => each_exciter!(self, p => p.efd_lagged_and_derivatives(x, now, lagged, dx)),
+        }
+    }
+
     // The step loop's calls, by static dispatch (see `MachineParams::outputs_at`).
 
     #[inline]
@@ -132,27 +151,53 @@ impl ExciterParams {
         each_exciter!(self, p => p.enforce_limits(x))
     }
 
-    /// The model's dynamics. Every exciter in the family is implemented; a model added to the
-    /// enum before its dynamics would return `Err(model name)` here (the engine reports it as
-    /// "model X cannot be simulated yet").
-    pub fn model(&self) -> Result<&dyn ExciterModel, &'static str> {
-        Ok(each_exciter!(self, p => p as &dyn ExciterModel))
+    /// The model's dynamics (every exciter in the family is implemented in full, so this cannot
+    /// fail; a model added to the enum must come with its equations).
+    pub fn model(&self) -> &dyn ExciterModel {
+        each_exciter!(self, p => p as &dyn ExciterModel)
     }
 }
 
 #[cfg(test)]
 mod tests {
+    use super::ExciterParams;
     use crate::models::{lookup, ModelParams};
 
-    #[test]
-    fn every_exciter_has_dynamics_with_named_states() {
-        for e in crate::models::REGISTRY.iter().filter(|e| e.family == crate::models::ModelFamily::Exciter) {
+    /// Every exciter of the registry, built from the registry's sample values.
+    fn sample_exciters() -> impl Iterator<Item = (&'static str, ExciterParams)> {
+        crate::models::REGISTRY.iter().filter(|e| e.family == crate::models::ModelFamily::Exciter).map(|e| {
             let ModelParams::Exciter(p) = (lookup(e.name).unwrap().build)(&crate::models::tests::sample_values(e)).unwrap() else {
                 panic!("{} is not an exciter", e.name);
             };
-            let m = p.model().unwrap();
-            assert_eq!(m.model_name(), e.name);
+            (e.name, p)
+        })
+    }
+
+    #[test]
+    fn every_exciter_has_dynamics_with_named_states() {
+        for (name, p) in sample_exciters() {
+            let m = p.model();
+            assert_eq!(m.model_name(), name);
             assert!(m.n_states() > 0);
+        }
+    }
+
+    #[test]
+    fn every_exciter_shares_its_evaluations_to_the_bit() {
+        use super::common::test_util::{assert_shared_evaluations_match, efd_and_dx_bits, inputs, moved_point};
+        for (name, p) in sample_exciters() {
+            let m = p.model();
+            let mut x = vec![0.0; m.n_states()];
+            let mut lagged = inputs(2.0);
+            lagged.vref = m.init(2.0, &lagged, &mut x, &mut Vec::new());
+            let (x, now, lagged) = moved_point(&x, &lagged);
+            assert_shared_evaluations_match(m, &x, &now, &lagged);
+            // The family's form with the prepared constants (IEEET1's) too.
+            let mut dx = vec![f64::NAN; m.n_states()];
+            let mut dx_apart = vec![f64::NAN; m.n_states()];
+            let efd = p.efd_lagged_and_derivatives_with(&p.consts(), &x, &now, &lagged, &mut dx);
+            m.derivatives(&x, &now, &mut dx_apart);
+            assert_eq!(efd_and_dx_bits(efd, &dx), efd_and_dx_bits(m.efd(&x, &lagged), &dx_apart), "{name}");
         }
     }
 }

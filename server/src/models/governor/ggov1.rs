@@ -524,7 +524,7 @@ mod tests {
                 assert!((x[3] - fsr0(&p, pm * k)).abs() < 1e-14);
             }
         }
-        assert!(GovernorParams::Ggov1(params()).model().is_ok());
+        assert_eq!(GovernorParams::Ggov1(params()).model().model_name(), "GGOV1");
     }
 
     #[test]

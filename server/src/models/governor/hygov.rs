@@ -227,7 +227,7 @@ mod tests {
                 assert!((inputs.pref - p.r * (pm / p.at + p.qnl)).abs() < 1e-15);
             }
         }
-        assert!(GovernorParams::Hygov(params()).model().is_ok());
+        assert_eq!(GovernorParams::Hygov(params()).model().model_name(), "HYGOV");
     }
 
     #[test]

@@ -246,7 +246,7 @@ mod tests {
             assert!((p.pmech(&x, &inputs) - pm).abs() < 1e-10);
             assert!((inputs.pref - pm / ksum).abs() < 1e-15);
         }
-        assert!(GovernorParams::Ieeeg1(p).model().is_ok());
+        assert_eq!(GovernorParams::Ieeeg1(p).model().model_name(), "IEEEG1");
     }
 
     #[test]

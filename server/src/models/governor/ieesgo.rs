@@ -208,7 +208,7 @@ mod tests {
             assert!((p.pmech(&x, &inputs) - pm).abs() < 1e-10);
             assert_eq!(inputs.pref, pm);
         }
-        assert!(GovernorParams::Ieesgo(p).model().is_ok());
+        assert_eq!(GovernorParams::Ieesgo(p).model().model_name(), "IEESGO");
     }
 
     #[test]

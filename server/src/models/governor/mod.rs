@@ -63,9 +63,10 @@ macro_rules! each_governor {
 }
 
 impl GovernorParams {
-    /// The model's equations (every governor model is implemented in full).
-    pub fn model(&self) -> Result<&dyn GovernorModel, &'static str> {
-        Ok(each_governor!(self, p => p as &dyn GovernorModel))
+    /// The model's equations (every governor model is implemented in full, so this cannot
+    /// fail; a model added to the enum must come with its equations).
+    pub fn model(&self) -> &dyn GovernorModel {
+        each_governor!(self, p => p as &dyn GovernorModel)
     }
 
     // The step loop's calls, by static dispatch (see `MachineParams::outputs_at`).

@@ -167,7 +167,7 @@ mod tests {
         assert!(max_abs_derivative(&p, &x, &inputs) < 1e-10);
         assert!((p.pmech(&x, &inputs) - 0.7).abs() < 1e-10);
         assert!((inputs.pref - p.r * 0.7).abs() < 1e-15);
-        assert_eq!(GovernorParams::Tgov1(p.clone()).model().unwrap().n_states(), 2);
+        assert_eq!(GovernorParams::Tgov1(p.clone()).model().n_states(), 2);
     }
 
     #[test]
