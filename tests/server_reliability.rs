@@ -53,11 +53,11 @@ fn long_server() -> TestServer {
 
 type StepCall = tokio::task::JoinHandle<Result<tonic::Response<pb::StepResponse>, tonic::Status>>;
 
-/// A new session whose one Step takes seconds (an 8000 s agent step: about 1e6 integration
-/// steps), sent from a client of its own: the session id and the running call, 200 ms after it
+/// A new session whose one Step takes seconds (an 80,000 s agent step: 9.6 million integration
+/// steps, about 1 µs each; 8,000 s took under half a second on a fast host), sent from a client of its own: the session id and the running call, 200 ms after it
 /// was sent (the step then holds the session's episode).
 async fn start_long_step(server: &TestServer, c: &mut Client) -> (String, StepCall) {
-    let r = c.reset(scenario_reset("", pb::Scenario { agent_step_s: Some(8000.0), ..Default::default() })).await.unwrap().into_inner();
+    let r = c.reset(scenario_reset("", pb::Scenario { agent_step_s: Some(80_000.0), ..Default::default() })).await.unwrap().into_inner();
     let (id, aref): (String, Vec<f64>) = (r.session_id, r.action_bounds.iter().map(|b| b.initial_vref).collect());
     let mut stepper = server.client().await;
     let req = pb::StepRequest { session_id: id.clone(), action: aref };
@@ -240,7 +240,7 @@ async fn a_long_reset_stops_at_its_deadline_and_the_server_stays_responsive() {
     assert_responsive(&mut c2, "after a Reset stopped by --request-timeout").await;
 }
 
-/// An agent step of 1e6 integration steps (the engine's largest), stopped by a 400 ms deadline in
+/// An agent step of 9.6 million integration steps, stopped by a 400 ms deadline in
 /// its middle: DEADLINE_EXCEEDED, and the session is closed (later calls say why); other
 /// sessions go on.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -248,7 +248,7 @@ async fn a_step_stopped_in_its_middle_closes_its_session_only() {
     let server = long_server();
     let mut c = server.client().await;
     let (other, aref) = reset_ieee9(&mut c, 2).await;
-    let long_step = pb::Scenario { agent_step_s: Some(8000.0), max_steps: Some(5), ..Default::default() };
+    let long_step = pb::Scenario { agent_step_s: Some(80_000.0), max_steps: Some(5), ..Default::default() };
     let r = c.reset(scenario_reset("", long_step.clone())).await.unwrap().into_inner();
     let id = r.session_id;
     let (res, took) =

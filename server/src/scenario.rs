@@ -518,8 +518,10 @@ impl ScenarioParams {
         if self.integration_step_s > self.agent_step_s {
             return Err(format!("integration_step_s = {} is longer than agent_step_s = {}", self.integration_step_s, self.agent_step_s));
         }
-        if self.agent_step_s / self.integration_step_s > 1e6 || self.warmup_s / self.integration_step_s > 1e7 {
-            return Err("integration_step_s is too small for the agent step or warm-up (more than 1e6 steps per agent step)".into());
+        // The engine's own bound, the same for an agent step and a warm-up (the server's
+        // `--max-integration-steps` is the tighter bound per request).
+        if self.agent_step_s / self.integration_step_s > 1e7 || self.warmup_s / self.integration_step_s > 1e7 {
+            return Err("integration_step_s is too small for the agent step or warm-up (more than 1e7 integration steps)".into());
         }
         if self.max_steps == 0 || self.max_steps > MAX_STEPS_LIMIT {
             return Err(format!("max_steps = {}: must be in 1..={MAX_STEPS_LIMIT}", self.max_steps));
