@@ -65,3 +65,59 @@ fn reactive_load_step_sags_buses_5_and_8_and_vref_raises_them() {
     println!("with Vref of gens 2 and 3 raised by 0.05 pu at 6 s: V5 = {c5:.4}, V8 = {c8:.4} pu");
     assert!(c5 > v5 + 0.01 && c8 > v8 + 0.005, "Vref steps should raise V5 ({v5} -> {c5}) and V8 ({v8} -> {c8})");
 }
+
+/// A stabilizer record whose input the engine has no equations for (IEEEST MODE 6, the
+/// derivative of bus voltage) is refused when the simulation is built, naming the model, the
+/// file and the unit; not run without its stabilizer.
+#[test]
+fn a_stabilizer_with_an_unsupported_input_is_refused_naming_it() {
+    use gridsim::dynamics::SimError;
+    use gridsim::io::dyr::parse_dyr;
+    let root = common::repo_root();
+    let net = read_raw(&root.join("cases/ieee9/ieee9.raw")).unwrap();
+    let text = std::fs::read_to_string(root.join("cases/ieee9/ieee9.dyr")).unwrap()
+        + "  2 'IEEEST' 1  6  0  1.013  0.013  0  0  1.013  0.113  0  0.02  0  0  1.65  1.65  3  0.1  -0.1  0  0  /\n";
+    let dyr = parse_dyr(&text, "mode6.dyr", &DyrOptions::default()).unwrap();
+    dyr.check_against(&net).unwrap();
+    let supported = parse_dyr(&text.replace("'IEEEST' 1  6", "'IEEEST' 1  1"), "mode1.dyr", &DyrOptions::default()).unwrap();
+    assert!(build(&net, &supported, SimOptions::default()).is_ok(), "the same record with MODE 1 runs");
+    match build(&net, &dyr, SimOptions::default()) {
+        Err(e @ SimError::UnsupportedModel { model: "IEEEST", bus: 2, .. }) => {
+            let text = e.to_string();
+            assert!(text.contains("mode6.dyr") && text.contains("IEEEST"), "{text}");
+        }
+        Err(e) => panic!("another error: {e}"),
+        Ok(_) => panic!("built a simulation with an IEEEST of MODE 6"),
+    }
+}
+
+/// An exciter whose equilibrium lies outside its regulator limits (gen 2's IEEET1 with VRMAX
+/// = 1.5, below its initial VR): with the default policy the violated bound is moved out to the
+/// initial value, and the case then starts in equilibrium, so a run without a disturbance stays
+/// flat. (The step must use the widened bound everywhere: in the limited lag as in the state
+/// clamp.)
+#[test]
+fn a_widened_initial_limit_holds_in_the_step_and_the_run_stays_flat() {
+    use gridsim::io::dyr::parse_dyr;
+    let root = common::repo_root();
+    let net = read_raw(&root.join("cases/ieee9/ieee9.raw")).unwrap();
+    let original = std::fs::read_to_string(root.join("cases/ieee9/ieee9.dyr")).unwrap();
+    let record = "     2 'IEEET1' 1    0.0000       20.000       0.20000       5.0000";
+    assert_eq!(original.matches(record).count(), 1);
+    let text = original.replace(record, "     2 'IEEET1' 1    0.0000       20.000       0.20000       1.5000");
+    let dyr = parse_dyr(&text, "vrmax.dyr", &DyrOptions::default()).unwrap();
+    let mut sim = build(&net, &dyr, SimOptions::default()).unwrap();
+    let violations = &sim.init_report.limit_violations;
+    assert!(violations.iter().any(|(bus, _, model, _)| *bus == 2 && *model == "IEEET1"), "{violations:?}");
+    assert!(sim.init_report.unresolved_violations.is_empty(), "{:?}", sim.init_report.unresolved_violations);
+    let v0: Vec<f64> = sim.bus_voltages().iter().map(|v| v.norm()).collect();
+    let mut worst: f64 = 0.0;
+    sim.run_until(10.0, |s| {
+        for (a, b) in s.bus_voltages().iter().zip(&v0) {
+            worst = worst.max((a.norm() - b).abs());
+        }
+    })
+    .unwrap();
+    println!("9-bus with gen 2's VRMAX widened at init: max |V - V0| over 10 s = {worst:.2e} pu");
+    assert!(worst < 1e-5, "drift {worst}");
+}

@@ -43,8 +43,9 @@ use crate::models::interface::{
     PlantControlInputs, PlantReferences, StabilizerInputs,
 };
 use crate::models::machine::MachineConsts;
+use crate::models::renewable::{Converter, ElectricalControl, PlantControl, RenewableRole};
 use crate::models::stabilizer::StabilizerConsts;
-use crate::models::{ExciterParams, GovernorParams, MachineParams, ModelFamily, ModelParams, RenewableParams, StabilizerParams};
+use crate::models::{ExciterParams, GovernorParams, MachineParams, ModelParams, StabilizerParams};
 use crate::network::Network;
 use crate::powerflow::{PowerFlowOptions, PowerFlowSolution};
 use crate::vector::multiversion;
@@ -249,9 +250,9 @@ struct Unit {
 /// solution until the two agree (as for CSVGN1, [`Simulation::solve_network_at`]).
 #[derive(Debug, Clone)]
 struct RenewableUnit {
-    converter: RenewableParams,
-    electrical: Option<RenewableParams>,
-    plant: Option<RenewableParams>,
+    converter: Converter,
+    electrical: Option<ElectricalControl>,
+    plant: Option<PlantControl>,
     at_converter: usize,
     n_converter: usize,
     at_electrical: usize,
@@ -283,7 +284,7 @@ impl RenewableUnit {
 
     /// The converter's current at state `x` and terminal voltage `v`, pu on MBASE.
     fn current(&self, x: &[f64], v: c64) -> c64 {
-        self.converter.converter().expect("checked at build").current(&x[self.converter_states()], v)
+        self.converter.model().current(&x[self.converter_states()], v)
     }
 
     /// The voltage magnitude the injected current is scaled with at terminal voltage `v` (|v|
@@ -319,7 +320,7 @@ impl RenewableUnit {
             Some(p) => {
                 let r = self.plant_states();
                 let inputs = PlantControlInputs { vreg, i, p: s.re, q: s.im, omega0 };
-                p.plant_control().expect("checked at build").references_and_derivatives(&x[r.clone()], &inputs, &mut dx[r])
+                p.model().references_and_derivatives(&x[r.clone()], &inputs, &mut dx[r])
             }
             None => self.refs0,
         };
@@ -327,22 +328,22 @@ impl RenewableUnit {
             Some(e) => {
                 let r = self.electrical_states();
                 let inputs = ElectricalControlInputs { vt: out.eterm, pelec: s.re, qelec: s.im, pref: refs.pref, qext: refs.qext };
-                e.electrical_control().expect("checked at build").commands_and_derivatives(&x[r.clone()], &inputs, &mut dx[r])
+                e.model().commands_and_derivatives(&x[r.clone()], &inputs, &mut dx[r])
             }
             None => self.cmd0,
         };
         let r = self.converter_states();
-        self.converter.converter().expect("checked at build").derivatives(&x[r.clone()], v, &cmd, omega0, &mut dx[r]);
+        self.converter.model().derivatives(&x[r.clone()], v, &cmd, omega0, &mut dx[r]);
         out
     }
 
     fn enforce_limits(&self, x: &mut [f64]) {
-        self.converter.enforce_limits(&mut x[self.converter_states()]);
+        self.converter.model().enforce_limits(&mut x[self.converter_states()]);
         if let Some(e) = &self.electrical {
-            e.enforce_limits(&mut x[self.electrical_states()]);
+            e.model().enforce_limits(&mut x[self.electrical_states()]);
         }
         if let Some(p) = &self.plant {
-            p.enforce_limits(&mut x[self.plant_states()]);
+            p.model().enforce_limits(&mut x[self.plant_states()]);
         }
     }
 }
@@ -508,10 +509,10 @@ impl Simulation {
                     ModelParams::Exciter(m) => exciter = Some((m.clone(), r.line)),
                     ModelParams::Governor(m) => governor = Some((m.clone(), r.line)),
                     ModelParams::Stabilizer(m) => stabilizer = Some((m.clone(), r.line)),
-                    ModelParams::Renewable(m) => match m.family() {
-                        ModelFamily::Converter => converter = Some((m.clone(), dyr.location(r))),
-                        ModelFamily::ElectricalControl => electrical = Some((m.clone(), dyr.location(r))),
-                        _ => plant = Some((m.clone(), dyr.location(r))),
+                    ModelParams::Renewable(m) => match m.clone().into_role() {
+                        RenewableRole::Converter(c) => converter = Some((c, dyr.location(r))),
+                        RenewableRole::ElectricalControl(e) => electrical = Some((e, dyr.location(r))),
+                        RenewableRole::PlantControl(p) => plant = Some((p, dyr.location(r))),
                     },
                 }
             }
@@ -605,25 +606,36 @@ impl Simulation {
                 renewable: None,
             };
             if let Some((c, c_line)) = converter {
-                let n_of = |p: &Option<(RenewableParams, String)>| p.as_ref().map_or(0, |(m, _)| m.state_names().len());
-                let (n_c, n_e, n_p) = (c.state_names().len(), n_of(&electrical), n_of(&plant));
+                // Each role's model: its name and what it does not support yet, with its DYR
+                // location.
+                let roles: Vec<(&'static str, Option<&'static str>, &String)> = [
+                    Some((c.model().model_name(), c.unsupported(), &c_line)),
+                    electrical.as_ref().map(|(e, line)| (e.model().model_name(), e.unsupported(), line)),
+                    plant.as_ref().map(|(p, line)| (p.model().model_name(), p.unsupported(), line)),
+                ]
+                .into_iter()
+                .flatten()
+                .collect();
+                let n_c = c.model().n_states();
+                let n_e = electrical.as_ref().map_or(0, |(e, _)| e.model().n_states());
+                let n_p = plant.as_ref().map_or(0, |(p, _)| p.model().n_states());
                 let bad = |model: &str, at: &str, what: &str| {
                     SimError::InvalidArgument(format!("{at}: {model} at bus {} id {}: {what}", g.bus, g.id))
                 };
-                for (m, line) in [Some(&(c.clone(), c_line)), electrical.as_ref(), plant.as_ref()].into_iter().flatten() {
-                    if let Some(why) = m.unsupported() {
-                        let (dyr, model, bus, id) = (line.clone(), m.model_name(), g.bus, g.id.clone());
+                for &(model, unsupported, line) in &roles {
+                    if let Some(why) = unsupported {
+                        let (dyr, bus, id) = (line.clone(), g.bus, g.id.clone());
                         return Err(SimError::UnsupportedModel { dyr, model, bus, id, reason: format!(": {why}") });
                     }
                 }
                 // DERA1 is its own electrical control.
-                if matches!(c, RenewableParams::Dera1(_)) {
-                    if let Some((m, line)) = electrical.as_ref().or(plant.as_ref()) {
-                        return Err(bad(m.model_name(), line, "DERA1 has its own controls: it takes no REEC or REPC model"));
+                if matches!(c, Converter::Dera1(_)) {
+                    if let Some(&(model, _, line)) = roles.get(1) {
+                        return Err(bad(model, line, "DERA1 has its own controls: it takes no REEC or REPC model"));
                     }
                 }
                 let mut vreg_bus = bus;
-                if let Some((RenewableParams::Repca1(p), line)) = &plant {
+                if let Some((PlantControl::Repca1(p), line)) = &plant {
                     if p.ireg != 0 {
                         vreg_bus = u32::try_from(p.ireg)
                             .ok()
@@ -684,7 +696,10 @@ impl Simulation {
                 unit.governor = Some(gv);
             }
             if let Some((s, _)) = stabilizer {
-                let model = s.model().map_err(unsupported)?;
+                if !s.input_supported() {
+                    return Err(unsupported(s.model_name()));
+                }
+                let model = s.model();
                 unit.at_stabilizer = n_states;
                 unit.n_stabilizer = model.n_states();
                 n_states += unit.n_stabilizer;
@@ -778,35 +793,25 @@ impl Simulation {
                     }
                 };
                 let mut violations = Vec::new();
-                let conv = r.converter.converter().expect("checked at build");
+                let conv = r.converter.model();
                 r.cmd0 = conv.init(v, s, &mut self.buf.x[r.converter_states()], &mut violations);
                 r.relaxation = conv.injection_relaxation().unwrap_or(0.0);
                 r.v_eff = v.norm();
-                record(r.converter.model_name(), std::mem::take(&mut violations));
+                record(conv.model_name(), std::mem::take(&mut violations));
                 let vm = v.norm();
                 r.refs0 = match &r.electrical {
                     Some(e) => {
                         let inputs = ElectricalControlInputs { vt: vm, pelec: s.re, qelec: s.im, pref: 0.0, qext: 0.0 };
-                        let refs = e.electrical_control().expect("checked at build").init(
-                            &inputs,
-                            &r.cmd0,
-                            &mut self.buf.x[r.electrical_states()],
-                            &mut violations,
-                        );
-                        record(e.model_name(), std::mem::take(&mut violations));
+                        let refs = e.model().init(&inputs, &r.cmd0, &mut self.buf.x[r.electrical_states()], &mut violations);
+                        record(e.model().model_name(), std::mem::take(&mut violations));
                         refs
                     }
                     None => PlantReferences { pref: r.cmd0.ipcmd * vm, qext: r.cmd0.iqcmd * vm },
                 };
                 if let Some(p) = &r.plant {
                     let inputs = PlantControlInputs { vreg: v0[r.vreg_bus], i, p: s.re, q: s.im, omega0: self.omega0 };
-                    p.plant_control().expect("checked at build").init(
-                        &inputs,
-                        &r.refs0,
-                        &mut self.buf.x[r.plant_states()],
-                        &mut violations,
-                    );
-                    record(p.model_name(), violations);
+                    p.model().init(&inputs, &r.refs0, &mut self.buf.x[r.plant_states()], &mut violations);
+                    record(p.model().model_name(), violations);
                 }
                 u.out = MachineOutputs { v, eterm: vm, i, pelec: s.re, qelec: s.im, angle: v.arg(), ..Default::default() };
                 continue;
@@ -825,7 +830,7 @@ impl Simulation {
             u.out = m.outputs(u.zsorce, xm, v);
             let mut violations = Vec::new();
             if let Some(s) = &u.stabilizer {
-                let model = s.model().expect("checked at build");
+                let model = s.model();
                 let inputs = stabilizer_inputs(&u.out, u.pmech);
                 model.init(&inputs, &mut self.buf.x[u.at_stabilizer..u.at_stabilizer + model.n_states()]);
             }
@@ -851,6 +856,9 @@ impl Simulation {
                         if !left.is_empty() {
                             report.unresolved_violations.push((u.bus_number, u.id.clone(), name, left));
                         }
+                        // The constants derived from the parameters hold limits too (IEEET1's
+                        // regulator bounds): derived again from the widened ones.
+                        u.exciter_consts = widened.consts();
                         u.exciter = Some(widened);
                     }
                     report.limit_violations.push((u.bus_number, u.id.clone(), name, std::mem::take(&mut violations)));
@@ -900,6 +908,7 @@ impl Simulation {
                         if !left.is_empty() {
                             report.unresolved_violations.push((u.bus_number, u.id.clone(), name, left));
                         }
+                        u.governor_consts = widened.consts();
                         u.governor = Some(widened);
                     }
                     report.limit_violations.push((u.bus_number, u.id.clone(), name, violations));
@@ -915,10 +924,9 @@ impl Simulation {
             }
         }
         self.substepped = (0..self.units.len()).filter(|&k| self.units[k].exciter_substeps > 1).collect();
-        let discrete = |u: &Unit| u.stabilizer.as_ref().is_some_and(|s| s.model().is_ok_and(|m| m.has_discrete_states()));
+        let discrete = |u: &Unit| u.stabilizer.as_ref().is_some_and(|s| s.model().has_discrete_states());
         self.discrete = (0..self.units.len()).filter(|&k| discrete(&self.units[k])).collect();
-        let discrete_converter =
-            |u: &Unit| u.renewable.as_ref().is_some_and(|r| r.converter.converter().is_some_and(|c| c.has_discrete_states()));
+        let discrete_converter = |u: &Unit| u.renewable.as_ref().is_some_and(|r| r.converter.model().has_discrete_states());
         self.discrete_converters = (0..self.units.len()).filter(|&k| discrete_converter(&self.units[k])).collect();
         self.rebuild_network()?;
         // The t = 0 network solution must reproduce the power flow.
@@ -1400,7 +1408,7 @@ impl Simulation {
         for &k in &self.discrete {
             let u = &self.units[k];
             if let (true, Some(s)) = (u.in_service, &u.stabilizer) {
-                let model = s.model().expect("checked at build");
+                let model = s.model();
                 switched |= model.update_discrete(&mut x[u.stabilizer_states()], &stabilizer_inputs(&u.out, u.pmech));
             }
         }
@@ -1409,7 +1417,7 @@ impl Simulation {
         for &k in &self.discrete_converters {
             let u = &self.units[k];
             if let (true, Some(r)) = (u.in_service, &u.renewable) {
-                let model = r.converter.converter().expect("checked at build");
+                let model = r.converter.model();
                 switched |= model.update_discrete(&mut x[r.converter_states()], u.out.v, self.omega0, h);
             }
         }
@@ -1556,7 +1564,7 @@ impl Simulation {
             x_machine: u.machine.as_ref().map_or(vec![], |m| slice(u.at_machine, m.model().n_states())),
             x_exciter: u.exciter.as_ref().map_or(vec![], |m| slice(u.at_exciter, m.model().n_states())),
             x_governor: u.governor.as_ref().map_or(vec![], |m| slice(u.at_governor, m.model().n_states())),
-            x_stabilizer: u.stabilizer.as_ref().map_or(vec![], |m| slice(u.at_stabilizer, m.model().expect("checked").n_states())),
+            x_stabilizer: u.stabilizer.as_ref().map_or(vec![], |m| slice(u.at_stabilizer, m.model().n_states())),
             out: u.out,
             efd: u.efd,
             pmech: u.pmech,
@@ -1587,11 +1595,13 @@ impl Simulation {
                 push(u.at_machine, model.model_name(), model.state_names());
             }
             if let Some(r) = &u.renewable {
-                push(r.at_converter, r.converter.model_name(), r.converter.state_names());
-                for (m, at) in [(&r.electrical, r.at_electrical), (&r.plant, r.at_plant)] {
-                    if let Some(m) = m {
-                        push(at, m.model_name(), m.state_names());
-                    }
+                let c = r.converter.model();
+                push(r.at_converter, c.model_name(), c.state_names());
+                if let Some(e) = &r.electrical {
+                    push(r.at_electrical, e.model().model_name(), e.model().state_names());
+                }
+                if let Some(p) = &r.plant {
+                    push(r.at_plant, p.model().model_name(), p.model().state_names());
                 }
             }
             if let Some(e) = &u.exciter {
@@ -1603,7 +1613,7 @@ impl Simulation {
                 push(u.at_governor, model.model_name(), model.state_names());
             }
             if let Some(s) = &u.stabilizer {
-                let model = s.model().expect("checked at build");
+                let model = s.model();
                 push(u.at_stabilizer, model.model_name(), model.state_names());
             }
         }

@@ -60,45 +60,15 @@ impl RenewableParams {
         }
     }
 
-    /// The converter model, if this is one.
-    pub fn converter(&self) -> Option<&dyn ConverterModel> {
+    /// The model sorted into its role, with that role's API (done once, when a unit is built;
+    /// the step then calls each role's model without a lookup that could fail).
+    pub fn into_role(self) -> RenewableRole {
         match self {
-            Self::Regca1(p) => Some(p),
-            Self::Dera1(p) => Some(p),
-            _ => None,
-        }
-    }
-
-    /// The electrical-control model, if this is one.
-    pub fn electrical_control(&self) -> Option<&dyn ElectricalControlModel> {
-        match self {
-            Self::Reeca1(p) => Some(p),
-            Self::Reecb1(p) => Some(p),
-            _ => None,
-        }
-    }
-
-    /// The plant-control model, if this is one.
-    pub fn plant_control(&self) -> Option<&dyn PlantControlModel> {
-        match self {
-            Self::Repca1(p) => Some(p),
-            _ => None,
-        }
-    }
-
-    /// Why the engine cannot run this record yet (data the model does not implement), if it
-    /// cannot.
-    pub fn unsupported(&self) -> Option<&'static str> {
-        const REMOTE_IREG: &str = "a remote IREG is not supported yet; set it to 0";
-        match self {
-            Self::Reeca1(p) if p.ireg != 0 => Some(REMOTE_IREG),
-            Self::Reeca1(p) => p.unsupported(),
-            Self::Dera1(p) => p.unsupported(),
-            Self::Reecb1(p) if p.ireg != 0 => Some(REMOTE_IREG),
-            Self::Repca1(p) if p.brch_from != 0 || p.brch_to != 0 => {
-                Some("branch measurement (FROMBUS/TOBUS) is not supported yet; set them to 0")
-            }
-            _ => None,
+            Self::Regca1(p) => RenewableRole::Converter(Converter::Regca1(p)),
+            Self::Dera1(p) => RenewableRole::Converter(Converter::Dera1(p)),
+            Self::Reeca1(p) => RenewableRole::ElectricalControl(ElectricalControl::Reeca1(p)),
+            Self::Reecb1(p) => RenewableRole::ElectricalControl(ElectricalControl::Reecb1(p)),
+            Self::Repca1(p) => RenewableRole::PlantControl(PlantControl::Repca1(p)),
         }
     }
 
@@ -113,15 +83,88 @@ impl RenewableParams {
             Self::Repca1(p) => p.state_names(),
         }
     }
+}
 
-    pub fn enforce_limits(&self, x: &mut [f64]) {
-        use crate::models::interface::DynamicModel;
+/// A renewable model in its role ([`RenewableParams::into_role`]).
+#[derive(Debug, Clone)]
+pub enum RenewableRole {
+    Converter(Converter),
+    ElectricalControl(ElectricalControl),
+    PlantControl(PlantControl),
+}
+
+/// A converter model: the current source the network sees.
+#[derive(Debug, Clone)]
+#[allow(clippy::large_enum_variant)] // one per converter unit, inside its boxed `RenewableUnit`
+pub enum Converter {
+    Regca1(Regca1Params),
+    Dera1(Dera1Params),
+}
+
+/// An electrical-control model: Pref/Qext to the converter's current commands.
+#[derive(Debug, Clone)]
+pub enum ElectricalControl {
+    Reeca1(Reeca1Params),
+    Reecb1(Reecb1Params),
+}
+
+/// A plant-control model: the plant's references for its electrical controllers.
+#[derive(Debug, Clone)]
+pub enum PlantControl {
+    Repca1(Repca1Params),
+}
+
+/// A remote IREG (REECA1, REECB1): the electrical controls regulate their own terminal only.
+const REMOTE_IREG: &str = "a remote IREG is not supported yet; set it to 0";
+
+impl Converter {
+    pub fn model(&self) -> &dyn ConverterModel {
         match self {
-            Self::Regca1(p) => p.enforce_limits(x),
-            Self::Dera1(p) => p.enforce_limits(x),
-            Self::Reeca1(p) => p.enforce_limits(x),
-            Self::Reecb1(p) => p.enforce_limits(x),
-            Self::Repca1(p) => p.enforce_limits(x),
+            Self::Regca1(p) => p,
+            Self::Dera1(p) => p,
+        }
+    }
+    /// Why the engine cannot run this record yet (data the model does not implement), if it
+    /// cannot.
+    pub fn unsupported(&self) -> Option<&'static str> {
+        match self {
+            Self::Regca1(_) => None,
+            Self::Dera1(p) => p.unsupported(),
+        }
+    }
+}
+
+impl ElectricalControl {
+    pub fn model(&self) -> &dyn ElectricalControlModel {
+        match self {
+            Self::Reeca1(p) => p,
+            Self::Reecb1(p) => p,
+        }
+    }
+    /// As [`Converter::unsupported`].
+    pub fn unsupported(&self) -> Option<&'static str> {
+        match self {
+            Self::Reeca1(p) if p.ireg != 0 => Some(REMOTE_IREG),
+            Self::Reeca1(p) => p.unsupported(),
+            Self::Reecb1(p) if p.ireg != 0 => Some(REMOTE_IREG),
+            Self::Reecb1(_) => None,
+        }
+    }
+}
+
+impl PlantControl {
+    pub fn model(&self) -> &dyn PlantControlModel {
+        match self {
+            Self::Repca1(p) => p,
+        }
+    }
+    /// As [`Converter::unsupported`].
+    pub fn unsupported(&self) -> Option<&'static str> {
+        match self {
+            Self::Repca1(p) if p.brch_from != 0 || p.brch_to != 0 => {
+                Some("branch measurement (FROMBUS/TOBUS) is not supported yet; set them to 0")
+            }
+            Self::Repca1(_) => None,
         }
     }
 }

@@ -310,7 +310,7 @@ mod tests {
             p.init(&inputs, &mut x);
             assert_eq!(p.output(&x, &inputs), 0.0, "mode {mode}");
             assert!(derivs(&p, &x, &inputs).iter().all(|d| d.abs() < 1e-12), "mode {mode}");
-            assert!(StabilizerParams::Ieeest(p).model().is_ok());
+            assert!(StabilizerParams::Ieeest(p).input_supported());
         }
         // A 4th-order filter with every coefficient set, too.
         let p = IeeestParams { a3: 0.2, a4: 0.01, t1: 0.3, t3: 0.1, t4: 0.05, mode: 3, ..params() };
@@ -325,7 +325,7 @@ mod tests {
     fn unsupported_modes_are_refused() {
         for (mode, busr) in [(6, 0), (5, 2000), (0, 0), (7, 0)] {
             let p = StabilizerParams::Ieeest(IeeestParams { mode, busr, ..params() });
-            assert_eq!(p.model().err(), Some("IEEEST"), "mode {mode} busr {busr}");
+            assert!(!p.input_supported(), "mode {mode} busr {busr}");
         }
     }
 

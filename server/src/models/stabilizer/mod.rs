@@ -44,26 +44,34 @@ pub enum StabilizerConsts {
 }
 
 impl StabilizerParams {
-    /// The model's equations, or `Err(model name)` where they are not implemented: IEEEST with
-    /// MODE 6 (derivative of bus voltage), MODE 5 on a remote bus, or an unknown MODE; PSS2A,
+    /// Whether the model's equations cover this record's input signal: not for IEEEST with
+    /// MODE 6 (derivative of bus voltage), MODE 5 on a remote bus or an unknown MODE; PSS2A,
     /// PSS2B and PSS2C with such an input code (or PSS2C's code 7, compensated frequency), or a
-    /// ramp-tracking filter of more than 8 states.
-    pub fn model(&self) -> Result<&dyn StabilizerModel, &'static str> {
+    /// ramp-tracking filter of more than 8 states. The engine refuses a record without them
+    /// when it builds the unit, so the step never meets one.
+    pub fn input_supported(&self) -> bool {
         match self {
-            Self::Ieeest(p) if p.input_supported() => Ok(p),
-            Self::Ieeest(p) => Err(p.model_name()),
-            Self::Pss2a(p) if p.input_supported() => Ok(p),
-            Self::Pss2a(p) => Err(p.model_name()),
-            Self::Pss2b(p) if p.input_supported() => Ok(p),
-            Self::Pss2b(p) => Err(p.model_name()),
-            Self::Pss2c(p) if p.input_supported() => Ok(p),
-            Self::Pss2c(p) => Err(p.model_name()),
-            Self::Stab1(p) => Ok(p),
+            Self::Ieeest(p) => p.input_supported(),
+            Self::Pss2a(p) => p.input_supported(),
+            Self::Pss2b(p) => p.input_supported(),
+            Self::Pss2c(p) => p.input_supported(),
+            Self::Stab1(_) => true,
+        }
+    }
+
+    /// The model's equations.
+    pub fn model(&self) -> &dyn StabilizerModel {
+        match self {
+            Self::Ieeest(p) => p,
+            Self::Pss2a(p) => p,
+            Self::Pss2b(p) => p,
+            Self::Pss2c(p) => p,
+            Self::Stab1(p) => p,
         }
     }
 
     // The step loop's calls, by static dispatch (see `MachineParams::outputs_at`); only for
-    // parameters whose `model()` is Ok (the engine checks that when it builds the unit).
+    // records whose input is supported (the engine checks that when it builds the unit).
 
     /// The constants the model derives from its parameters, for
     /// [`Self::output_and_derivatives_with`].
