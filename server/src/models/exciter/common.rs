@@ -111,6 +111,14 @@ pub(crate) struct DcCore {
     pub scale_by_eterm: bool,
 }
 
+/// Indices of the states in the model's slice, in [`DcCore::STATES`] order.
+const VM: usize = 0;
+const XLL: usize = 1;
+const VR: usize = 2;
+pub(crate) const EFD: usize = 3;
+const VF: usize = 4;
+const KE: usize = 5;
+
 impl DcCore {
     pub const STATES: &'static [&'static str] = &["vm", "xll", "vr", "efd", "vf", "ke"];
 
@@ -142,12 +150,12 @@ impl DcCore {
         let ke = dc_effective_ke(self.ke, self.base_limits().1, efd0, &sat);
         let vr0 = ke * efd0 + saturation_excess(&sat, efd0);
         let vll0 = div_or_zero(vr0, self.ka);
-        x[0] = inputs.ecomp;
-        x[1] = vll0;
-        x[2] = vr0;
-        x[3] = efd0;
-        x[4] = efd0;
-        x[5] = ke;
+        x[VM] = inputs.ecomp;
+        x[XLL] = vll0;
+        x[VR] = vr0;
+        x[EFD] = efd0;
+        x[VF] = efd0;
+        x[KE] = ke;
         let (lo, hi) = self.limits(inputs.eterm);
         let scale = if self.scale_by_eterm { inputs.eterm } else { 1.0 };
         let (lo_from, hi_from) = dc_limit_fields(self.vrmax, scale);
@@ -158,18 +166,18 @@ impl DcCore {
     pub fn derivatives(&self, x: &[f64], inputs: &ExciterInputs, dx: &mut [f64]) {
         let sat = self.sat();
         let (lo, hi) = self.limits(inputs.eterm);
-        let efd = x[3];
-        let vm = lag(x[0], inputs.ecomp, 1.0, self.tr);
-        let vf = washout(x[4], efd, self.kf, self.tf);
+        let efd = x[EFD];
+        let vm = lag(x[VM], inputs.ecomp, 1.0, self.tr);
+        let vf = washout(x[VF], efd, self.kf, self.tf);
         let verr = inputs.vref + Self::vs(inputs) - vm.y - vf.y;
-        let ll = lead_lag(x[1], verr, self.tc, self.tb);
-        let vr = lag_nonwindup(x[2], hv_gate(ll.y, inputs.vuel), self.ka, self.ta, lo, hi);
-        dx[0] = vm.dx;
-        dx[1] = ll.dx;
-        dx[2] = vr.dx;
-        dx[3] = if self.te == 0.0 { 0.0 } else { (vr.y - x[5] * efd - saturation_excess(&sat, efd)) / self.te };
-        dx[4] = vf.dx;
-        dx[5] = 0.0;
+        let ll = lead_lag(x[XLL], verr, self.tc, self.tb);
+        let vr = lag_nonwindup(x[VR], hv_gate(ll.y, inputs.vuel), self.ka, self.ta, lo, hi);
+        dx[VM] = vm.dx;
+        dx[XLL] = ll.dx;
+        dx[VR] = vr.dx;
+        dx[EFD] = if self.te == 0.0 { 0.0 } else { (vr.y - x[KE] * efd - saturation_excess(&sat, efd)) / self.te };
+        dx[VF] = vf.dx;
+        dx[KE] = 0.0;
     }
 
     /// Clamps VR to the fixed limits (DC1A only: DC2A limits move with ETERM, which
@@ -177,7 +185,7 @@ impl DcCore {
     pub fn enforce_limits(&self, x: &mut [f64]) {
         if self.ta != 0.0 && !self.scale_by_eterm {
             let (lo, hi) = self.base_limits();
-            x[2] = x[2].clamp(lo.min(hi), hi.max(lo));
+            x[VR] = x[VR].clamp(lo.min(hi), hi.max(lo));
         }
     }
 }

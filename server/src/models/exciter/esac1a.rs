@@ -72,6 +72,13 @@ impl CheckParams for Esac1aParams {
     }
 }
 
+/// Indices of the states in the model's slice, in [`Esac1aParams::STATES`] order.
+const VM: usize = 0;
+const XLL: usize = 1;
+const VA: usize = 2;
+const VE: usize = 3;
+const VF: usize = 4;
+
 /// ESAC1A dynamics (IEEE 421.5-1992 AC1A; PSS/E Model Library: ESAC1A; docs/models.md#esac1a).
 ///
 /// Block diagram, in words:
@@ -107,9 +114,9 @@ impl DynamicModel for Esac1aParams {
     }
     fn enforce_limits(&self, x: &mut [f64]) {
         if self.ta != 0.0 {
-            x[2] = x[2].clamp(self.vamin.min(self.vamax), self.vamax.max(self.vamin));
+            x[VA] = x[VA].clamp(self.vamin.min(self.vamax), self.vamax.max(self.vamin));
         }
-        x[3] = x[3].max(0.0);
+        x[VE] = x[VE].max(0.0);
     }
 }
 
@@ -120,38 +127,38 @@ impl ExciterModel for Esac1aParams {
         let vfe0 = ac_vfe(ve0, self.ke, self.kd, inputs.xadifd, &sat);
         let va0 = vfe0;
         let vll0 = div_or_zero(va0, self.ka);
-        x[0] = inputs.ecomp;
-        x[1] = vll0;
-        x[2] = va0;
-        x[3] = ve0;
-        x[4] = vfe0;
+        x[VM] = inputs.ecomp;
+        x[XLL] = vll0;
+        x[VA] = va0;
+        x[VE] = ve0;
+        x[VF] = vfe0;
         check_limit_fields(violations, "VA", va0, (self.vamin, Some(LimitField::of("vamin"))), (self.vamax, Some(LimitField::of("vamax"))));
         check_limit_fields(violations, "VR", va0, (self.vrmin, Some(LimitField::of("vrmin"))), (self.vrmax, Some(LimitField::of("vrmax"))));
         inputs.ecomp - inputs.vothsg + vll0
     }
 
     fn efd(&self, x: &[f64], inputs: &ExciterInputs) -> f64 {
-        let ve = x[3].max(0.0);
+        let ve = x[VE].max(0.0);
         rectified_voltage(ve, self.kc, inputs.xadifd)
     }
 
     fn derivatives(&self, x: &[f64], inputs: &ExciterInputs, dx: &mut [f64]) {
         let sat = self.saturation();
-        let ve = x[3];
+        let ve = x[VE];
         let vfe = ac_vfe(ve, self.ke, self.kd, inputs.xadifd, &sat);
-        let vm = lag(x[0], inputs.ecomp, 1.0, self.tr);
-        let vf = washout(x[4], vfe, self.kf, self.tf);
+        let vm = lag(x[VM], inputs.ecomp, 1.0, self.tr);
+        let vf = washout(x[VF], vfe, self.kf, self.tf);
         let verr = inputs.vref + inputs.vothsg - vm.y - vf.y;
-        let ll = lead_lag(x[1], verr, self.tc, self.tb);
-        let va = lag_nonwindup(x[2], ll.y, self.ka, self.ta, self.vamin, self.vamax);
+        let ll = lead_lag(x[XLL], verr, self.tc, self.tb);
+        let va = lag_nonwindup(x[VA], ll.y, self.ka, self.ta, self.vamin, self.vamax);
         let vr = lv_gate(hv_gate(va.y, inputs.vuel), inputs.voel).clamp(self.vrmin.min(self.vrmax), self.vrmax.max(self.vrmin));
         let k = if self.te == 0.0 { 0.0 } else { 1.0 / self.te };
         let e = integrator_nonwindup(ve, vr - vfe, k, 0.0, f64::INFINITY);
-        dx[0] = vm.dx;
-        dx[1] = ll.dx;
-        dx[2] = va.dx;
-        dx[3] = e.dx;
-        dx[4] = vf.dx;
+        dx[VM] = vm.dx;
+        dx[XLL] = ll.dx;
+        dx[VA] = va.dx;
+        dx[VE] = e.dx;
+        dx[VF] = vf.dx;
     }
 }
 
@@ -212,7 +219,7 @@ mod tests {
             let (x, _, viol) = init_at_rest(&p, 2.0, inputs(2.1));
             assert!(viol.is_empty(), "{viol:?}");
             if p.kc > 0.0 {
-                assert!(x[3] > 2.0, "VE0 {} above EFD0 with rectifier loading", x[3]);
+                assert!(x[VE] > 2.0, "VE0 {} above EFD0 with rectifier loading", x[VE]);
             }
         }
     }
@@ -223,34 +230,34 @@ mod tests {
         let (x, mut inp, _) = init_at_rest(&p, 2.0, inputs(2.1));
         inp.vref += 0.01;
         let dx = derivs(&p, &x, &inp);
-        assert!((dx[2] - p.ka * 0.01 / p.ta).abs() < 1e-9, "dVA/dt {}", dx[2]);
-        assert_eq!(dx[3], 0.0);
+        assert!((dx[VA] - p.ka * 0.01 / p.ta).abs() < 1e-9, "dVA/dt {}", dx[VA]);
+        assert_eq!(dx[VE], 0.0);
         // The three-bus record has a lead-lag (TB = 0.1, TC = 0) and TR.
         let p = record(RECORD);
         let (x, mut inp, _) = init_at_rest(&p, 2.0, inputs(2.1));
         inp.vref += 0.01;
         let dx = derivs(&p, &x, &inp);
-        assert!((dx[1] - 0.01 / p.tb).abs() < 1e-12);
-        assert_eq!(dx[2], 0.0, "TC = 0: the lag part has not moved yet");
+        assert!((dx[XLL] - 0.01 / p.tb).abs() < 1e-12);
+        assert_eq!(dx[VA], 0.0, "TC = 0: the lag part has not moved yet");
     }
 
     #[test]
     fn limits() {
         let p = record(ACTIVSG_RECORD);
         let (mut x, mut inp, _) = init_at_rest(&p, 2.0, inputs(2.1));
-        x[2] = 100.0;
-        x[3] = -1.0;
+        x[VA] = 100.0;
+        x[VE] = -1.0;
         p.enforce_limits(&mut x);
-        assert_eq!(x[2], p.vamax);
-        assert_eq!(x[3], 0.0);
+        assert_eq!(x[VA], p.vamax);
+        assert_eq!(x[VE], 0.0);
         inp.vref += 1.0;
         let dx = derivs(&p, &x, &inp);
-        assert_eq!(dx[2], 0.0, "VA pushed beyond VAMAX");
+        assert_eq!(dx[VA], 0.0, "VA pushed beyond VAMAX");
         // VR is clamped at VRMAX (9) although VA = 15.2.
         let vfe = ac_vfe(0.0, p.ke, p.kd, inp.xadifd, &p.saturation());
-        assert!((dx[3] - (p.vrmax - vfe) / p.te).abs() < 1e-12);
+        assert!((dx[VE] - (p.vrmax - vfe) / p.te).abs() < 1e-12);
         // VE at zero and driven down stays there.
-        x[2] = p.vamin;
+        x[VA] = p.vamin;
         inp.vref -= 10.0;
         assert_eq!(derivs(&p, &x, &inp)[3], 0.0);
         assert_eq!(p.efd(&x, &inp), 0.0);

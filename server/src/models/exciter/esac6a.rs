@@ -75,6 +75,13 @@ impl CheckParams for Esac6aParams {
     }
 }
 
+/// Indices of the states in the model's slice, in [`Esac6aParams::STATES`] order.
+const VM: usize = 0;
+const XA: usize = 1;
+const XLL: usize = 2;
+const VE: usize = 3;
+const XH: usize = 4;
+
 /// ESAC6A dynamics (IEEE 421.5-1992 AC6A; PSS/E Model Library: ESAC6A; docs/models.md#esac6a).
 ///
 /// Block diagram, in words:
@@ -123,9 +130,9 @@ impl DynamicModel for Esac6aParams {
     }
     fn enforce_limits(&self, x: &mut [f64]) {
         if self.ta != 0.0 {
-            x[1] = x[1].clamp(self.vamin.min(self.vamax), self.vamax.max(self.vamin));
+            x[XA] = x[XA].clamp(self.vamin.min(self.vamax), self.vamax.max(self.vamin));
         }
-        x[3] = x[3].max(0.0);
+        x[VE] = x[VE].max(0.0);
     }
 }
 
@@ -137,11 +144,11 @@ impl ExciterModel for Esac6aParams {
         let uh0 = self.kh * (vfe0 - self.vfelim);
         let vh0 = uh0.clamp(0.0_f64.min(self.vhmax), self.vhmax.max(0.0));
         let va0 = vfe0 + vh0;
-        x[0] = inputs.ecomp;
-        x[1] = va0;
-        x[2] = va0;
-        x[3] = ve0;
-        x[4] = uh0;
+        x[VM] = inputs.ecomp;
+        x[XA] = va0;
+        x[XLL] = va0;
+        x[VE] = ve0;
+        x[XH] = uh0;
         check_limit_fields(violations, "VA", va0, (self.vamin, Some(LimitField::of("vamin"))), (self.vamax, Some(LimitField::of("vamax"))));
         check_limit_fields(
             violations,
@@ -154,28 +161,28 @@ impl ExciterModel for Esac6aParams {
     }
 
     fn efd(&self, x: &[f64], inputs: &ExciterInputs) -> f64 {
-        let ve = x[3].max(0.0);
+        let ve = x[VE].max(0.0);
         rectified_voltage(ve, self.kc, inputs.xadifd)
     }
 
     fn derivatives(&self, x: &[f64], inputs: &ExciterInputs, dx: &mut [f64]) {
         let sat = self.saturation();
-        let ve = x[3];
+        let ve = x[VE];
         let vfe = ac_vfe(ve, self.ke, self.kd, inputs.xadifd, &sat);
-        let vm = lag(x[0], inputs.ecomp, 1.0, self.tr);
+        let vm = lag(x[VM], inputs.ecomp, 1.0, self.tr);
         let verr = inputs.vref + summed_signals(inputs) - vm.y;
-        let va = limited_lead_lag(x[1], self.ka * verr, self.tk, self.ta, self.vamin, self.vamax);
-        let ll = lead_lag(x[2], va.y, self.tc, self.tb);
-        let vh = limited_lead_lag(x[4], self.kh * (vfe - self.vfelim), self.tj, self.th, 0.0, self.vhmax);
+        let va = limited_lead_lag(x[XA], self.ka * verr, self.tk, self.ta, self.vamin, self.vamax);
+        let ll = lead_lag(x[XLL], va.y, self.tc, self.tb);
+        let vh = limited_lead_lag(x[XH], self.kh * (vfe - self.vfelim), self.tj, self.th, 0.0, self.vhmax);
         let (lo, hi) = (self.vrmin * inputs.eterm, self.vrmax * inputs.eterm);
         let vr = (ll.y - vh.y).clamp(lo.min(hi), hi.max(lo));
         let k = if self.te == 0.0 { 0.0 } else { 1.0 / self.te };
         let e = integrator_nonwindup(ve, vr - vfe, k, 0.0, f64::INFINITY);
-        dx[0] = vm.dx;
-        dx[1] = va.dx;
-        dx[2] = ll.dx;
-        dx[3] = e.dx;
-        dx[4] = vh.dx;
+        dx[VM] = vm.dx;
+        dx[XA] = va.dx;
+        dx[XLL] = ll.dx;
+        dx[VE] = e.dx;
+        dx[XH] = vh.dx;
     }
 }
 
@@ -247,18 +254,18 @@ mod tests {
         inp.vref += 0.01;
         let dx = derivs(&p, &x, &inp);
         // dxa/dt = (KA·ΔVerr)/TA and dxll/dt follows the lead TK/TA of VA.
-        assert!((dx[1] - p.ka * 0.01 / p.ta).abs() < 1e-9, "dxa/dt {}", dx[1]);
+        assert!((dx[XA] - p.ka * 0.01 / p.ta).abs() < 1e-9, "dxa/dt {}", dx[XA]);
         let dva = p.ka * 0.01 * p.tk / p.ta;
-        assert!((dx[2] - dva / p.tb).abs() < 1e-9, "dxll/dt {}", dx[2]);
+        assert!((dx[XLL] - dva / p.tb).abs() < 1e-9, "dxll/dt {}", dx[XLL]);
     }
 
     #[test]
     fn limits() {
         let p = record();
         let (mut x, mut inp, _) = init_at_rest(&p, 2.0, inputs(2.0));
-        x[1] = 1e3;
+        x[XA] = 1e3;
         p.enforce_limits(&mut x);
-        assert_eq!(x[1], p.vamax);
+        assert_eq!(x[XA], p.vamax);
         inp.vref += 1.0;
         assert_eq!(derivs(&p, &x, &inp)[1], 0.0, "VA at VAMAX, pushed outward");
         inp.vref -= 1.001;
@@ -267,11 +274,11 @@ mod tests {
         assert_eq!(derivs(&p, &x, &inp)[1], 0.0, "output at VAMIN, pushed down: frozen");
         // VR limits scale with ETERM.
         inp.vref += 2.001;
-        x[2] = p.vamax;
+        x[XLL] = p.vamax;
         inp.eterm = 0.5;
         let dx = derivs(&p, &x, &inp);
-        let vfe = ac_vfe(x[3], p.ke, p.kd, inp.xadifd, &p.saturation());
-        assert!((dx[3] - (p.vrmax * 0.5 - vfe) / p.te).abs() < 1e-12);
+        let vfe = ac_vfe(x[VE], p.ke, p.kd, inp.xadifd, &p.saturation());
+        assert!((dx[VE] - (p.vrmax * 0.5 - vfe) / p.te).abs() < 1e-12);
     }
 
     /// ACTIVSg2000 buses 4030 and 6110 (ESAC6A with KD = 22.5): VFE0 = VE0·KE + KD·XADIFD0 ≈ 37
@@ -302,7 +309,7 @@ mod tests {
             let names: Vec<_> = viol.iter().map(|v| v.quantity).collect();
             assert_eq!(names, ["VA", "VR"]);
             // Kept limits: VE runs down at (VRMAX·ETERM − VFE0)/TE.
-            assert!(dx[3] < -20.0, "dVE/dt {}", dx[3]);
+            assert!(dx[VE] < -20.0, "dVE/dt {}", dx[VE]);
         }
     }
 }

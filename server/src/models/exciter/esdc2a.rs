@@ -122,7 +122,7 @@ impl ExciterModel for Esdc2aParams {
         self.core().init(efd0, inputs, x, violations)
     }
     fn efd(&self, x: &[f64], _inputs: &ExciterInputs) -> f64 {
-        x[3]
+        x[super::common::EFD]
     }
     fn derivatives(&self, x: &[f64], inputs: &ExciterInputs, dx: &mut [f64]) {
         self.core().derivatives(x, inputs, dx);

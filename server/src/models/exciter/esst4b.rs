@@ -64,6 +64,12 @@ impl CheckParams for Esst4bParams {
     }
 }
 
+/// Indices of the states in the model's slice, in [`Esst4bParams::STATES`] order.
+const VM: usize = 0;
+const XR: usize = 1;
+const VR: usize = 2;
+const XM: usize = 3;
+
 /// ESST4B dynamics (IEEE 421.5-2005 ST4B; PSS/E Model Library: ESST4B; docs/models.md#esst4b).
 ///
 /// Block diagram, in words:
@@ -124,10 +130,10 @@ impl Esst4bParams {
     /// The regulator ahead of the inner loop: transducer, outer PI and bridge lag (the Vm, VRPI
     /// and VR blocks), which do not see the source VB.
     fn regulator(&self, x: &[f64], inputs: &ExciterInputs) -> (BlockOut, BlockOut, BlockOut) {
-        let vm = lag(x[0], inputs.ecomp, 1.0, self.tr);
+        let vm = lag(x[VM], inputs.ecomp, 1.0, self.tr);
         let verr = inputs.vref - vm.y + inputs.vothsg + summing(inputs.vuel);
-        let vrpi = Self::pi_stage(x[1], verr, self.kpr, self.kir, self.vrmin, self.vrmax);
-        let vr = lag(x[2], vrpi.y, 1.0, self.ta);
+        let vrpi = Self::pi_stage(x[XR], verr, self.kpr, self.kir, self.vrmin, self.vrmax);
+        let vr = lag(x[VR], vrpi.y, 1.0, self.ta);
         (vm, vrpi, vr)
     }
 
@@ -135,22 +141,22 @@ impl Esst4bParams {
     /// gives, whose inner PI input `VR − KG·EFD` is then VR (but for the sign of a zero VR).
     fn regulator_derivatives(&self, x: &[f64], inputs: &ExciterInputs, dx: &mut [f64]) {
         let (vm, vrpi, vr) = self.regulator(x, inputs);
-        dx[0] = vm.dx;
-        dx[1] = vrpi.dx;
-        dx[2] = vr.dx;
-        dx[3] = Self::pi_stage(x[3], vr.y, self.kpm, self.kim, self.vmmin, self.vmmax).dx;
+        dx[VM] = vm.dx;
+        dx[XR] = vrpi.dx;
+        dx[VR] = vr.dx;
+        dx[XM] = Self::pi_stage(x[XM], vr.y, self.kpm, self.kim, self.vmmin, self.vmmax).dx;
     }
 
     /// All signals: (EFD, VRPI block, VR block, inner PI block).
     fn signals(&self, x: &[f64], inputs: &ExciterInputs) -> (f64, BlockOut, BlockOut, BlockOut) {
         let (_, vrpi, vr) = self.regulator(x, inputs);
         let vb = self.vb(inputs);
-        let xm = if self.kim == 0.0 { 0.0 } else { x[3] };
+        let xm = if self.kim == 0.0 { 0.0 } else { x[XM] };
         // Solve the KG loop: VM = clamp(KPM·(VR − KG·VB·VM) + xM).
         // (KG = 0, every ACTIVSg2000 record: no loop, and no division by exactly 1.)
         let vm_free = if self.kg == 0.0 { self.kpm * vr.y + xm } else { (self.kpm * vr.y + xm) / (1.0 + self.kpm * self.kg * vb) };
         let efd_loop = vb * vm_free.clamp(self.vmmin.min(self.vmmax), self.vmmax.max(self.vmmin));
-        let inner = Self::pi_stage(x[3], vr.y - self.kg * efd_loop, self.kpm, self.kim, self.vmmin, self.vmmax);
+        let inner = Self::pi_stage(x[XM], vr.y - self.kg * efd_loop, self.kpm, self.kim, self.vmmin, self.vmmax);
         let vm_out = lv_gate(inner.y, inputs.voel);
         let efd = vb * vm_out;
         (efd, vrpi, vr, BlockOut { y: vm_out, dx: inner.dx })
@@ -166,10 +172,10 @@ impl DynamicModel for Esst4bParams {
     }
     fn enforce_limits(&self, x: &mut [f64]) {
         if self.kir != 0.0 {
-            x[1] = x[1].clamp(self.vrmin.min(self.vrmax), self.vrmax.max(self.vrmin));
+            x[XR] = x[XR].clamp(self.vrmin.min(self.vrmax), self.vrmax.max(self.vrmin));
         }
         if self.kim != 0.0 {
-            x[3] = x[3].clamp(self.vmmin.min(self.vmmax), self.vmmax.max(self.vmmin));
+            x[XM] = x[XM].clamp(self.vmmin.min(self.vmmax), self.vmmax.max(self.vmmin));
         }
     }
 }
@@ -183,15 +189,15 @@ impl ExciterModel for Esst4bParams {
         let vm0 = div_or_zero(efd0, vb0);
         let (xm0, vr0) = if self.kim != 0.0 { (vm0, self.kg * efd0) } else { (0.0, div_or_zero(vm0, self.kpm) + self.kg * efd0) };
         let vmeas0 = inputs.ecomp;
-        x[0] = vmeas0;
-        x[2] = vr0;
-        x[3] = xm0;
+        x[VM] = vmeas0;
+        x[VR] = vr0;
+        x[XM] = xm0;
         let vs = inputs.vothsg + summing(inputs.vuel);
         let vref = if self.kir != 0.0 {
-            x[1] = vr0;
+            x[XR] = vr0;
             vmeas0 - vs
         } else {
-            x[1] = 0.0;
+            x[XR] = 0.0;
             vmeas0 - vs + div_or_zero(vr0, self.kpr)
         };
         check_limit_fields(violations, "VR", vr0, (self.vrmin, Some(LimitField::of("vrmin"))), (self.vrmax, Some(LimitField::of("vrmax"))));
@@ -210,10 +216,10 @@ impl ExciterModel for Esst4bParams {
     /// VB (rectifier loading, |VE|) and the KG loop once for both.
     fn efd_and_derivatives(&self, x: &[f64], inputs: &ExciterInputs, dx: &mut [f64]) -> f64 {
         let (efd, vrpi, vr, vm) = self.signals(x, inputs);
-        dx[0] = lag(x[0], inputs.ecomp, 1.0, self.tr).dx;
-        dx[1] = vrpi.dx;
-        dx[2] = vr.dx;
-        dx[3] = vm.dx;
+        dx[VM] = lag(x[VM], inputs.ecomp, 1.0, self.tr).dx;
+        dx[XR] = vrpi.dx;
+        dx[VR] = vr.dx;
+        dx[XM] = vm.dx;
         efd
     }
 
@@ -299,10 +305,10 @@ mod tests {
         let (x, inp, viol) = init_at_rest(&p, 2.0, inputs(2.0));
         assert!(viol.is_empty(), "{viol:?}");
         // KIM = 0: pure gain, VR0 = VM0/KPM; KIR ≠ 0: VREF = Vm0.
-        assert_eq!(x[3], 0.0);
+        assert_eq!(x[XM], 0.0);
         assert!((inp.vref - inp.ecomp).abs() < 1e-15);
         let vb = (p.kp * 1.02 * fex(rectifier_load(p.kc, 2.0, p.kp * 1.02))).min(p.vbmax);
-        assert!((x[2] - 2.0 / vb).abs() < 1e-12);
+        assert!((x[VR] - 2.0 / vb).abs() < 1e-12);
         // The other forms: inner integrator, KIR = 0, the KG loop, TA and TR, a source angle.
         let mut q = p.clone();
         q.kim = 2.0;
@@ -321,10 +327,10 @@ mod tests {
     fn vref_step() {
         let p = record();
         let (x, mut inp, _) = init_at_rest(&p, 2.0, inputs(2.0));
-        let vb = p.efd(&x, &inp) / x[2];
+        let vb = p.efd(&x, &inp) / x[VR];
         inp.vref += 0.01;
         let dx = derivs(&p, &x, &inp);
-        assert!((dx[1] - p.kir * 0.01).abs() < 1e-12, "dxR/dt {}", dx[1]);
+        assert!((dx[XR] - p.kir * 0.01).abs() < 1e-12, "dxR/dt {}", dx[XR]);
         // TA = 0, KIM = 0: the proportional paths act on EFD at once.
         let efd = p.efd(&x, &inp);
         assert!((efd - (2.0 + vb * p.kpm * p.kpr * 0.01)).abs() < 1e-12, "EFD {efd}");
@@ -334,16 +340,16 @@ mod tests {
         let (x, mut inp, _) = init_at_rest(&q, 2.0, inputs(2.0));
         inp.vref += 0.01;
         let dx = derivs(&q, &x, &inp);
-        assert!((dx[2] - q.kpr * 0.01 / q.ta).abs() < 1e-12);
+        assert!((dx[VR] - q.kpr * 0.01 / q.ta).abs() < 1e-12);
     }
 
     #[test]
     fn regulator_is_non_windup() {
         let p = record();
         let (mut x, mut inp, _) = init_at_rest(&p, 2.0, inputs(2.0));
-        x[1] = 50.0;
+        x[XR] = 50.0;
         p.enforce_limits(&mut x);
-        assert_eq!(x[1], p.vrmax);
+        assert_eq!(x[XR], p.vrmax);
         inp.vref += 1.0;
         assert_eq!(derivs(&p, &x, &inp)[1], 0.0, "frozen at VRMAX");
         inp.vref -= 0.2;

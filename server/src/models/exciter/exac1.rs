@@ -65,6 +65,13 @@ impl CheckParams for Exac1Params {
     }
 }
 
+/// Indices of the states in the model's slice, in [`Exac1Params::STATES`] order.
+const VM: usize = 0;
+const XLL: usize = 1;
+const VR: usize = 2;
+const VE: usize = 3;
+const VF: usize = 4;
+
 /// EXAC1 dynamics (IEEE 1981 type AC1; PSS/E Model Library: EXAC1; docs/models.md#exac1).
 ///
 /// Block diagram, in words:
@@ -98,9 +105,9 @@ impl DynamicModel for Exac1Params {
     }
     fn enforce_limits(&self, x: &mut [f64]) {
         if self.ta != 0.0 {
-            x[2] = x[2].clamp(self.vrmin.min(self.vrmax), self.vrmax.max(self.vrmin));
+            x[VR] = x[VR].clamp(self.vrmin.min(self.vrmax), self.vrmax.max(self.vrmin));
         }
-        x[3] = x[3].max(0.0);
+        x[VE] = x[VE].max(0.0);
     }
 }
 
@@ -110,11 +117,11 @@ impl ExciterModel for Exac1Params {
         let ve0 = inverse_fex(efd0, self.kc, inputs.xadifd);
         let vfe0 = ac_vfe(ve0, self.ke, self.kd, inputs.xadifd, &sat);
         let vll0 = div_or_zero(vfe0, self.ka);
-        x[0] = inputs.ecomp;
-        x[1] = vll0;
-        x[2] = vfe0;
-        x[3] = ve0;
-        x[4] = vfe0;
+        x[VM] = inputs.ecomp;
+        x[XLL] = vll0;
+        x[VR] = vfe0;
+        x[VE] = ve0;
+        x[VF] = vfe0;
         check_limit_fields(
             violations,
             "VR",
@@ -126,26 +133,26 @@ impl ExciterModel for Exac1Params {
     }
 
     fn efd(&self, x: &[f64], inputs: &ExciterInputs) -> f64 {
-        let ve = x[3].max(0.0);
+        let ve = x[VE].max(0.0);
         rectified_voltage(ve, self.kc, inputs.xadifd)
     }
 
     fn derivatives(&self, x: &[f64], inputs: &ExciterInputs, dx: &mut [f64]) {
         let sat = self.saturation();
-        let ve = x[3];
+        let ve = x[VE];
         let vfe = ac_vfe(ve, self.ke, self.kd, inputs.xadifd, &sat);
-        let vm = lag(x[0], inputs.ecomp, 1.0, self.tr);
-        let vf = washout(x[4], vfe, self.kf, self.tf);
+        let vm = lag(x[VM], inputs.ecomp, 1.0, self.tr);
+        let vf = washout(x[VF], vfe, self.kf, self.tf);
         let verr = inputs.vref + summed_signals(inputs) - vm.y - vf.y;
-        let ll = lead_lag(x[1], verr, self.tc, self.tb);
-        let vr = lag_nonwindup(x[2], ll.y, self.ka, self.ta, self.vrmin, self.vrmax);
+        let ll = lead_lag(x[XLL], verr, self.tc, self.tb);
+        let vr = lag_nonwindup(x[VR], ll.y, self.ka, self.ta, self.vrmin, self.vrmax);
         let k = if self.te == 0.0 { 0.0 } else { 1.0 / self.te };
         let e = integrator_nonwindup(ve, vr.y - vfe, k, 0.0, f64::INFINITY);
-        dx[0] = vm.dx;
-        dx[1] = ll.dx;
-        dx[2] = vr.dx;
-        dx[3] = e.dx;
-        dx[4] = vf.dx;
+        dx[VM] = vm.dx;
+        dx[XLL] = ll.dx;
+        dx[VR] = vr.dx;
+        dx[VE] = e.dx;
+        dx[VF] = vf.dx;
     }
 }
 
@@ -198,7 +205,7 @@ mod tests {
         let p = record();
         let (x, _, viol) = init_at_rest(&p, 2.0, inputs(2.2));
         assert!(viol.is_empty(), "{viol:?}");
-        assert!(x[3] > 2.0);
+        assert!(x[VE] > 2.0);
         let mut q = p.clone();
         q.tb = 1.0;
         q.tc = 0.3;
@@ -212,26 +219,26 @@ mod tests {
         let (x, mut inp, _) = init_at_rest(&p, 2.0, inputs(2.2));
         inp.vref += 0.01;
         let dx = derivs(&p, &x, &inp);
-        assert!((dx[2] - p.ka * 0.01 / p.ta).abs() < 1e-9, "dVR/dt {}", dx[2]);
-        assert!(dx[3].abs() < 1e-12);
+        assert!((dx[VR] - p.ka * 0.01 / p.ta).abs() < 1e-9, "dVR/dt {}", dx[VR]);
+        assert!(dx[VE].abs() < 1e-12);
     }
 
     #[test]
     fn limits() {
         let p = record();
         let (mut x, mut inp, _) = init_at_rest(&p, 2.0, inputs(2.2));
-        x[2] = 1e3;
+        x[VR] = 1e3;
         p.enforce_limits(&mut x);
-        assert_eq!(x[2], p.vrmax);
+        assert_eq!(x[VR], p.vrmax);
         inp.vref += 1.0;
         assert_eq!(derivs(&p, &x, &inp)[2], 0.0);
         inp.vref -= 2.0;
         assert!(derivs(&p, &x, &inp)[2] < 0.0);
         // VE at zero, driven down: held.
-        x[2] = p.vrmin;
-        x[3] = -0.5;
+        x[VR] = p.vrmin;
+        x[VE] = -0.5;
         p.enforce_limits(&mut x);
-        assert_eq!(x[3], 0.0);
+        assert_eq!(x[VE], 0.0);
         assert_eq!(derivs(&p, &x, &inp)[3], 0.0);
     }
 }

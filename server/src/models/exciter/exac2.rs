@@ -80,6 +80,13 @@ impl CheckParams for Exac2Params {
     }
 }
 
+/// Indices of the states in the model's slice, in [`Exac2Params::STATES`] order.
+const VM: usize = 0;
+const XLL: usize = 1;
+const VA: usize = 2;
+const VE: usize = 3;
+const VF: usize = 4;
+
 /// EXAC2 dynamics (IEEE 1981 type AC2; PSS/E Model Library: EXAC2; docs/models.md#exac2).
 ///
 /// Block diagram, in words:
@@ -118,9 +125,9 @@ impl DynamicModel for Exac2Params {
     }
     fn enforce_limits(&self, x: &mut [f64]) {
         if self.ta != 0.0 {
-            x[2] = x[2].clamp(self.vamin.min(self.vamax), self.vamax.max(self.vamin));
+            x[VA] = x[VA].clamp(self.vamin.min(self.vamax), self.vamax.max(self.vamin));
         }
-        x[3] = x[3].max(0.0);
+        x[VE] = x[VE].max(0.0);
     }
 }
 
@@ -132,11 +139,11 @@ impl ExciterModel for Exac2Params {
         let vr0 = vfe0;
         let va0 = div_or_zero(vr0, self.kb) + self.kh * vfe0;
         let vll0 = div_or_zero(va0, self.ka);
-        x[0] = inputs.ecomp;
-        x[1] = vll0;
-        x[2] = va0;
-        x[3] = ve0;
-        x[4] = vfe0;
+        x[VM] = inputs.ecomp;
+        x[XLL] = vll0;
+        x[VA] = va0;
+        x[VE] = ve0;
+        x[VF] = vfe0;
         check_limit_fields(violations, "VA", va0, (self.vamin, Some(LimitField::of("vamin"))), (self.vamax, Some(LimitField::of("vamax"))));
         check_limit_fields(violations, "VR", vr0, (self.vrmin, Some(LimitField::of("vrmin"))), (self.vrmax, Some(LimitField::of("vrmax"))));
         let vh0 = va0 - self.kh * vfe0;
@@ -153,29 +160,29 @@ impl ExciterModel for Exac2Params {
     }
 
     fn efd(&self, x: &[f64], inputs: &ExciterInputs) -> f64 {
-        let ve = x[3].max(0.0);
+        let ve = x[VE].max(0.0);
         rectified_voltage(ve, self.kc, inputs.xadifd)
     }
 
     fn derivatives(&self, x: &[f64], inputs: &ExciterInputs, dx: &mut [f64]) {
         let sat = self.saturation();
-        let ve = x[3];
+        let ve = x[VE];
         let vfe = ac_vfe(ve, self.ke, self.kd, inputs.xadifd, &sat);
-        let vm = lag(x[0], inputs.ecomp, 1.0, self.tr);
-        let vf = washout(x[4], vfe, self.kf, self.tf);
+        let vm = lag(x[VM], inputs.ecomp, 1.0, self.tr);
+        let vf = washout(x[VF], vfe, self.kf, self.tf);
         let verr = inputs.vref + summed_signals(inputs) - vm.y - vf.y;
-        let ll = lead_lag(x[1], verr, self.tc, self.tb);
-        let va = lag_nonwindup(x[2], ll.y, self.ka, self.ta, self.vamin, self.vamax);
+        let ll = lead_lag(x[XLL], verr, self.tc, self.tb);
+        let va = lag_nonwindup(x[VA], ll.y, self.ka, self.ta, self.vamin, self.vamax);
         let vh = va.y - self.kh * vfe;
         let vl = self.kl * (self.vlr - vfe);
         let vr = (self.kb * vh.min(vl)).clamp(self.vrmin.min(self.vrmax), self.vrmax.max(self.vrmin));
         let k = if self.te == 0.0 { 0.0 } else { 1.0 / self.te };
         let e = integrator_nonwindup(ve, vr - vfe, k, 0.0, f64::INFINITY);
-        dx[0] = vm.dx;
-        dx[1] = ll.dx;
-        dx[2] = va.dx;
-        dx[3] = e.dx;
-        dx[4] = vf.dx;
+        dx[VM] = vm.dx;
+        dx[XLL] = ll.dx;
+        dx[VA] = va.dx;
+        dx[VE] = e.dx;
+        dx[VF] = vf.dx;
     }
 }
 
@@ -241,24 +248,24 @@ mod tests {
         inp.vref += 0.01;
         let dx = derivs(&p, &x, &inp);
         // TB = TC: the lead-lag passes the step at once.
-        assert!((dx[2] - p.ka * 0.01 / p.ta).abs() < 1e-8, "dVA/dt {}", dx[2]);
-        assert!(dx[3].abs() < 1e-12);
+        assert!((dx[VA] - p.ka * 0.01 / p.ta).abs() < 1e-8, "dVA/dt {}", dx[VA]);
+        assert!(dx[VE].abs() < 1e-12);
     }
 
     #[test]
     fn limits() {
         let p = record();
         let (mut x, mut inp, _) = init_at_rest(&p, 2.0, inputs(2.2));
-        x[2] = 1e4;
+        x[VA] = 1e4;
         p.enforce_limits(&mut x);
-        assert_eq!(x[2], p.vamax);
+        assert_eq!(x[VA], p.vamax);
         inp.vref += 1.0;
         let dx = derivs(&p, &x, &inp);
-        assert_eq!(dx[2], 0.0, "VA frozen at VAMAX");
+        assert_eq!(dx[VA], 0.0, "VA frozen at VAMAX");
         // VR = KB·min(VH, VL) clamped: with VA = 100 the field current limiter or VRMAX binds.
-        let vfe = ac_vfe(x[3], p.ke, p.kd, inp.xadifd, &p.saturation());
+        let vfe = ac_vfe(x[VE], p.ke, p.kd, inp.xadifd, &p.saturation());
         let vr = (p.kb * (p.vamax - p.kh * vfe).min(p.kl * (p.vlr - vfe))).min(p.vrmax);
-        assert!((dx[3] - (vr - vfe) / p.te).abs() < 1e-12);
+        assert!((dx[VE] - (vr - vfe) / p.te).abs() < 1e-12);
         inp.vref -= 2.0;
         assert!(derivs(&p, &x, &inp)[2] < 0.0);
     }

@@ -78,6 +78,15 @@ impl CheckParams for Expic1Params {
     }
 }
 
+/// Indices of the states in the model's slice, in [`Expic1Params::STATES`] order.
+const VM: usize = 0;
+const XPI: usize = 1;
+const XA2: usize = 2;
+const XA4: usize = 3;
+const XF1: usize = 4;
+const XF2: usize = 5;
+const EFD: usize = 6;
+
 /// EXPIC1 dynamics (PSS/E Model Library: EXPIC1; docs/models.md#expic1).
 ///
 /// Block diagram, in words:
@@ -121,21 +130,21 @@ impl Expic1Params {
     fn feedback(&self, x: &[f64], vr: f64) -> (BlockOut, BlockOut) {
         // Washout first (with TF1, or TF2 when TF1 = 0), then the remaining lag.
         let (tw, tl) = if self.tf1 != 0.0 { (self.tf1, self.tf2) } else { (self.tf2, 0.0) };
-        let w = washout(x[4], vr, self.kf, tw);
-        let l = lag(x[5], w.y, 1.0, tl);
+        let w = washout(x[XF1], vr, self.kf, tw);
+        let l = lag(x[XF2], w.y, 1.0, tl);
         (w, l)
     }
 
     /// The chain for a given VR in the rate feedback: (VR, E0, PI, xa2, xa4, washout, lag).
     fn chain(&self, x: &[f64], inputs: &ExciterInputs, vr_fb: f64) -> [BlockOut; 6] {
-        let vm = lag(x[0], inputs.ecomp, 1.0, self.tr);
+        let vm = lag(x[VM], inputs.ecomp, 1.0, self.tr);
         let (w, l) = self.feedback(x, vr_fb);
         let verr = inputs.vref + summed_signals(inputs) - vm.y - l.y;
         let p = self.ka * self.ta1 * verr;
-        let pi = integrator_nonwindup(x[1], verr, self.ka, self.vr2 - p, self.vr1 - p);
+        let pi = integrator_nonwindup(x[XPI], verr, self.ka, self.vr2 - p, self.vr1 - p);
         let va = p + pi.y;
-        let a2 = lag(x[2], va, 1.0, self.ta2);
-        let a4 = lead_lag(x[3], a2.y, self.ta3, self.ta4);
+        let a2 = lag(x[XA2], va, 1.0, self.ta2);
+        let a4 = lead_lag(x[XA4], a2.y, self.ta3, self.ta4);
         let vr = a4.y.clamp(self.vrmin.min(self.vrmax), self.vrmax.max(self.vrmin));
         [BlockOut { y: vr, dx: 0.0 }, BlockOut { y: va, dx: pi.dx }, a2, a4, w, l]
     }
@@ -175,7 +184,7 @@ impl DynamicModel for Expic1Params {
         Self::STATES
     }
     fn enforce_limits(&self, x: &mut [f64]) {
-        x[1] = x[1].clamp(self.vr2.min(self.vr1), self.vr1.max(self.vr2));
+        x[XPI] = x[XPI].clamp(self.vr2.min(self.vr1), self.vr1.max(self.vr2));
     }
 }
 
@@ -188,13 +197,13 @@ impl ExciterModel for Expic1Params {
             check_limit(violations, "VB", vb0, f64::MIN_POSITIVE, f64::INFINITY);
         }
         let vr0 = div_or_zero(e0, vb0);
-        x[0] = inputs.ecomp;
-        x[1] = vr0;
-        x[2] = vr0;
-        x[3] = vr0;
-        x[4] = vr0;
-        x[5] = 0.0;
-        x[6] = efd0;
+        x[VM] = inputs.ecomp;
+        x[XPI] = vr0;
+        x[XA2] = vr0;
+        x[XA4] = vr0;
+        x[XF1] = vr0;
+        x[XF2] = 0.0;
+        x[EFD] = efd0;
         check_limit_fields(violations, "VA", vr0, (self.vr2, Some(LimitField::of("vr2"))), (self.vr1, Some(LimitField::of("vr1"))));
         check_limit_fields(violations, "VR", vr0, (self.vrmin, Some(LimitField::of("vrmin"))), (self.vrmax, Some(LimitField::of("vrmax"))));
         check_limit_fields(
@@ -209,7 +218,7 @@ impl ExciterModel for Expic1Params {
 
     fn efd(&self, x: &[f64], inputs: &ExciterInputs) -> f64 {
         if self.te != 0.0 {
-            return x[6];
+            return x[EFD];
         }
         self.e0(self.signals(x, inputs)[0].y, inputs)
     }
@@ -234,7 +243,7 @@ impl ExciterModel for Expic1Params {
         let s = self.signals(x, now);
         self.derivatives_from(&s, x, now, dx);
         if self.te != 0.0 {
-            x[6]
+            x[EFD]
         } else {
             self.e0(s[0].y, lagged)
         }
@@ -245,16 +254,16 @@ impl Expic1Params {
     /// The derivatives given the signals at `x` and `inputs`.
     fn derivatives_from(&self, signals: &[BlockOut; 6], x: &[f64], inputs: &ExciterInputs, dx: &mut [f64]) {
         let [vr, pi, a2, a4, w, l] = *signals;
-        dx[0] = lag(x[0], inputs.ecomp, 1.0, self.tr).dx;
-        dx[1] = pi.dx;
-        dx[2] = a2.dx;
-        dx[3] = a4.dx;
-        dx[4] = w.dx;
-        dx[5] = l.dx;
-        dx[6] = if self.te == 0.0 {
+        dx[VM] = lag(x[VM], inputs.ecomp, 1.0, self.tr).dx;
+        dx[XPI] = pi.dx;
+        dx[XA2] = a2.dx;
+        dx[XA4] = a4.dx;
+        dx[XF1] = w.dx;
+        dx[XF2] = l.dx;
+        dx[EFD] = if self.te == 0.0 {
             0.0
         } else {
-            let efd = x[6];
+            let efd = x[EFD];
             let sat = self.saturation();
             (self.e0(vr.y, inputs) - self.ke * efd - saturation_excess(&sat, efd)) / self.te
         };
@@ -310,7 +319,7 @@ mod tests {
         let p = record();
         let (x, _, viol) = init_at_rest(&p, 2.0, inputs(2.0));
         assert!(viol.is_empty(), "{viol:?}");
-        assert!(x[1] > 0.2 && x[1] < 0.4, "VR0 = EFD0/VB0 = {}", x[1]);
+        assert!(x[XPI] > 0.2 && x[XPI] < 0.4, "VR0 = EFD0/VB0 = {}", x[XPI]);
         // Filter, feedback (with the direct-feedthrough loop), DC exciter.
         let mut q = p.clone();
         q.ta2 = 0.05;
@@ -343,10 +352,10 @@ mod tests {
     fn vref_step() {
         let p = record();
         let (x, mut inp, _) = init_at_rest(&p, 2.0, inputs(2.0));
-        let vb = 2.0 / x[1];
+        let vb = 2.0 / x[XPI];
         inp.vref += 0.01;
         let dx = derivs(&p, &x, &inp);
-        assert!((dx[1] - p.ka * 0.01).abs() < 1e-12, "dxPI/dt {}", dx[1]);
+        assert!((dx[XPI] - p.ka * 0.01).abs() < 1e-12, "dxPI/dt {}", dx[XPI]);
         // The PI's proportional part KA·TA1 acts at once on EFD (TE = 0, no filter).
         let efd = p.efd(&x, &inp);
         assert!((efd - (2.0 + vb * p.ka * p.ta1 * 0.01)).abs() < 1e-12, "EFD {efd}");
@@ -356,9 +365,9 @@ mod tests {
     fn limits() {
         let p = record();
         let (mut x, mut inp, _) = init_at_rest(&p, 2.0, inputs(2.0));
-        x[1] = 50.0;
+        x[XPI] = 50.0;
         p.enforce_limits(&mut x);
-        assert_eq!(x[1], p.vr1);
+        assert_eq!(x[XPI], p.vr1);
         inp.vref += 1.0;
         assert_eq!(derivs(&p, &x, &inp)[1], 0.0, "PI frozen at VR1");
         inp.vref -= 1.1;

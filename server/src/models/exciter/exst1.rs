@@ -55,6 +55,12 @@ impl CheckParams for Exst1Params {
     }
 }
 
+/// Indices of the states in the model's slice, in [`Exst1Params::STATES`] order.
+const VM: usize = 0;
+const XLL: usize = 1;
+const VR: usize = 2;
+const VF: usize = 3;
+
 /// EXST1 dynamics (PSS/E IEEE type ST1; docs/models.md#exst1; structure from the PSS/E block
 /// diagram as implemented by OpenIPSL and ANDES, learnt from, not copied).
 ///
@@ -93,13 +99,13 @@ impl Exst1Params {
 
     /// The chain for a given EFD in the rate feedback: (EFD out, lead-lag, regulator, washout).
     fn chain(&self, x: &[f64], inputs: &ExciterInputs, efd_fb: f64) -> (f64, BlockOut, BlockOut, BlockOut) {
-        let vm = lag(x[0], inputs.ecomp, 1.0, self.tr);
-        let vf = washout(x[3], efd_fb, self.kf, self.tf);
+        let vm = lag(x[VM], inputs.ecomp, 1.0, self.tr);
+        let vf = washout(x[VF], efd_fb, self.kf, self.tf);
         let vs = summed_signals(inputs);
         let verr = inputs.vref - vm.y + vs - vf.y;
         let vi = verr.clamp(self.vimin.min(self.vimax), self.vimax.max(self.vimin));
-        let ll = lead_lag(x[1], vi, self.tc, self.tb);
-        let vr = lag(x[2], ll.y, self.ka, self.ta);
+        let ll = lead_lag(x[XLL], vi, self.tc, self.tb);
+        let vr = lag(x[VR], ll.y, self.ka, self.ta);
         (self.clamp_output(vr.y, inputs), ll, vr, vf)
     }
 
@@ -107,7 +113,7 @@ impl Exst1Params {
     fn signals(&self, x: &[f64], inputs: &ExciterInputs) -> (f64, BlockOut, BlockOut, BlockOut) {
         if self.ta != 0.0 || self.kf == 0.0 || self.tf == 0.0 {
             // No loop: EFD follows from the regulator state (or the rate feedback is off).
-            let efd = self.clamp_output(x[2], inputs);
+            let efd = self.clamp_output(x[VR], inputs);
             let efd = if self.ta != 0.0 { efd } else { self.chain(x, inputs, efd).0 };
             return self.chain(x, inputs, efd);
         }
@@ -141,10 +147,10 @@ impl DynamicModel for Exst1Params {
 impl ExciterModel for Exst1Params {
     fn init(&self, efd0: f64, inputs: &ExciterInputs, x: &mut [f64], violations: &mut Vec<LimitViolation>) -> f64 {
         let vll0 = div_or_zero(efd0, self.ka);
-        x[0] = inputs.ecomp;
-        x[1] = vll0;
-        x[2] = efd0;
-        x[3] = efd0;
+        x[VM] = inputs.ecomp;
+        x[XLL] = vll0;
+        x[VR] = efd0;
+        x[VF] = efd0;
         check_limit_fields(
             violations,
             "VI",
@@ -170,10 +176,10 @@ impl ExciterModel for Exst1Params {
 
     fn derivatives(&self, x: &[f64], inputs: &ExciterInputs, dx: &mut [f64]) {
         let (_, ll, vr, vf) = self.signals(x, inputs);
-        dx[0] = lag(x[0], inputs.ecomp, 1.0, self.tr).dx;
-        dx[1] = ll.dx;
-        dx[2] = vr.dx;
-        dx[3] = vf.dx;
+        dx[VM] = lag(x[VM], inputs.ecomp, 1.0, self.tr).dx;
+        dx[XLL] = ll.dx;
+        dx[VR] = vr.dx;
+        dx[VF] = vf.dx;
     }
 }
 
@@ -241,9 +247,9 @@ mod tests {
         let (x, mut inp, _) = init_at_rest(&p, 2.0, inputs(2.0));
         inp.vref += 0.01;
         let dx = derivs(&p, &x, &inp);
-        assert!((dx[1] - 0.01 / p.tb).abs() < 1e-12);
+        assert!((dx[XLL] - 0.01 / p.tb).abs() < 1e-12);
         // The lead (TC/TB) passes at once to the regulator input.
-        assert!((dx[2] - p.ka * (p.tc / p.tb) * 0.01 / p.ta).abs() < 1e-9, "dVR/dt {}", dx[2]);
+        assert!((dx[VR] - p.ka * (p.tc / p.tb) * 0.01 / p.ta).abs() < 1e-9, "dVR/dt {}", dx[VR]);
         // TA = 0 with rate feedback: EFD rises at once, but by less than without feedback.
         let mut q = p.clone();
         q.ta = 0.0;
@@ -267,18 +273,18 @@ mod tests {
         let (mut x, mut inp, _) = init_at_rest(&p, 2.0, inputs(2.0));
         // Regulator far above the ceiling: EFD at ETERM·VRMAX − KC·IFD, the state is not clamped
         // (windup) and keeps following its input.
-        x[2] = 1000.0;
+        x[VR] = 1000.0;
         let hi = inp.eterm * p.vrmax - p.kc * inp.xadifd;
         assert!((p.efd(&x, &inp) - hi).abs() < 1e-12);
         inp.vref += 1.0;
         let dx = derivs(&p, &x, &inp);
-        assert!(dx[2] < 0.0, "windup state moves back toward its input");
+        assert!(dx[VR] < 0.0, "windup state moves back toward its input");
         // Below the floor: EFD = ETERM·VRMIN.
-        x[2] = -100.0;
+        x[VR] = -100.0;
         assert_eq!(p.efd(&x, &inp), inp.eterm * p.vrmin);
         // The input limiter caps the error at VIMAX.
         inp.vref += 100.0;
         let dx = derivs(&p, &x, &inp);
-        assert!((dx[1] - (p.vimax - x[1]) / p.tb).abs() < 1e-9);
+        assert!((dx[XLL] - (p.vimax - x[XLL]) / p.tb).abs() < 1e-9);
     }
 }

@@ -59,6 +59,13 @@ impl CheckParams for Ieeet1Params {
     }
 }
 
+/// Indices of the states in the model's slice, in [`Ieeet1Params::STATES`] order.
+const VM: usize = 0;
+const VR: usize = 1;
+const EFD: usize = 2;
+const VF: usize = 3;
+const KE: usize = 4;
+
 /// IEEET1 dynamics (PSS/E Model Library: IEEET1; docs/models.md#ieeet1).
 ///
 /// Block diagram, in words:
@@ -107,7 +114,7 @@ impl DynamicModel for Ieeet1Params {
     fn enforce_limits(&self, x: &mut [f64]) {
         if self.ta != 0.0 {
             let (lo, hi) = self.regulator_limits();
-            x[1] = x[1].clamp(lo.min(hi), hi.max(lo));
+            x[VR] = x[VR].clamp(lo.min(hi), hi.max(lo));
         }
     }
 }
@@ -119,11 +126,11 @@ impl ExciterModel for Ieeet1Params {
         let ke = dc_effective_ke(self.ke, hi, efd0, &sat);
         let vm0 = inputs.ecomp;
         let vr0 = ke * efd0 + saturation_excess(&sat, efd0);
-        x[0] = vm0;
-        x[1] = vr0;
-        x[2] = efd0;
-        x[3] = efd0;
-        x[4] = ke;
+        x[VM] = vm0;
+        x[VR] = vr0;
+        x[EFD] = efd0;
+        x[VF] = efd0;
+        x[KE] = ke;
         let (lo_from, hi_from) = dc_limit_fields(self.vrmax, 1.0);
         check_limit_fields(violations, "VR", vr0, (lo, lo_from), (hi, hi_from));
         let vs = summed_signals(inputs);
@@ -131,7 +138,7 @@ impl ExciterModel for Ieeet1Params {
     }
 
     fn efd(&self, x: &[f64], _inputs: &ExciterInputs) -> f64 {
-        x[2]
+        x[EFD]
     }
 
     fn derivatives(&self, x: &[f64], inputs: &ExciterInputs, dx: &mut [f64]) {
@@ -170,25 +177,25 @@ impl Ieeet1Params {
     #[inline]
     pub fn efd_and_derivatives_with(&self, c: &Ieeet1Consts, x: &[f64], inputs: &ExciterInputs, dx: &mut [f64]) -> f64 {
         self.derivatives_with(c, x, inputs, dx);
-        x[2]
+        x[EFD]
     }
 
     fn derivatives_with(&self, c: &Ieeet1Consts, x: &[f64], inputs: &ExciterInputs, dx: &mut [f64]) {
         let sat = c.sat;
         let (lo, hi) = c.limits;
-        let efd = x[2];
-        let ke = x[4];
-        let vm = lag_tc(x[0], inputs.ecomp, 1.0, c.tr);
-        let vf = washout_tc(x[3], efd, self.kf, c.tf);
+        let efd = x[EFD];
+        let ke = x[KE];
+        let vm = lag_tc(x[VM], inputs.ecomp, 1.0, c.tr);
+        let vf = washout_tc(x[VF], efd, self.kf, c.tf);
         let vs = inputs.vothsg + summing(inputs.voel) + summing(inputs.vuel);
         let verr = inputs.vref + vs - vm.y - vf.y;
-        let vr = lag_nonwindup_tc(x[1], verr, self.ka, c.ta, lo, hi);
+        let vr = lag_nonwindup_tc(x[VR], verr, self.ka, c.ta, lo, hi);
         let defd = (vr.y - ke * efd - saturation_excess(&sat, efd)) * c.inv_te;
-        dx[0] = vm.dx;
-        dx[1] = vr.dx;
-        dx[2] = defd;
-        dx[3] = vf.dx;
-        dx[4] = 0.0;
+        dx[VM] = vm.dx;
+        dx[VR] = vr.dx;
+        dx[EFD] = defd;
+        dx[VF] = vf.dx;
+        dx[KE] = 0.0;
     }
 }
 
@@ -240,8 +247,8 @@ mod tests {
         let efd0 = 2.0;
         let (x, _inp, viol) = init_at_rest(&p, efd0, inputs(efd0));
         // KE = 0 in the data: VR0 = VRMAX/10 (PSS/E Model Library special value; docs/models.md#exciters).
-        assert!((x[1] - 0.1 * p.vrmax).abs() < 1e-12, "VR0 {}", x[1]);
-        assert!(x[4] > 0.0 && x[4] < 0.1, "KE in use {}", x[4]);
+        assert!((x[VR] - 0.1 * p.vrmax).abs() < 1e-12, "VR0 {}", x[VR]);
+        assert!(x[KE] > 0.0 && x[KE] < 0.1, "KE in use {}", x[KE]);
         assert!(viol.is_empty(), "{viol:?}");
     }
 
@@ -252,8 +259,8 @@ mod tests {
         let efd0 = 2.0;
         let (x, _, _) = init_at_rest(&p, efd0, inputs(efd0));
         let sat = p.saturation().unwrap();
-        assert!((x[1] - (0.3 * efd0 + sat.excess(efd0))).abs() < 1e-12);
-        assert_eq!(x[4], 0.3);
+        assert!((x[VR] - (0.3 * efd0 + sat.excess(efd0))).abs() < 1e-12);
+        assert_eq!(x[KE], 0.3);
     }
 
     #[test]
@@ -263,10 +270,10 @@ mod tests {
         let (x, mut inp, _) = init_at_rest(&p, efd0, inputs(efd0));
         inp.vref += 0.01;
         let dx = derivs(&p, &x, &inp);
-        assert!((dx[1] - p.ka * 0.01 / p.ta).abs() < 1e-12, "dVR/dt {}", dx[1]);
-        assert_eq!(dx[2], 0.0);
-        assert_eq!(dx[0], 0.0);
-        assert_eq!(dx[3], 0.0);
+        assert!((dx[VR] - p.ka * 0.01 / p.ta).abs() < 1e-12, "dVR/dt {}", dx[VR]);
+        assert_eq!(dx[EFD], 0.0);
+        assert_eq!(dx[VM], 0.0);
+        assert_eq!(dx[VF], 0.0);
     }
 
     #[test]
@@ -274,9 +281,9 @@ mod tests {
         let p = record();
         let efd0 = 2.0;
         let (mut x, mut inp, _) = init_at_rest(&p, efd0, inputs(efd0));
-        x[1] = 50.0;
+        x[VR] = 50.0;
         p.enforce_limits(&mut x);
-        assert_eq!(x[1], p.vrmax);
+        assert_eq!(x[VR], p.vrmax);
         inp.vref += 1.0;
         assert_eq!(derivs(&p, &x, &inp)[1], 0.0, "pushed outward at VRMAX");
         inp.vref -= 2.0;
@@ -284,7 +291,7 @@ mod tests {
         // The exciter sees the clamped VR.
         let dx = derivs(&p, &x, &inp);
         let sat = p.saturation().unwrap();
-        assert!((dx[2] - (p.vrmax - x[4] * efd0 - sat.excess(efd0)) / p.te).abs() < 1e-12);
+        assert!((dx[EFD] - (p.vrmax - x[KE] * efd0 - sat.excess(efd0)) / p.te).abs() < 1e-12);
     }
 
     #[test]
@@ -297,7 +304,7 @@ mod tests {
         p.init(efd0, &inputs(efd0), &mut x, &mut viol);
         assert_eq!(viol.len(), 1);
         assert_eq!(viol[0].quantity, "VR");
-        assert!(x[1] > p.vrmax);
+        assert!(x[VR] > p.vrmax);
     }
 
     #[test]

@@ -42,6 +42,10 @@ impl CheckParams for ScrxParams {
     }
 }
 
+/// Indices of the states in the model's slice, in [`ScrxParams::STATES`] order.
+const XLL: usize = 0;
+const EBR: usize = 1;
+
 /// SCRX dynamics (PSS/E Model Library: SCRX; docs/models.md#scrx).
 ///
 /// Block diagram, in words: no transducer; `Verr = VREF − ECOMP + VS`,
@@ -67,8 +71,8 @@ impl ScrxParams {
     }
 
     fn blocks(&self, x: &[f64], inputs: &ExciterInputs) -> (BlockOut, BlockOut) {
-        let ll = lead_lag(x[0], Self::verr(inputs), self.ta_tb * self.tb, self.tb);
-        let ebr = lag_nonwindup(x[1], ll.y, self.k, self.te, self.emin, self.emax);
+        let ll = lead_lag(x[XLL], Self::verr(inputs), self.ta_tb * self.tb, self.tb);
+        let ebr = lag_nonwindup(x[EBR], ll.y, self.k, self.te, self.emin, self.emax);
         (ll, ebr)
     }
 }
@@ -82,7 +86,7 @@ impl DynamicModel for ScrxParams {
     }
     fn enforce_limits(&self, x: &mut [f64]) {
         if self.te != 0.0 {
-            x[1] = x[1].clamp(self.emin.min(self.emax), self.emax.max(self.emin));
+            x[EBR] = x[EBR].clamp(self.emin.min(self.emax), self.emax.max(self.emin));
         }
     }
 }
@@ -91,8 +95,8 @@ impl ExciterModel for ScrxParams {
     fn init(&self, efd0: f64, inputs: &ExciterInputs, x: &mut [f64], violations: &mut Vec<LimitViolation>) -> f64 {
         let ebr0 = if self.bus_fed() { div_or_zero(efd0, inputs.eterm) } else { efd0 };
         let vll0 = div_or_zero(ebr0, self.k);
-        x[0] = vll0;
-        x[1] = ebr0;
+        x[XLL] = vll0;
+        x[EBR] = ebr0;
         check_limit_fields(violations, "EBR", ebr0, (self.emin, Some(LimitField::of("emin"))), (self.emax, Some(LimitField::of("emax"))));
         inputs.ecomp - inputs.vothsg - summing(inputs.vuel) - summing(inputs.voel) + vll0
     }
@@ -109,8 +113,8 @@ impl ExciterModel for ScrxParams {
 
     fn derivatives(&self, x: &[f64], inputs: &ExciterInputs, dx: &mut [f64]) {
         let (ll, ebr) = self.blocks(x, inputs);
-        dx[0] = ll.dx;
-        dx[1] = ebr.dx;
+        dx[XLL] = ll.dx;
+        dx[EBR] = ebr.dx;
     }
 }
 
@@ -162,7 +166,7 @@ mod tests {
         let p = record();
         let (x, _, viol) = init_at_rest(&p, 2.0, inputs(2.0));
         assert!(viol.is_empty(), "{viol:?}");
-        assert!((x[1] - 2.0 / 1.02).abs() < 1e-12, "bus fed: Ebr0 = EFD0/ETERM0");
+        assert!((x[EBR] - 2.0 / 1.02).abs() < 1e-12, "bus fed: Ebr0 = EFD0/ETERM0");
         let mut q = p.clone();
         q.te = 0.05;
         q.cswitch = 1.0;
@@ -175,7 +179,7 @@ mod tests {
         let (x, mut inp, _) = init_at_rest(&p, 2.0, inputs(2.0));
         inp.vref += 0.01;
         let dx = derivs(&p, &x, &inp);
-        assert!((dx[0] - 0.01 / p.tb).abs() < 1e-12);
+        assert!((dx[XLL] - 0.01 / p.tb).abs() < 1e-12);
         // TE = 0: the lead acts on EFD at once.
         let efd = p.efd(&x, &inp);
         assert!((efd - (2.0 + p.k * p.ta_tb * 0.01 * inp.eterm)).abs() < 1e-12, "EFD {efd}");
@@ -186,9 +190,9 @@ mod tests {
         let mut p = record();
         p.te = 0.05;
         let (mut x, mut inp, _) = init_at_rest(&p, 2.0, inputs(2.0));
-        x[1] = 100.0;
+        x[EBR] = 100.0;
         p.enforce_limits(&mut x);
-        assert_eq!(x[1], p.emax);
+        assert_eq!(x[EBR], p.emax);
         inp.vref += 1.0;
         assert_eq!(derivs(&p, &x, &inp)[1], 0.0);
         inp.vref -= 2.0;

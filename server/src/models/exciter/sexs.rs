@@ -38,6 +38,10 @@ impl CheckParams for SexsParams {
     }
 }
 
+/// Indices of the states in the model's slice, in [`SexsParams::STATES`] order.
+const XLL: usize = 0;
+const EFD: usize = 1;
+
 /// SEXS dynamics (PSS/E Model Library: SEXS; docs/models.md#sexs).
 ///
 /// Block diagram, in words: no transducer; `Verr = VREF − ECOMP + VS` with
@@ -70,7 +74,7 @@ impl DynamicModel for SexsParams {
     }
     fn enforce_limits(&self, x: &mut [f64]) {
         if self.te != 0.0 {
-            x[1] = x[1].clamp(self.emin.min(self.emax), self.emax.max(self.emin));
+            x[EFD] = x[EFD].clamp(self.emin.min(self.emax), self.emax.max(self.emin));
         }
     }
 }
@@ -78,23 +82,23 @@ impl DynamicModel for SexsParams {
 impl ExciterModel for SexsParams {
     fn init(&self, efd0: f64, inputs: &ExciterInputs, x: &mut [f64], violations: &mut Vec<LimitViolation>) -> f64 {
         let vll0 = div_or_zero(efd0, self.k);
-        x[0] = vll0;
-        x[1] = efd0;
+        x[XLL] = vll0;
+        x[EFD] = efd0;
         check_limit_fields(violations, "EFD", efd0, (self.emin, Some(LimitField::of("emin"))), (self.emax, Some(LimitField::of("emax"))));
         let vs = summed_signals(inputs);
         inputs.ecomp - vs + vll0
     }
 
     fn efd(&self, x: &[f64], inputs: &ExciterInputs) -> f64 {
-        let ll = lead_lag(x[0], self.verr(inputs), self.ta(), self.tb);
-        lag_nonwindup(x[1], ll.y, self.k, self.te, self.emin, self.emax).y
+        let ll = lead_lag(x[XLL], self.verr(inputs), self.ta(), self.tb);
+        lag_nonwindup(x[EFD], ll.y, self.k, self.te, self.emin, self.emax).y
     }
 
     fn derivatives(&self, x: &[f64], inputs: &ExciterInputs, dx: &mut [f64]) {
-        let ll = lead_lag(x[0], self.verr(inputs), self.ta(), self.tb);
-        let e = lag_nonwindup(x[1], ll.y, self.k, self.te, self.emin, self.emax);
-        dx[0] = ll.dx;
-        dx[1] = e.dx;
+        let ll = lead_lag(x[XLL], self.verr(inputs), self.ta(), self.tb);
+        let e = lag_nonwindup(x[EFD], ll.y, self.k, self.te, self.emin, self.emax);
+        dx[XLL] = ll.dx;
+        dx[EFD] = e.dx;
     }
 }
 
@@ -146,7 +150,7 @@ mod tests {
         let (x, inp, viol) = init_at_rest(&p, 2.0, inputs(2.0));
         assert!(viol.is_empty());
         assert!((inp.vref - (inp.ecomp + 2.0 / p.k)).abs() < 1e-12);
-        assert_eq!(x[1], 2.0);
+        assert_eq!(x[EFD], 2.0);
         // TE = 0: EFD is algebraic and still at rest.
         let mut q = p.clone();
         q.te = 0.0;
@@ -159,8 +163,8 @@ mod tests {
         let (x, mut inp, _) = init_at_rest(&p, 2.0, inputs(2.0));
         inp.vref += 0.01;
         let dx = derivs(&p, &x, &inp);
-        assert!((dx[0] - 0.01 / p.tb).abs() < 1e-12);
-        assert!((dx[1] - p.k * p.ta_tb * 0.01 / p.te).abs() < 1e-12, "dEFD/dt {}", dx[1]);
+        assert!((dx[XLL] - 0.01 / p.tb).abs() < 1e-12);
+        assert!((dx[EFD] - p.k * p.ta_tb * 0.01 / p.te).abs() < 1e-12, "dEFD/dt {}", dx[EFD]);
         // TE = 0: the lead part acts at once on EFD.
         let mut q = p.clone();
         q.te = 0.0;
@@ -173,9 +177,9 @@ mod tests {
     fn efd_is_non_windup() {
         let p = record();
         let (mut x, mut inp, _) = init_at_rest(&p, 2.0, inputs(2.0));
-        x[1] = 1e3;
+        x[EFD] = 1e3;
         p.enforce_limits(&mut x);
-        assert_eq!(x[1], p.emax);
+        assert_eq!(x[EFD], p.emax);
         inp.vref += 10.0;
         assert_eq!(derivs(&p, &x, &inp)[1], 0.0);
         inp.vref -= 20.0;
