@@ -366,6 +366,14 @@ async fn bad_disturbances_are_invalid_arguments_naming_the_field() {
         assert!(e.message().contains(field), "{kind:?}: the message names '{field}': {}", e.message());
         let reason = e.metadata().get("gridsim-error-reason").map(|v| v.to_str().unwrap().to_string()).unwrap_or_default();
         assert!(reason == "INVALID_SCENARIO" || reason == "INVALID_ARGUMENT", "{reason}");
+        if reason == "INVALID_SCENARIO" {
+            // The field the message starts with, for a client to branch on without parsing it.
+            let named = e.metadata().get("gridsim-error-field").map(|v| v.to_str().unwrap().to_string()).unwrap_or_default();
+            assert!(
+                named.starts_with("disturbance.") && field.starts_with(&named),
+                "{kind:?}: gridsim-error-field '{named}' for '{field}'"
+            );
+        }
     }
     // The server is unharmed.
     reset_ieee9(&mut c, 0).await;

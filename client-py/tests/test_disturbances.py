@@ -50,10 +50,12 @@ def test_fault_override_and_contingency_draws(server):
 
 
 def test_bad_fault_is_refused_naming_the_field(server):
-    with pytest.raises(GridSimError, match=r"INVALID_ARGUMENT.*disturbance\.bus_fault\.bus = 99"):
+    with pytest.raises(GridSimError, match=r"INVALID_ARGUMENT.*disturbance\.bus_fault\.bus = 99") as e:
         GridSimEnv(server, scenario={"disturbance": {"bus_fault": {"bus": 99, "clearing_time_s": 0.1}}})
-    with pytest.raises(GridSimError, match=r"INVALID_ARGUMENT.*disturbance\.bus_fault\.clearing_time_s = -0\.1"):
+    assert (e.value.reason, e.value.field) == ("INVALID_SCENARIO", "disturbance.bus_fault.bus")
+    with pytest.raises(GridSimError, match=r"INVALID_ARGUMENT.*disturbance\.bus_fault\.clearing_time_s = -0\.1") as e:
         GridSimEnv(server, scenario={"disturbance": {"bus_fault": {"bus": 7, "clearing_time_s": -0.1}}})
+    assert (e.value.reason, e.value.field) == ("INVALID_SCENARIO", "disturbance.bus_fault.clearing_time_s")
 
 
 def test_describe_disturbances_reads_the_events():

@@ -49,7 +49,7 @@ pub fn scenario(data: &[u8]) {
             let net = ieee9().network();
             let _ = file.scenario().validate(net);
             for p in file.presets.keys() {
-                let _ = file.with_preset(p).and_then(|s| s.validate(net));
+                let _ = file.with_preset(p).map(|s| s.validate(net));
             }
         }
     }

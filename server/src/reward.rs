@@ -74,7 +74,8 @@ impl RewardParams {
     }
 
     /// Checks every number; the message names the field.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), crate::scenario::ScenarioError> {
+        use crate::scenario::ScenarioError;
         let nonneg = [
             ("c1", self.c1),
             ("c2", self.c2),
@@ -85,11 +86,11 @@ impl RewardParams {
         ];
         for (name, v) in nonneg {
             if !(v.is_finite() && v >= 0.0) {
-                return Err(format!("reward.{name} = {v}: must be finite and >= 0"));
+                return Err(ScenarioError::new(format!("reward.{name}"), format!("reward.{name} = {v}: must be finite and >= 0")));
             }
         }
         if !(self.vref_pu.is_finite() && self.vref_pu > 0.0) {
-            return Err(format!("reward.vref_pu = {}: must be finite and > 0", self.vref_pu));
+            return Err(ScenarioError::new("reward.vref_pu", format!("reward.vref_pu = {}: must be finite and > 0", self.vref_pu)));
         }
         Ok(())
     }
@@ -172,7 +173,9 @@ mod tests {
         assert_eq!((p.c3, p.kind, p.c1), (2.0, RewardKind::Eq12, 1.0));
         assert!(p.validate().is_ok());
         p.c4 = f64::NAN;
-        assert!(p.validate().unwrap_err().contains("c4"));
+        let e = p.validate().unwrap_err();
+        assert_eq!(e.field, "reward.c4");
+        assert!(e.message.contains("c4"), "{e}");
         assert_eq!(RewardParams::default().window_samples(1.0), 5);
     }
 }

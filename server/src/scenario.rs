@@ -212,26 +212,38 @@ fn has_branch(net: &Network, from_bus: u32, to_bus: u32, circuit: &str) -> bool 
 }
 
 impl BusFault {
-    fn validate(&self, net: &Network, field: &str) -> Result<(), String> {
+    fn validate(&self, net: &Network, field: &str) -> Result<(), ScenarioError> {
         if net.bus_index(self.bus).filter(|&i| !net.buses[i].is_star_point).is_none() {
-            return Err(format!("{field}.bus = {}: bus {} is not in the case", self.bus, self.bus));
+            return Err(ScenarioError::new(
+                format!("{field}.bus"),
+                format!("{field}.bus = {}: bus {} is not in the case", self.bus, self.bus),
+            ));
         }
         if let Some(t) = self.time_s {
             if !(t.is_finite() && t >= 0.0) {
-                return Err(format!("{field}.time_s = {t}: must be finite and >= 0"));
+                return Err(ScenarioError::new(format!("{field}.time_s"), format!("{field}.time_s = {t}: must be finite and >= 0")));
             }
         }
         if !(self.clearing_time_s.is_finite() && self.clearing_time_s > 0.0) {
-            return Err(format!("{field}.clearing_time_s = {}: must be finite and > 0", self.clearing_time_s));
+            return Err(ScenarioError::new(
+                format!("{field}.clearing_time_s"),
+                format!("{field}.clearing_time_s = {}: must be finite and > 0", self.clearing_time_s),
+            ));
         }
         for (name, v) in [("r_pu", self.r_pu), ("x_pu", self.x_pu)] {
             if !(v.is_finite() && v >= 0.0) {
-                return Err(format!("{field}.{name} = {v}: the fault impedance must be finite and >= 0"));
+                return Err(ScenarioError::new(
+                    format!("{field}.{name}"),
+                    format!("{field}.{name} = {v}: the fault impedance must be finite and >= 0"),
+                ));
             }
         }
         if let Some(b) = &self.trip_branch {
             if !has_branch(net, b.from_bus, b.to_bus, &b.circuit) {
-                return Err(format!("{field}.trip_branch: no branch {}-{} circuit {} in the case", b.from_bus, b.to_bus, b.circuit));
+                return Err(ScenarioError::new(
+                    format!("{field}.trip_branch"),
+                    format!("{field}.trip_branch: no branch {}-{} circuit {} in the case", b.from_bus, b.to_bus, b.circuit),
+                ));
             }
         }
         Ok(())
@@ -252,13 +264,16 @@ impl BusFault {
 }
 
 impl BranchTrip {
-    fn validate(&self, net: &Network, field: &str) -> Result<(), String> {
+    fn validate(&self, net: &Network, field: &str) -> Result<(), ScenarioError> {
         if !has_branch(net, self.from_bus, self.to_bus, &self.circuit) {
-            return Err(format!("{field}: no branch {}-{} circuit {} in the case", self.from_bus, self.to_bus, self.circuit));
+            return Err(ScenarioError::new(
+                field,
+                format!("{field}: no branch {}-{} circuit {} in the case", self.from_bus, self.to_bus, self.circuit),
+            ));
         }
         if let Some(t) = self.time_s {
             if !(t.is_finite() && t >= 0.0) {
-                return Err(format!("{field}.time_s = {t}: must be finite and >= 0"));
+                return Err(ScenarioError::new(format!("{field}.time_s"), format!("{field}.time_s = {t}: must be finite and >= 0")));
             }
         }
         Ok(())
@@ -271,15 +286,20 @@ impl BranchTrip {
 }
 
 impl GeneratorTrip {
-    fn validate(&self, net: &Network, field: &str) -> Result<(), String> {
+    fn validate(&self, net: &Network, field: &str) -> Result<(), ScenarioError> {
         match net.generator_index(self.bus, &self.id) {
             Some(g) if net.generators[g].in_service => {}
-            Some(_) => return Err(format!("{field}: generator at bus {} id {} is out of service in the case", self.bus, self.id)),
-            None => return Err(format!("{field}: no generator at bus {} id {} in the case", self.bus, self.id)),
+            Some(_) => {
+                return Err(ScenarioError::new(
+                    field,
+                    format!("{field}: generator at bus {} id {} is out of service in the case", self.bus, self.id),
+                ))
+            }
+            None => return Err(ScenarioError::new(field, format!("{field}: no generator at bus {} id {} in the case", self.bus, self.id))),
         }
         if let Some(t) = self.time_s {
             if !(t.is_finite() && t >= 0.0) {
-                return Err(format!("{field}.time_s = {t}: must be finite and >= 0"));
+                return Err(ScenarioError::new(format!("{field}.time_s"), format!("{field}.time_s = {t}: must be finite and >= 0")));
             }
         }
         Ok(())
@@ -291,7 +311,7 @@ impl GeneratorTrip {
 }
 
 impl Contingency {
-    fn validate(&self, net: &Network, field: &str) -> Result<(), String> {
+    fn validate(&self, net: &Network, field: &str) -> Result<(), ScenarioError> {
         let field = format!("{field}.{}", self.name());
         match self {
             Contingency::BusFault(f) => f.validate(net, &field),
@@ -424,10 +444,10 @@ impl ScenarioFile {
 }
 
 /// The line (1-based) of scenario file `text` where the disturbance of `preset` (`None`: the
-/// case's own) is written, for messages of the checks that need the network: the line of the key
-/// the message names (`disturbance.bus_fault.bus = …` → the `bus` line of that table) when it can
-/// be found, else the disturbance's table header, else the preset's.
-pub fn disturbance_line(text: &str, preset: Option<&str>, message: &str) -> Option<usize> {
+/// case's own) is written, for the errors of the checks that need the network: the line of the
+/// key `field` names ([`ScenarioError::field`]; `disturbance.bus_fault.bus` → the `bus` line of
+/// that table) when it can be found, else the disturbance's table header, else the preset's.
+pub fn disturbance_line(text: &str, preset: Option<&str>, field: &str) -> Option<usize> {
     let prefix = match preset {
         Some(p) => format!("presets.{p}.disturbance"),
         None => "disturbance".to_string(),
@@ -449,8 +469,7 @@ pub fn disturbance_line(text: &str, preset: Option<&str>, message: &str) -> Opti
         let inline = lines[table + 1..].iter().take_while(|l| header(l).is_none()).position(|l| l.trim_start().starts_with("disturbance"));
         return Some(table + 1 + inline.map_or(0, |k| k + 1));
     };
-    // The key the message names (its first word's last segment), inside the disturbance's tables.
-    let field = message.split([' ', ':']).next().unwrap_or("");
+    // The field's last segment, inside the disturbance's tables.
     if !field.contains('[') {
         if let Some(key) = field.rsplit('.').next().filter(|k| !k.is_empty() && field.starts_with("disturbance.")) {
             for (k, l) in lines.iter().enumerate().skip(start + 1) {
@@ -506,39 +525,57 @@ impl ScenarioParams {
     }
 
     /// Checks the numbers and the references into the network; the message names the field.
-    pub fn validate(&self, net: &Network) -> Result<(), String> {
-        let pos = |name: &str, v: f64| if v.is_finite() && v > 0.0 { Ok(()) } else { Err(format!("{name} = {v}: must be finite and > 0")) };
-        let nonneg =
-            |name: &str, v: f64| if v.is_finite() && v >= 0.0 { Ok(()) } else { Err(format!("{name} = {v}: must be finite and >= 0")) };
+    pub fn validate(&self, net: &Network) -> Result<(), ScenarioError> {
+        let pos = |name: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(ScenarioError::new(name, format!("{name} = {v}: must be finite and > 0")))
+            }
+        };
+        let nonneg = |name: &str, v: f64| {
+            if v.is_finite() && v >= 0.0 {
+                Ok(())
+            } else {
+                Err(ScenarioError::new(name, format!("{name} = {v}: must be finite and >= 0")))
+            }
+        };
         pos("agent_step_s", self.agent_step_s)?;
         pos("integration_step_s", self.integration_step_s)?;
         pos("angle_limit_deg", self.angle_limit_deg)?;
         nonneg("warmup_s", self.warmup_s)?;
         nonneg("observation_history_s", self.observation_history_s)?;
         if self.integration_step_s > self.agent_step_s {
-            return Err(format!("integration_step_s = {} is longer than agent_step_s = {}", self.integration_step_s, self.agent_step_s));
+            return Err(ScenarioError::new(
+                "integration_step_s",
+                format!("integration_step_s = {} is longer than agent_step_s = {}", self.integration_step_s, self.agent_step_s),
+            ));
         }
         // The engine's own bound, the same for an agent step and a warm-up (the server's
         // `--max-integration-steps` is the tighter bound per request).
         if self.agent_step_s / self.integration_step_s > 1e7 || self.warmup_s / self.integration_step_s > 1e7 {
-            return Err("integration_step_s is too small for the agent step or warm-up (more than 1e7 integration steps)".into());
+            return Err(ScenarioError::new(
+                "integration_step_s",
+                "integration_step_s is too small for the agent step or warm-up (more than 1e7 integration steps)",
+            ));
         }
         if self.max_steps == 0 || self.max_steps > MAX_STEPS_LIMIT {
-            return Err(format!("max_steps = {}: must be in 1..={MAX_STEPS_LIMIT}", self.max_steps));
+            return Err(ScenarioError::new("max_steps", format!("max_steps = {}: must be in 1..={MAX_STEPS_LIMIT}", self.max_steps)));
         }
-        self.load_model.parse::<LoadModel>().map_err(|e| format!("load_model: {e}"))?;
+        self.load_model.parse::<LoadModel>().map_err(|e| ScenarioError::new("load_model", format!("load_model: {e}")))?;
         if self.observation_samples() > MAX_HISTORY_SAMPLES || self.reward.window_samples(self.agent_step_s) > MAX_HISTORY_SAMPLES {
-            return Err(format!("history window longer than {MAX_HISTORY_SAMPLES} agent steps"));
+            let field = if self.observation_samples() > MAX_HISTORY_SAMPLES { "observation_history_s" } else { "reward.window_s" };
+            return Err(ScenarioError::new(field, format!("history window longer than {MAX_HISTORY_SAMPLES} agent steps")));
         }
         self.reward.validate()?;
         let bus = |what: &str, b: u32| {
             net.bus_index(b)
                 .filter(|&i| !net.buses[i].is_star_point)
                 .map(|_| ())
-                .ok_or_else(|| format!("{what}: bus {b} is not in the case"))
+                .ok_or_else(|| ScenarioError::new(what, format!("{what}: bus {b} is not in the case")))
         };
         if self.monitored_buses.is_empty() {
-            return Err("monitored_buses is empty".into());
+            return Err(ScenarioError::new("monitored_buses", "monitored_buses is empty"));
         }
         for &b in &self.monitored_buses {
             bus("monitored_buses", b)?;
@@ -546,12 +583,18 @@ impl ScenarioParams {
         for g in &self.controlled_generators {
             bus("controlled_generators", g.bus)?;
             if net.generator_index(g.bus, &g.id).is_none() {
-                return Err(format!("controlled_generators: no generator at bus {} id {}", g.bus, g.id));
+                return Err(ScenarioError::new(
+                    "controlled_generators",
+                    format!("controlled_generators: no generator at bus {} id {}", g.bus, g.id),
+                ));
             }
             if !(g.vref_min.is_finite() && g.vref_max.is_finite() && g.vref_min <= g.vref_max) {
-                return Err(format!(
-                    "controlled_generators: bus {} id {}: bounds [{}, {}] must be finite with min <= max",
-                    g.bus, g.id, g.vref_min, g.vref_max
+                return Err(ScenarioError::new(
+                    "controlled_generators",
+                    format!(
+                        "controlled_generators: bus {} id {}: bounds [{}, {}] must be finite with min <= max",
+                        g.bus, g.id, g.vref_min, g.vref_max
+                    ),
                 ));
             }
         }
@@ -559,20 +602,26 @@ impl ScenarioParams {
             Disturbance::None => {}
             Disturbance::RandomLoadStep { buses, bus: given, time_s } => {
                 if buses.is_empty() {
-                    return Err("disturbance.random_load_step: buses is empty".into());
+                    return Err(ScenarioError::new("disturbance.random_load_step.buses", "disturbance.random_load_step: buses is empty"));
                 }
                 for r in buses {
                     bus("disturbance.random_load_step.buses", r.bus)?;
                     if !(r.min_mvar.is_finite() && r.max_mvar.is_finite() && r.min_mvar <= r.max_mvar) {
-                        return Err(format!(
-                            "disturbance.random_load_step: bus {}: range [{}, {}] must be finite with min <= max",
-                            r.bus, r.min_mvar, r.max_mvar
+                        return Err(ScenarioError::new(
+                            "disturbance.random_load_step.buses",
+                            format!(
+                                "disturbance.random_load_step: bus {}: range [{}, {}] must be finite with min <= max",
+                                r.bus, r.min_mvar, r.max_mvar
+                            ),
                         ));
                     }
                 }
                 if let Some(g) = given {
                     if !buses.iter().any(|r| r.bus == *g) {
-                        return Err(format!("disturbance.random_load_step.bus = {g} is not one of its buses"));
+                        return Err(ScenarioError::new(
+                            "disturbance.random_load_step.bus",
+                            format!("disturbance.random_load_step.bus = {g} is not one of its buses"),
+                        ));
                     }
                 }
                 if let Some(t) = time_s {
@@ -584,7 +633,10 @@ impl ScenarioParams {
                     nonneg("disturbance.schedule.time_s", c.time_s)?;
                     bus("disturbance.schedule", c.bus)?;
                     if !(c.delta_p_mw.is_finite() && c.delta_q_mvar.is_finite()) {
-                        return Err(format!("disturbance.schedule: bus {}: the change must be finite", c.bus));
+                        return Err(ScenarioError::new(
+                            "disturbance.schedule",
+                            format!("disturbance.schedule: bus {}: the change must be finite", c.bus),
+                        ));
                     }
                 }
             }
@@ -593,24 +645,36 @@ impl ScenarioParams {
             Disturbance::GeneratorTrip(g) => g.validate(net, "disturbance.generator_trip")?,
             Disturbance::RandomContingency { contingencies, weights } => {
                 if contingencies.is_empty() {
-                    return Err("disturbance.random_contingency.contingencies is empty".into());
+                    return Err(ScenarioError::new(
+                        "disturbance.random_contingency.contingencies",
+                        "disturbance.random_contingency.contingencies is empty",
+                    ));
                 }
                 for (k, c) in contingencies.iter().enumerate() {
                     c.validate(net, &format!("disturbance.random_contingency.contingencies[{k}]"))?;
                 }
                 if !weights.is_empty() {
                     if weights.len() != contingencies.len() {
-                        return Err(format!(
-                            "disturbance.random_contingency.weights has {} values for {} contingencies (one each, or none for a uniform draw)",
-                            weights.len(),
-                            contingencies.len()
+                        return Err(ScenarioError::new(
+                            "disturbance.random_contingency.weights",
+                            format!(
+                                "disturbance.random_contingency.weights has {} values for {} contingencies (one each, or none for a uniform draw)",
+                                weights.len(),
+                                contingencies.len()
+                            ),
                         ));
                     }
                     if let Some(k) = weights.iter().position(|w| !(w.is_finite() && *w >= 0.0)) {
-                        return Err(format!("disturbance.random_contingency.weights[{k}] = {}: must be finite and >= 0", weights[k]));
+                        return Err(ScenarioError::new(
+                            format!("disturbance.random_contingency.weights[{k}]"),
+                            format!("disturbance.random_contingency.weights[{k}] = {}: must be finite and >= 0", weights[k]),
+                        ));
                     }
                     if !(weights.iter().sum::<f64>() > 0.0) {
-                        return Err("disturbance.random_contingency.weights: at least one must be > 0".into());
+                        return Err(ScenarioError::new(
+                            "disturbance.random_contingency.weights",
+                            "disturbance.random_contingency.weights: at least one must be > 0",
+                        ));
                     }
                 }
             }
@@ -699,11 +763,29 @@ fn describe_event(kind: &EventKind) -> String {
     }
 }
 
+/// A scenario the engine cannot run: the field it is about, as a dotted path of the scenario
+/// file and of the `Scenario` message (`disturbance.bus_fault.bus`, `reward.c4`,
+/// `disturbance.random_contingency.weights[2]`), and the whole message, which names it too.
+/// The server sends the field in the status's `gridsim-error-field` metadata, and finds the
+/// line of a scenario file's disturbance by it.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{message}")]
+pub struct ScenarioError {
+    pub field: String,
+    pub message: String,
+}
+
+impl ScenarioError {
+    pub fn new(field: impl Into<String>, message: impl Into<String>) -> Self {
+        Self { field: field.into(), message: message.into() }
+    }
+}
+
 /// Errors of an episode.
 #[derive(Debug, thiserror::Error)]
 pub enum EpisodeError {
     #[error("invalid scenario: {0}")]
-    InvalidScenario(String),
+    InvalidScenario(#[from] ScenarioError),
     #[error("invalid action: {0}")]
     InvalidAction(String),
     #[error("the episode is over ({0}): call Reset")]
@@ -828,10 +910,10 @@ impl Episode {
         cache: Option<&WarmupCache>,
         stop: &AtomicBool,
     ) -> Result<Self, EpisodeError> {
-        params.validate(case.network()).map_err(EpisodeError::InvalidScenario)?;
+        params.validate(case.network())?;
         let opts = SimOptions {
             dt: params.integration_step_s,
-            load_model: params.load_model.parse().map_err(EpisodeError::InvalidScenario)?,
+            load_model: params.load_model.parse().map_err(|e| ScenarioError::new("load_model", format!("load_model: {e}")))?,
             angle_limit_deg: params.angle_limit_deg,
             integration: STUDY_INTEGRATION,
             ..SimOptions::default()
@@ -840,17 +922,20 @@ impl Episode {
         let mut aref = Vec::with_capacity(params.controlled_generators.len());
         let mut controlled = Vec::with_capacity(params.controlled_generators.len());
         for g in &params.controlled_generators {
-            let unit = sim.unit_id(g.bus, &g.id).map_err(|e| EpisodeError::InvalidScenario(format!("controlled_generators: {e}")))?;
+            let unit = sim
+                .unit_id(g.bus, &g.id)
+                .map_err(|e| ScenarioError::new("controlled_generators", format!("controlled_generators: {e}")))?;
             let s = sim.signals(unit);
             controlled.push(unit);
             if !s.has_machine {
-                return Err(EpisodeError::InvalidScenario(format!(
-                    "controlled_generators: bus {} id {} has no machine model",
-                    g.bus, g.id
-                )));
+                return Err(ScenarioError::new(
+                    "controlled_generators",
+                    format!("controlled_generators: bus {} id {} has no machine model", g.bus, g.id),
+                )
+                .into());
             }
             // An action sets its Vref: the generator must have an exciter.
-            sim.check_exciter(unit).map_err(|e| EpisodeError::InvalidScenario(format!("controlled_generators: {e}")))?;
+            sim.check_exciter(unit).map_err(|e| ScenarioError::new("controlled_generators", format!("controlled_generators: {e}")))?;
             aref.push(s.vref);
         }
         let disturbances = params.draw_events(seed);
@@ -1302,7 +1387,9 @@ mod tests {
         assert!(matches!(ep.step(&[1.0, f64::NAN]), Err(EpisodeError::InvalidAction(_))));
         let mut bad = p.clone();
         bad.monitored_buses = vec![99];
-        assert!(matches!(Episode::new(&case, bad, 1), Err(EpisodeError::InvalidScenario(m)) if m.contains("99")));
+        assert!(
+            matches!(Episode::new(&case, bad, 1), Err(EpisodeError::InvalidScenario(e)) if e.field == "monitored_buses" && e.message.contains("99"))
+        );
     }
 
     /// The stop flag: set before, nothing is simulated and the episode is unchanged; set during a
@@ -1443,7 +1530,9 @@ mod tests {
             let mut p = base.clone();
             p.disturbance = d.clone();
             let e = p.validate(net).expect_err("refused");
-            assert!(e.starts_with(msg), "{d:?}: '{e}' does not start with '{msg}'");
+            assert!(e.message.starts_with(msg), "{d:?}: '{e}' does not start with '{msg}'");
+            // The typed field is the path the message starts with.
+            assert!(e.field.starts_with("disturbance.") && msg.starts_with(&e.field), "{d:?}: field '{}' for '{msg}'", e.field);
         }
         // A transformer is a branch (either end order), and circuit ids compare as in the RAW.
         let mut p = base.clone();
@@ -1454,15 +1543,12 @@ mod tests {
     #[test]
     fn disturbance_errors_find_their_line() {
         let text = "monitored_buses = [5]\n[disturbance]\nkind = \"bus_fault\"\nbus = 99\nclearing_time_s = 0.1\n\n[presets.a]\nmax_steps = 3\n[presets.a.disturbance]\nkind = \"random_contingency\"\ncontingencies = [\n  { kind = \"branch_trip\", from_bus = 4, to_bus = 9 },\n]\n[presets.b]\ndisturbance = { kind = \"generator_trip\", bus = 9 }\n[presets.c]\nmax_steps = 4\n";
-        assert_eq!(disturbance_line(text, None, "disturbance.bus_fault.bus = 99: bus 99 is not in the case"), Some(4));
-        assert_eq!(disturbance_line(text, None, "disturbance.bus_fault.x_pu = -1: …"), Some(2), "a key not written: the table's header");
-        assert_eq!(
-            disturbance_line(text, Some("a"), "disturbance.random_contingency.contingencies[0].branch_trip: no branch 4-9"),
-            Some(9)
-        );
-        assert_eq!(disturbance_line(text, Some("a"), "disturbance.random_contingency.contingencies is empty"), Some(11));
-        assert_eq!(disturbance_line(text, Some("b"), "disturbance.generator_trip: no generator"), Some(15), "inline table");
-        assert_eq!(disturbance_line(text, Some("c"), "disturbance.bus_fault.bus = 99"), Some(16), "the preset's header");
+        assert_eq!(disturbance_line(text, None, "disturbance.bus_fault.bus"), Some(4));
+        assert_eq!(disturbance_line(text, None, "disturbance.bus_fault.x_pu"), Some(2), "a key not written: the table's header");
+        assert_eq!(disturbance_line(text, Some("a"), "disturbance.random_contingency.contingencies[0].branch_trip"), Some(9));
+        assert_eq!(disturbance_line(text, Some("a"), "disturbance.random_contingency.contingencies"), Some(11));
+        assert_eq!(disturbance_line(text, Some("b"), "disturbance.generator_trip"), Some(15), "inline table");
+        assert_eq!(disturbance_line(text, Some("c"), "disturbance.bus_fault.bus"), Some(16), "the preset's header");
         assert_eq!(disturbance_line(text, Some("zz"), "x"), None);
     }
 

@@ -46,16 +46,21 @@ DEFAULT_TARGET = "127.0.0.1:50051"
 #: The metadata key of the server's error reason ("UNKNOWN_CASE", "UNKNOWN_SESSION", ...: the
 #: list is in proto/README.md), sent with every error status of the server's own checks.
 REASON_KEY = "gridsim-error-reason"
+#: The metadata key of the scenario field an INVALID_SCENARIO error is about (e.g.
+#: "disturbance.bus_fault.bus").
+FIELD_KEY = "gridsim-error-field"
 
 
 class GridSimError(RuntimeError):
     """An RPC failed. `code` is the gRPC status code (None when no call was made); `reason` the
-    server's error reason (`REASON_KEY` metadata; "" when it sent none)."""
+    server's error reason (`REASON_KEY` metadata; "" when it sent none); `field` the scenario
+    field an INVALID_SCENARIO error is about (`FIELD_KEY` metadata; "" otherwise)."""
 
-    def __init__(self, message: str, code: grpc.StatusCode | None = None, reason: str = ""):
+    def __init__(self, message: str, code: grpc.StatusCode | None = None, reason: str = "", field: str = ""):
         super().__init__(message)
         self.code = code
         self.reason = reason
+        self.field = field
 
 
 class GridSimConnectionError(GridSimError, ConnectionError):
@@ -81,12 +86,16 @@ class UnknownSessionError(GridSimError, LookupError):
 _HEALTH_CHECK = "/grpc.health.v1.Health/Check"
 
 
-def _reason_of(e: grpc.RpcError) -> str:
+def _metadata_of(e: grpc.RpcError, wanted: str) -> str:
     metadata = e.trailing_metadata() if hasattr(e, "trailing_metadata") else None
     for key, value in metadata or ():
-        if key == REASON_KEY:
+        if key == wanted:
             return value.decode() if isinstance(value, bytes) else str(value)
     return ""
+
+
+def _reason_of(e: grpc.RpcError) -> str:
+    return _metadata_of(e, REASON_KEY)
 
 
 _CODES = {c.value[0]: c for c in grpc.StatusCode}
@@ -212,7 +221,7 @@ class GridSimClient:
         if code == grpc.StatusCode.NOT_FOUND and reason == "UNKNOWN_SESSION":
             return UnknownSessionError(f"{what} failed (NOT_FOUND): {details}", code, reason)
         name = code.name if code is not None else "ERROR"
-        return GridSimError(f"{what} failed ({name}): {details}", code, reason)
+        return GridSimError(f"{what} failed ({name}): {details}", code, reason, field=_metadata_of(e, FIELD_KEY))
 
     def list_cases(self) -> list[pb.CaseInfo]:
         """The cases the server can simulate, with their default scenarios."""

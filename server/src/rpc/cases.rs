@@ -12,7 +12,7 @@ use crate::io::dyr::{DyrData, DyrOptions};
 use crate::models::ModelFamily;
 use crate::network::Network;
 use crate::powerflow::PowerFlowOptions;
-use crate::scenario::{ControlledGenerator, ScenarioFile, ScenarioParams};
+use crate::scenario::{ControlledGenerator, ScenarioError, ScenarioFile, ScenarioParams};
 
 use super::error::SessionError;
 
@@ -400,15 +400,16 @@ impl CaseEntry {
         })?;
         let net = case.network();
         // Disturbance errors name the file's line (`file:line: field …`).
-        let at = |preset: Option<&str>, e: &str| match crate::scenario::disturbance_line(&self.scenario_text, preset, e)
-            .filter(|_| e.starts_with("disturbance"))
+        let at = |preset: Option<&str>, e: &ScenarioError| match crate::scenario::disturbance_line(&self.scenario_text, preset, &e.field)
+            .filter(|_| e.field.starts_with("disturbance"))
         {
             Some(line) => format!("{}:{line}", self.scenario_source),
             None => self.scenario_source.clone(),
         };
         scenario.validate(net).map_err(|e| failed(format!("{}: {e}", at(None, &e))))?;
         for p in scenarios.presets.keys() {
-            scenarios.with_preset(p).and_then(|s| s.validate(net)).map_err(|e| failed(format!("{}: preset {p}: {e}", at(Some(p), &e))))?;
+            let preset = scenarios.with_preset(p).map_err(|e| failed(format!("{}: {e}", self.scenario_source)))?;
+            preset.validate(net).map_err(|e| failed(format!("{}: preset {p}: {e}", at(Some(p), &e))))?;
         }
         let sim = case.template();
         let initial_vref = sim.unit_ids().map(|(unit, b, id)| ((b, id.to_string()), sim.signals(unit).vref)).collect();

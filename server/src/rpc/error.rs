@@ -81,6 +81,10 @@ pub fn clip(text: &str, max: usize) -> std::borrow::Cow<'_, str> {
 /// The metadata key of an error status's reason (see [`SessionError::reason`]).
 pub const REASON_KEY: &str = "gridsim-error-reason";
 
+/// The metadata key of the scenario field an `INVALID_SCENARIO` error is about
+/// ([`crate::scenario::ScenarioError::field`], e.g. `disturbance.bus_fault.bus`).
+pub const FIELD_KEY: &str = "gridsim-error-field";
+
 impl SessionError {
     /// The status code. UNAVAILABLE is left to the transport (no server, connection lost), so a
     /// client can read it as "no server".
@@ -138,6 +142,13 @@ impl From<SessionError> for Status {
     fn from(e: SessionError) -> Self {
         let mut status = Status::new(e.code(), clip(&e.to_string(), MAX_STATUS_MESSAGE).into_owned());
         status.metadata_mut().insert(REASON_KEY, MetadataValue::from_static(e.reason()));
+        if let SessionError::Episode(EpisodeError::InvalidScenario(s)) = &e {
+            // A field path is ASCII from the engine's own names, but it is checked: a value that
+            // cannot be a header is left out, not sent broken.
+            if let Ok(v) = MetadataValue::try_from(clip(&s.field, 256).as_ref()) {
+                status.metadata_mut().insert(FIELD_KEY, v);
+            }
+        }
         status
     }
 }
@@ -169,6 +180,12 @@ mod tests {
         assert!(s.message().len() <= MAX_STATUS_MESSAGE && s.message().ends_with("..."), "{}", s.message().len());
         let s: Status = SessionError::Stopped { why: StopReason::Deadline, message: "late".into() }.into();
         assert_eq!((s.code(), s.metadata().get(REASON_KEY).unwrap().to_str().unwrap()), (Code::DeadlineExceeded, "DEADLINE_EXCEEDED"));
+        let bad =
+            crate::scenario::ScenarioError::new("disturbance.bus_fault.bus", "disturbance.bus_fault.bus = 99: bus 99 is not in the case");
+        let s: Status = SessionError::Episode(EpisodeError::InvalidScenario(bad)).into();
+        assert_eq!((s.code(), s.metadata().get(REASON_KEY).unwrap().to_str().unwrap()), (Code::InvalidArgument, "INVALID_SCENARIO"));
+        assert_eq!(s.metadata().get(FIELD_KEY).unwrap(), "disturbance.bus_fault.bus");
+        assert!(s.message().contains("bus 99 is not in the case"), "{}", s.message());
         let s: Status = SessionError::LimitExceeded("warmup_s (gridsim-server --max-warmup-s)".into()).into();
         assert_eq!((s.code(), s.metadata().get(REASON_KEY).unwrap().to_str().unwrap()), (Code::InvalidArgument, "LIMIT_EXCEEDED"));
     }
