@@ -16,6 +16,19 @@ fn ieee9() -> Simulation {
     build(&net, &dyr, SimOptions::default()).unwrap()
 }
 
+/// The largest change of any bus voltage magnitude from its t = 0 value over a run to `t_end`.
+fn max_voltage_drift(sim: &mut Simulation, t_end: f64) -> f64 {
+    let v0: Vec<f64> = sim.bus_voltages().iter().map(|v| v.norm()).collect();
+    let mut worst: f64 = 0.0;
+    sim.run_until(t_end, |s| {
+        for (a, b) in s.bus_voltages().iter().zip(&v0) {
+            worst = worst.max((a.norm() - b).abs());
+        }
+    })
+    .unwrap();
+    worst
+}
+
 fn vm(sim: &Simulation, bus: u32) -> f64 {
     sim.bus_voltages()[sim.network().bus_index(bus).unwrap()].norm()
 }
@@ -25,14 +38,7 @@ fn no_disturbance_run_stays_flat_for_20_s() {
     let mut sim = ieee9();
     assert!(sim.init_report.limit_violations.is_empty(), "{:?}", sim.init_report.limit_violations);
     assert!(sim.init_report.network_mismatch_pu < 1e-8, "t=0 mismatch {}", sim.init_report.network_mismatch_pu);
-    let v0: Vec<f64> = sim.bus_voltages().iter().map(|v| v.norm()).collect();
-    let mut worst: f64 = 0.0;
-    sim.run_until(20.0, |s| {
-        for (a, b) in s.bus_voltages().iter().zip(&v0) {
-            worst = worst.max((a.norm() - b).abs());
-        }
-    })
-    .unwrap();
+    let worst = max_voltage_drift(&mut sim, 20.0);
     println!("9-bus flat run: max |V - V0| over 20 s = {worst:.2e} pu");
     assert!(worst < 1e-5, "drift {worst}");
 }
@@ -110,14 +116,7 @@ fn a_widened_initial_limit_holds_in_the_step_and_the_run_stays_flat() {
     let violations = &sim.init_report.limit_violations;
     assert!(violations.iter().any(|(bus, _, model, _)| *bus == 2 && *model == "IEEET1"), "{violations:?}");
     assert!(sim.init_report.unresolved_violations.is_empty(), "{:?}", sim.init_report.unresolved_violations);
-    let v0: Vec<f64> = sim.bus_voltages().iter().map(|v| v.norm()).collect();
-    let mut worst: f64 = 0.0;
-    sim.run_until(10.0, |s| {
-        for (a, b) in s.bus_voltages().iter().zip(&v0) {
-            worst = worst.max((a.norm() - b).abs());
-        }
-    })
-    .unwrap();
+    let worst = max_voltage_drift(&mut sim, 10.0);
     println!("9-bus with gen 2's VRMAX widened at init: max |V - V0| over 10 s = {worst:.2e} pu");
     assert!(worst < 1e-5, "drift {worst}");
 }

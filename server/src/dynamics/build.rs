@@ -224,7 +224,6 @@ impl Simulation {
                 unit.at_exciter = n_states;
                 unit.n_exciter = model.n_states();
                 n_states += unit.n_exciter;
-                unit.exciter_consts = e.consts();
                 unit.exciter = Some(e);
             }
             if let Some((gv, _)) = governor {
@@ -232,7 +231,6 @@ impl Simulation {
                 unit.at_governor = n_states;
                 unit.n_governor = model.n_states();
                 n_states += unit.n_governor;
-                unit.governor_consts = gv.consts();
                 unit.governor = Some(gv);
             }
             if let Some((s, _)) = stabilizer {
@@ -396,9 +394,6 @@ impl Simulation {
                         if !left.is_empty() {
                             report.unresolved_violations.push((u.bus_number, u.id.clone(), name, left));
                         }
-                        // The constants derived from the parameters hold limits too (IEEET1's
-                        // regulator bounds): derived again from the widened ones.
-                        u.exciter_consts = widened.consts();
                         u.exciter = Some(widened);
                     }
                     report.limit_violations.push((u.bus_number, u.id.clone(), name, std::mem::take(&mut violations)));
@@ -448,7 +443,6 @@ impl Simulation {
                         if !left.is_empty() {
                             report.unresolved_violations.push((u.bus_number, u.id.clone(), name, left));
                         }
-                        u.governor_consts = widened.consts();
                         u.governor = Some(widened);
                     }
                     report.limit_violations.push((u.bus_number, u.id.clone(), name, violations));
@@ -462,6 +456,10 @@ impl Simulation {
                     u.dead_time = Some(DeadTime::new(g.dead_time(), self.opts.dt, now));
                 }
             }
+            // The constants the step derives from the controllers' parameters, from their final
+            // values, so that a bound widened above is in them too (IEEET1's regulator limits are).
+            u.exciter_consts = u.exciter.as_ref().map_or(ExciterConsts::None, ExciterParams::consts);
+            u.governor_consts = u.governor.as_ref().map_or(GovernorConsts::None, GovernorParams::consts);
         }
         self.substepped = (0..self.units.len()).filter(|&k| self.units[k].exciter_substeps > 1).collect();
         let discrete = |u: &Unit| u.stabilizer.as_ref().is_some_and(|s| s.model().has_discrete_states());

@@ -88,6 +88,17 @@ pub fn pi_nonwindup(x: f64, u: f64, kp: f64, ki: f64, lo: f64, hi: f64) -> Block
     BlockOut { y: (kp * u + x.clamp(lo, hi)).clamp(lo, hi), dx }
 }
 
+/// PI `y = Kp·u + x` whose integrator (`dx = Ki·u`) is held so that the sum stays inside
+/// [lo, hi]: the integrator's own limits are `[lo − Kp·u, hi − Kp·u]`, frozen there when pushed
+/// outward (non-windup on the sum, as in IEEE 421.5's ST4B regulator and PSS/E's EXPIC1). Unlike
+/// [`pi_nonwindup`], the output is not clamped on its own: it leaves [lo, hi] only through the
+/// proportional part while the integrator sits at its limit.
+pub fn pi_nonwindup_sum(x: f64, u: f64, kp: f64, ki: f64, lo: f64, hi: f64) -> BlockOut {
+    let p = kp * u;
+    let i = integrator_nonwindup(x, u, ki, lo - p, hi - p);
+    BlockOut { y: p + i.y, dx: i.dx }
+}
+
 /// Deadband without a jump at its edges (docs/models.md#blocks-and-limiters; d1 ≤ 0 ≤ d2): `x − d2` above
 /// d2, `x − d1` below d1, 0 in between.
 pub fn deadband(x: f64, d1: f64, d2: f64) -> f64 {
@@ -475,6 +486,10 @@ mod tests {
         // At a limit, pushed outward: output clamped, integrator frozen; pulled back: it moves.
         assert_eq!(pi_nonwindup(1.0, 0.1, 2.0, 3.0, -1.0, 1.0), BlockOut { y: 1.0, dx: 0.0 });
         assert!(pi_nonwindup(1.0, -0.1, 2.0, 3.0, -1.0, 1.0).dx < 0.0);
+        // Non-windup on the sum: the integrator's limits move with Kp·u.
+        assert_eq!(pi_nonwindup_sum(0.5, 0.1, 2.0, 3.0, -1.0, 1.0), BlockOut { y: 0.7, dx: 0.30000000000000004 });
+        assert_eq!(pi_nonwindup_sum(0.8, 0.1, 2.0, 3.0, -1.0, 1.0), BlockOut { y: 1.0, dx: 0.0 });
+        assert!(pi_nonwindup_sum(0.8, -0.1, 2.0, 3.0, -1.0, 1.0).dx < 0.0);
         assert_eq!(deadband(0.005, -0.01, 0.01), 0.0);
         assert!((deadband(0.03, -0.01, 0.01) - 0.02).abs() < 1e-15);
         assert!((deadband(-0.03, -0.01, 0.02) + 0.02).abs() < 1e-15);

@@ -3,7 +3,7 @@
 
 use faer::c64;
 
-use crate::models::blocks::{integrator_nonwindup, lag, rectified_voltage, BlockOut};
+use crate::models::blocks::{lag, pi_nonwindup_sum, rectified_voltage, BlockOut};
 use crate::models::interface::{check_limit, check_limit_fields, DynamicModel, ExciterInputs, ExciterModel, LimitField, LimitViolation};
 use crate::models::params::dyr_params;
 
@@ -117,14 +117,10 @@ impl Esst4bParams {
         (rectified_voltage(ve, self.kc, inputs.xadifd)).min(self.vbmax)
     }
 
-    /// One of the two PI stages (outer: VRPI from Verr; inner: VM from uM): `Kp·u` plus the
-    /// integrator state, which is held inside `[lo − Kp·u, hi − Kp·u]` (non-windup on the sum);
-    /// with KI = 0 the pure-gain form (the state reads as 0).
+    /// One of the two PI stages (outer: VRPI from Verr; inner: VM from uM), non-windup on the
+    /// sum ([`pi_nonwindup_sum`]); with KI = 0 the pure-gain form (the state reads as 0).
     fn pi_stage(x: f64, u: f64, kp: f64, ki: f64, lo: f64, hi: f64) -> BlockOut {
-        let x = if ki == 0.0 { 0.0 } else { x };
-        let p = kp * u;
-        let i = integrator_nonwindup(x, u, ki, lo - p, hi - p);
-        BlockOut { y: p + i.y, dx: i.dx }
+        pi_nonwindup_sum(if ki == 0.0 { 0.0 } else { x }, u, kp, ki, lo, hi)
     }
 
     /// The regulator ahead of the inner loop: transducer, outer PI and bridge lag (the Vm, VRPI

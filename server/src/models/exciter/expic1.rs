@@ -3,7 +3,7 @@
 use faer::c64;
 
 use crate::models::blocks::{
-    integrator_nonwindup, lag, lead_lag, rectified_voltage, saturation_excess, washout, BlockOut, QuadraticSaturation,
+    lag, lead_lag, pi_nonwindup_sum, rectified_voltage, saturation_excess, washout, BlockOut, QuadraticSaturation,
 };
 use crate::models::interface::{check_limit, check_limit_fields, DynamicModel, ExciterInputs, ExciterModel, LimitField, LimitViolation};
 use crate::models::params::dyr_params;
@@ -140,9 +140,8 @@ impl Expic1Params {
         let vm = lag(x[VM], inputs.ecomp, 1.0, self.tr);
         let (w, l) = self.feedback(x, vr_fb);
         let verr = inputs.vref + summed_signals(inputs) - vm.y - l.y;
-        let p = self.ka * self.ta1 * verr;
-        let pi = integrator_nonwindup(x[XPI], verr, self.ka, self.vr2 - p, self.vr1 - p);
-        let va = p + pi.y;
+        let pi = pi_nonwindup_sum(x[XPI], verr, self.ka * self.ta1, self.ka, self.vr2, self.vr1);
+        let va = pi.y;
         let a2 = lag(x[XA2], va, 1.0, self.ta2);
         let a4 = lead_lag(x[XA4], a2.y, self.ta3, self.ta4);
         let vr = a4.y.clamp(self.vrmin.min(self.vrmax), self.vrmax.max(self.vrmin));
