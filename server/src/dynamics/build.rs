@@ -304,6 +304,8 @@ impl Simulation {
             f_hist_valid: false,
             disturbed: false,
             fast_lag_gain: vec![0.0; n_states],
+            fast_lags: Vec::new(),
+            fast_lag_start: Vec::new(),
         };
         sim.voltage_dependent_sources =
             sim.units.iter().any(|u| u.renewable.is_some() || u.machine.as_ref().is_some_and(|m| m.model().source_depends_on_voltage()));
@@ -462,6 +464,8 @@ impl Simulation {
             u.governor_consts = u.governor.as_ref().map_or(GovernorConsts::None, GovernorParams::consts);
         }
         self.substepped = (0..self.units.len()).filter(|&k| self.units[k].exciter_substeps > 1).collect();
+        self.fast_lags = self.fast_lag_gain.iter().enumerate().filter(|&(_, &g)| g != 0.0).map(|(k, &g)| (k, g)).collect();
+        self.fast_lag_start = vec![0.0; self.fast_lags.len()];
         let discrete = |u: &Unit| u.stabilizer.as_ref().is_some_and(|s| s.model().has_discrete_states());
         self.discrete = (0..self.units.len()).filter(|&k| discrete(&self.units[k])).collect();
         let discrete_converter = |u: &Unit| u.renewable.as_ref().is_some_and(|r| r.converter.model().has_discrete_states());

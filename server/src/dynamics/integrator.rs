@@ -143,7 +143,15 @@ impl Simulation {
             let r = self.units[k].exciter_states();
             x_sub[r.clone()].copy_from_slice(&x[r]);
         }
-        adams_bashforth_update(x, f0, f_hist, &self.fast_lag_gain, h);
+        // The formula for every state, then the fast lags again from where they started: exactly,
+        // `x += gain·f` (a short list; one branch-free pass over the long vectors).
+        for (start, &(k, _)) in self.fast_lag_start.iter_mut().zip(&self.fast_lags) {
+            *start = x[k];
+        }
+        adams_bashforth_update(x, f0, f_hist, h);
+        for (&start, &(k, gain)) in self.fast_lag_start.iter().zip(&self.fast_lags) {
+            x[k] = start + gain * f0[k];
+        }
         for &k in &self.substepped {
             let u = &self.units[k];
             if let (true, Some(e)) = (u.in_service, &u.exciter) {
@@ -233,15 +241,11 @@ multiversion! {
 }
 
 multiversion! {
-    /// The Adams–Bashforth update `x += h·(1.5·f0 − 0.5·f_hist)`, a fast lag exactly with its
-    /// input held (`fast_lag_gain` its gain over the step, h·(e^{λh} − 1)/(λh), 0 for every other
-    /// state); `f_hist` becomes `f0`, the next step's history.
-    fn adams_bashforth_update(x: &mut [f64], f0: &[f64], f_hist: &mut [f64], fast_lag_gain: &[f64], h: f64) {
-        // Both updates computed and one selected: no branch per state, so the loop vectorises.
-        for (((s, &d), dh), &g) in x.iter_mut().zip(f0).zip(f_hist.iter_mut()).zip(fast_lag_gain) {
-            let multistep = h * (1.5 * d - 0.5 * *dh);
-            let exact = g * d;
-            *s += if g == 0.0 { multistep } else { exact };
+    /// The Adams–Bashforth update `x += h·(1.5·f0 − 0.5·f_hist)`; `f_hist` becomes `f0`, the
+    /// next step's history.
+    fn adams_bashforth_update(x: &mut [f64], f0: &[f64], f_hist: &mut [f64], h: f64) {
+        for ((s, &d), dh) in x.iter_mut().zip(f0).zip(f_hist.iter_mut()) {
+            *s += h * (1.5 * d - 0.5 * *dh);
             *dh = d;
         }
     }

@@ -462,6 +462,10 @@ pub struct Simulation {
     /// gain over the step with the input held, h·(e^{λh} − 1)/(λh) for its Jacobian diagonal λ,
     /// computed once here (the step is fixed); 0 for every other state.
     fast_lag_gain: Vec<f64>,
+    /// The states with a nonzero `fast_lag_gain`, with it (the update advances them apart), and
+    /// their values at the start of the step.
+    fast_lags: Vec<(usize, f64)>,
+    fast_lag_start: Vec<f64>,
 }
 
 /// Most repetitions of the network solution for voltage-dependent sources, and the largest
@@ -1024,6 +1028,8 @@ impl Simulation {
             + self.changes.heap_bytes()
             + self.buf.heap_bytes()
             + vec_bytes(&self.fast_lag_gain)
+            + vec_bytes(&self.fast_lags)
+            + vec_bytes(&self.fast_lag_start)
             + vec_bytes(&self.source_buses)
             + vec_bytes(&self.substepped)
             + vec_bytes(&self.discrete)

@@ -125,61 +125,70 @@ impl CurrentLoad {
     }
 }
 
-/// The voltage-dependent loads four at a time, by component (structure of arrays), for the
-/// vector kernel of the load corrections ([`LoadLanes::subtract_corrections`]); the loads past
-/// the last full group of four stay with the scalar code.
+/// The voltage-dependent loads four at a time, by component (one [`LoadGroup`] per four), for
+/// the vector kernel of the load corrections ([`LoadLanes::subtract_corrections`]); the loads
+/// past the last full group of four stay with the scalar code.
 #[derive(Clone, Default)]
 struct LoadLanes {
-    /// Per group of four loads, their buses and their rows in the pivot-order right-hand side.
-    bus: Vec<[usize; 4]>,
-    row_at: Vec<[usize; 4]>,
-    /// Per group, per lane: the constant-current part (ip, −iq), the constant-power part's
-    /// conjugate (p, −q), whether that part is there (p ≠ 0 or q ≠ 0, as the scalar test; a
-    /// blend mask, all bits set where it is), and the matrix admittance of the current parts.
-    ip: Vec<[f64; 4]>,
-    neg_iq: Vec<[f64; 4]>,
-    p: Vec<[f64; 4]>,
-    neg_q: Vec<[f64; 4]>,
-    has_power: Vec<[f64; 4]>,
-    compensation_re: Vec<[f64; 4]>,
-    compensation_im: Vec<[f64; 4]>,
+    groups: Vec<LoadGroup>,
+    /// The largest bus and right-hand-side row of the groups (the kernel's bounds, checked once
+    /// per call).
+    max_bus: usize,
+    max_row: usize,
 }
+
+/// Four loads: byte offsets (16 × index, as the kernel adds them to the vectors' addresses) of
+/// their buses' voltages and of their rows in the pivot-order right-hand side; per lane the
+/// constant-current part (ip, −iq), the constant-power part's conjugate (p, −q), whether that
+/// part is there (p ≠ 0 or q ≠ 0, as the scalar test; a blend mask, all bits set where it is),
+/// and the matrix admittance of the current parts.
+#[derive(Clone, Copy, Default)]
+struct LoadGroup {
+    bus_at: [u32; 4],
+    row_at: [u32; 4],
+    ip: [f64; 4],
+    neg_iq: [f64; 4],
+    p: [f64; 4],
+    neg_q: [f64; 4],
+    has_power: [f64; 4],
+    compensation_re: [f64; 4],
+    compensation_im: [f64; 4],
+}
+
+/// Bytes of a complex voltage or current.
+const C64_BYTES: usize = std::mem::size_of::<c64>();
 
 impl LoadLanes {
     /// The groups of four of `loads`, in order (the last `loads.len() % 4` are left out).
     fn new(loads: &[CurrentLoad]) -> Self {
         let mut lanes = Self::default();
+        let offset = |i: usize| u32::try_from(i * C64_BYTES).expect("network too large for the load lanes");
         for g in loads.chunks_exact(4) {
             let each = |f: &dyn Fn(&CurrentLoad) -> f64| [f(&g[0]), f(&g[1]), f(&g[2]), f(&g[3])];
-            lanes.bus.push([g[0].bus, g[1].bus, g[2].bus, g[3].bus]);
-            lanes.row_at.push([g[0].row_at, g[1].row_at, g[2].row_at, g[3].row_at]);
-            lanes.ip.push(each(&|c| c.load.ip));
-            lanes.neg_iq.push(each(&|c| -c.load.iq));
-            lanes.p.push(each(&|c| c.load.p));
-            lanes.neg_q.push(each(&|c| -c.load.q));
-            lanes.has_power.push(each(&|c| if c.load.p != 0.0 || c.load.q != 0.0 { f64::from_bits(u64::MAX) } else { 0.0 }));
-            lanes.compensation_re.push(each(&|c| c.compensation.re));
-            lanes.compensation_im.push(each(&|c| c.compensation.im));
+            lanes.groups.push(LoadGroup {
+                bus_at: [0, 1, 2, 3].map(|l| offset(g[l].bus)),
+                row_at: [0, 1, 2, 3].map(|l| offset(g[l].row_at)),
+                ip: each(&|c| c.load.ip),
+                neg_iq: each(&|c| -c.load.iq),
+                p: each(&|c| c.load.p),
+                neg_q: each(&|c| -c.load.q),
+                has_power: each(&|c| if c.load.p != 0.0 || c.load.q != 0.0 { f64::from_bits(u64::MAX) } else { 0.0 }),
+                compensation_re: each(&|c| c.compensation.re),
+                compensation_im: each(&|c| c.compensation.im),
+            });
+            lanes.max_bus = g.iter().map(|c| c.bus).fold(lanes.max_bus, usize::max);
+            lanes.max_row = g.iter().map(|c| c.row_at).fold(lanes.max_row, usize::max);
         }
         lanes
     }
 
     /// Loads handled here (a multiple of four).
     fn len(&self) -> usize {
-        4 * self.bus.len()
+        4 * self.groups.len()
     }
 
     fn heap_bytes(&self) -> usize {
-        use crate::heap::vec_bytes;
-        vec_bytes(&self.bus)
-            + vec_bytes(&self.row_at)
-            + vec_bytes(&self.ip)
-            + vec_bytes(&self.neg_iq)
-            + vec_bytes(&self.p)
-            + vec_bytes(&self.neg_q)
-            + vec_bytes(&self.has_power)
-            + vec_bytes(&self.compensation_re)
-            + vec_bytes(&self.compensation_im)
+        crate::heap::vec_bytes(&self.groups)
     }
 
     /// `rhs[row] −= correction(v[bus])` for every load of the groups, where the processor has
@@ -187,9 +196,14 @@ impl LoadLanes {
     /// operations in the same order as [`CurrentLoad::correction`], lane by lane (no fused
     /// multiply-add), so the same results to the bit.
     fn subtract_corrections(&self, v: &[c64], rhs: &mut [c64]) -> bool {
+        if self.groups.is_empty() {
+            return true;
+        }
+        // The kernel's loads and stores are unchecked: its offsets are within the vectors.
+        assert!(self.max_bus < v.len() && self.max_row < rhs.len(), "load lanes built for a larger network");
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx") {
-            // SAFETY: the processor has AVX.
+            // SAFETY: the processor has AVX; the offsets are below the lengths (above).
             unsafe { self.subtract_corrections_avx(v, rhs) };
             return true;
         }
@@ -200,38 +214,45 @@ impl LoadLanes {
     /// [`Self::subtract_corrections`] with AVX.
     ///
     /// # Safety
-    /// The processor must have AVX.
+    /// The processor must have AVX; every bus offset is within `v` and every row offset within
+    /// `rhs`.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx")]
     unsafe fn subtract_corrections_avx(&self, v: &[c64], rhs: &mut [c64]) {
         use std::arch::x86_64::*;
-        // SAFETY (the intrinsics): AVX is present (the caller's guarantee); every load and
-        // store is of a local or group array of four f64.
+        // SAFETY (the intrinsics): AVX is present and the offsets are within the vectors (the
+        // caller's guarantee); the other loads are of a group's arrays of four f64.
         unsafe {
             let one = _mm256_set1_pd(1.0);
             let breakpoint = _mm256_set1_pd(CONSTANT_POWER_BREAKPOINT_PU);
             let inv_breakpoint_sq = _mm256_set1_pd(INV_BREAKPOINT_SQ);
             let tiny = _mm256_set1_pd(1e-18);
             let load = |a: &[f64; 4]| _mm256_loadu_pd(a.as_ptr());
-            for g in 0..self.bus.len() {
-                let bus = &self.bus[g];
-                let vr = _mm256_set_pd(v[bus[3]].re, v[bus[2]].re, v[bus[1]].re, v[bus[0]].re);
-                let vi = _mm256_set_pd(v[bus[3]].im, v[bus[2]].im, v[bus[1]].im, v[bus[0]].im);
+            let (vp, rp) = (v.as_ptr() as *const u8, rhs.as_mut_ptr() as *mut u8);
+            // [a.re, a.im, b.re, b.im] of the complex values at byte offsets a and b.
+            let pair = |base: *const u8, a: u32, b: u32| {
+                let (a, b) = (base.add(a as usize) as *const f64, base.add(b as usize) as *const f64);
+                _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(_mm_loadu_pd(a)), _mm_loadu_pd(b))
+            };
+            for g in &self.groups {
+                // unpacklo([v0, v2], [v1, v3]) = [v0.re, v1.re, v2.re, v3.re].
+                let (a, b) = (pair(vp, g.bus_at[0], g.bus_at[2]), pair(vp, g.bus_at[1], g.bus_at[3]));
+                let (vr, vi) = (_mm256_unpacklo_pd(a, b), _mm256_unpackhi_pd(a, b));
                 // |V|² and 1/|V| (`BusLoadModel::current`).
                 let vm2 = _mm256_add_pd(_mm256_mul_pd(vr, vr), _mm256_mul_pd(vi, vi));
                 let inv = _mm256_div_pd(one, _mm256_sqrt_pd(vm2));
                 // Constant current: (ip − j iq)·(V/|V|).
                 let (ur, ui) = (_mm256_mul_pd(vr, inv), _mm256_mul_pd(vi, inv));
-                let (ip, niq) = (load(&self.ip[g]), load(&self.neg_iq[g]));
+                let (ip, niq) = (load(&g.ip), load(&g.neg_iq));
                 let mut ir = _mm256_sub_pd(_mm256_mul_pd(ip, ur), _mm256_mul_pd(niq, ui));
                 let mut ii = _mm256_add_pd(_mm256_mul_pd(ip, ui), _mm256_mul_pd(niq, ur));
                 // Constant power: conj(S)·V·scale, scale 1/|V|² above the breakpoint.
                 let above = _mm256_cmp_pd::<_CMP_LE_OQ>(_mm256_mul_pd(inv, breakpoint), one);
                 let scale = _mm256_blendv_pd(inv_breakpoint_sq, _mm256_mul_pd(inv, inv), above);
-                let (p, nq) = (load(&self.p[g]), load(&self.neg_q[g]));
+                let (p, nq) = (load(&g.p), load(&g.neg_q));
                 let sr = _mm256_mul_pd(_mm256_sub_pd(_mm256_mul_pd(p, vr), _mm256_mul_pd(nq, vi)), scale);
                 let si = _mm256_mul_pd(_mm256_add_pd(_mm256_mul_pd(p, vi), _mm256_mul_pd(nq, vr)), scale);
-                let power = load(&self.has_power[g]);
+                let power = load(&g.has_power);
                 ir = _mm256_blendv_pd(ir, _mm256_add_pd(ir, sr), power);
                 ii = _mm256_blendv_pd(ii, _mm256_add_pd(ii, si), power);
                 // No current at (almost) zero voltage.
@@ -239,15 +260,19 @@ impl LoadLanes {
                 ir = _mm256_blendv_pd(ir, _mm256_setzero_pd(), dead);
                 ii = _mm256_blendv_pd(ii, _mm256_setzero_pd(), dead);
                 // Less what the matrix admittance already draws.
-                let (cr, ci) = (load(&self.compensation_re[g]), load(&self.compensation_im[g]));
+                let (cr, ci) = (load(&g.compensation_re), load(&g.compensation_im));
                 let dr = _mm256_sub_pd(ir, _mm256_sub_pd(_mm256_mul_pd(cr, vr), _mm256_mul_pd(ci, vi)));
                 let di = _mm256_sub_pd(ii, _mm256_add_pd(_mm256_mul_pd(cr, vi), _mm256_mul_pd(ci, vr)));
-                let (mut re, mut im) = ([0.0f64; 4], [0.0f64; 4]);
-                _mm256_storeu_pd(re.as_mut_ptr(), dr);
-                _mm256_storeu_pd(im.as_mut_ptr(), di);
-                for (k, &row) in self.row_at[g].iter().enumerate() {
-                    rhs[row] -= c64::new(re[k], im[k]);
-                }
+                // rhs[row] −= (dr, di), as (re, im) pairs: [d0, d2] and [d1, d3] (the four rows
+                // differ: one load per bus).
+                let (d02, d13) = (_mm256_unpacklo_pd(dr, di), _mm256_unpackhi_pd(dr, di));
+                let (r02, r13) = (pair(rp, g.row_at[0], g.row_at[2]), pair(rp, g.row_at[1], g.row_at[3]));
+                let (r02, r13) = (_mm256_sub_pd(r02, d02), _mm256_sub_pd(r13, d13));
+                let at = |k: usize| rp.add(g.row_at[k] as usize) as *mut f64;
+                _mm_storeu_pd(at(0), _mm256_castpd256_pd128(r02));
+                _mm_storeu_pd(at(2), _mm256_extractf128_pd::<1>(r02));
+                _mm_storeu_pd(at(1), _mm256_castpd256_pd128(r13));
+                _mm_storeu_pd(at(3), _mm256_extractf128_pd::<1>(r13));
             }
         }
     }

@@ -497,7 +497,9 @@ fn parse_number(text: &str) -> Option<f64> {
     {
         return None;
     }
-    s.replace(['d', 'D'], "E").parse::<f64>().ok().filter(|v| v.is_finite())
+    // Fortran's D exponent is rare: the copy that turns it into E only where there is one.
+    let value = if s.bytes().any(|b| matches!(b, b'd' | b'D')) { s.replace(['d', 'D'], "E").parse::<f64>() } else { s.parse::<f64>() };
+    value.ok().filter(|v| v.is_finite())
 }
 
 #[cfg(test)]

@@ -163,56 +163,46 @@ pub fn parse_raw(text: &str, file: &str) -> Result<Network, RawError> {
 
 /// One field of a record: `None` is an empty field (two commas in a row), which takes the default.
 #[derive(Debug, Clone, PartialEq)]
-pub(crate) struct Field {
-    text: Option<String>,
+pub(crate) struct Field<'a> {
+    /// The field's text, borrowed from the line (quotes removed); None for an empty field.
+    text: Option<&'a str>,
     quoted: bool,
 }
 
-/// Splits one line into fields, stopping at an unquoted `/`.
-pub(crate) fn tokenize(line: &str) -> Vec<Field> {
-    let mut fields = Vec::new();
-    let mut chars = line.char_indices().peekable();
+/// Splits one line into fields, stopping at an unquoted `/`. The separators are ASCII, so the
+/// line is scanned by bytes (a UTF-8 name in quotes is never split inside a character).
+pub(crate) fn tokenize(line: &str) -> Vec<Field<'_>> {
+    let bytes = line.as_bytes();
+    let mut fields = Vec::with_capacity(24);
     // True at the start of a field (line start or after a comma): a comma there means an empty
     // field, so a leading comma (",230.0,..." with a blank first field) gives an empty field too.
     let mut after_comma = true;
-    while let Some(&(i, c)) = chars.peek() {
-        match c {
-            ' ' | '\t' | '\r' => {
-                chars.next();
-            }
-            ',' => {
+    let mut i = 0;
+    while i < bytes.len() {
+        match bytes[i] {
+            b' ' | b'\t' | b'\r' => i += 1,
+            b',' => {
                 if after_comma {
                     fields.push(Field { text: None, quoted: false });
                 }
                 after_comma = true;
-                chars.next();
+                i += 1;
             }
-            '/' => break,
-            '\'' | '"' => {
-                chars.next();
+            b'/' => break,
+            quote @ (b'\'' | b'"') => {
                 let start = i + 1;
-                let mut end = line.len();
-                for (j, d) in chars.by_ref() {
-                    if d == c {
-                        end = j;
-                        break;
-                    }
-                }
-                fields.push(Field { text: Some(line[start..end].to_string()), quoted: true });
+                let end = bytes[start..].iter().position(|&d| d == quote).map_or(bytes.len(), |k| start + k);
+                fields.push(Field { text: Some(&line[start..end]), quoted: true });
                 after_comma = false;
+                i = end + 1;
             }
             _ => {
                 let start = i;
-                let mut end = line.len();
-                while let Some(&(j, d)) = chars.peek() {
-                    if matches!(d, ' ' | '\t' | '\r' | ',' | '/') {
-                        end = j;
-                        break;
-                    }
-                    chars.next();
-                }
-                fields.push(Field { text: Some(line[start..end].to_string()), quoted: false });
+                let end =
+                    bytes[start..].iter().position(|d| matches!(d, b' ' | b'\t' | b'\r' | b',' | b'/')).map_or(bytes.len(), |k| start + k);
+                fields.push(Field { text: Some(&line[start..end]), quoted: false });
                 after_comma = false;
+                i = end;
             }
         }
     }
@@ -266,7 +256,7 @@ impl<'a> RecordReader<'a> {
 
     /// Next record of a section, or None at its end (`0 /` record or `Q`).
     /// After `Q`, every later section is empty.
-    fn next_record(&mut self, section: &'static str) -> Result<Option<Record>, RawError> {
+    fn next_record(&mut self, section: &'static str) -> Result<Option<Record<'a>>, RawError> {
         if self.finished {
             return Ok(None);
         }
@@ -281,7 +271,7 @@ impl<'a> RecordReader<'a> {
                 continue;
             };
             if !first.quoted {
-                match first.text.as_deref().map(str::trim) {
+                match first.text.map(str::trim) {
                     Some("0") if fields.len() == 1 || section_end_marker(line) => return Ok(None),
                     Some("Q") | Some("q") => {
                         self.finished = true;
@@ -295,7 +285,7 @@ impl<'a> RecordReader<'a> {
     }
 
     /// A continuation line of a multi-line record.
-    fn continuation(&mut self, section: &'static str) -> Result<Record, RawError> {
+    fn continuation(&mut self, section: &'static str) -> Result<Record<'a>, RawError> {
         let (line_no, line) = self.next_raw_line().ok_or_else(|| self.truncated(section))?;
         Ok(Record::new(line_no, section, tokenize(line), self.file))
     }
@@ -308,20 +298,20 @@ fn section_end_marker(line: &str) -> bool {
 }
 
 /// One record (one physical line) with typed, error-reporting field access.
-pub(crate) struct Record {
+pub(crate) struct Record<'a> {
     line: usize,
     kind: &'static str,
-    fields: Vec<Field>,
-    file: String,
+    fields: Vec<Field<'a>>,
+    file: &'a str,
 }
 
-impl Record {
-    fn new(line: usize, kind: &'static str, fields: Vec<Field>, file: &str) -> Self {
-        Self { line, kind, fields, file: file.to_string() }
+impl<'a> Record<'a> {
+    fn new(line: usize, kind: &'static str, fields: Vec<Field<'a>>, file: &'a str) -> Self {
+        Self { line, kind, fields, file }
     }
 
     fn at(&self) -> Location {
-        Location { file: self.file.clone(), line: self.line }
+        Location { file: self.file.to_string(), line: self.line }
     }
 
     fn invalid(&self, message: String) -> RawError {
@@ -329,7 +319,7 @@ impl Record {
     }
 
     fn text(&self, idx: usize) -> Option<&str> {
-        self.fields.get(idx).and_then(|f| f.text.as_deref()).map(str::trim).filter(|t| !t.is_empty())
+        self.fields.get(idx).and_then(|f| f.text).map(str::trim).filter(|t| !t.is_empty())
     }
 
     fn missing(&self, field: &'static str) -> RawError {
@@ -385,7 +375,7 @@ impl Record {
     }
 
     fn string_or(&self, idx: usize, default: &str) -> String {
-        self.fields.get(idx).and_then(|f| f.text.clone()).unwrap_or_else(|| default.to_string())
+        self.fields.get(idx).and_then(|f| f.text).unwrap_or(default).to_string()
     }
 
     /// A bus-number field that must name a bus of the bus data; negative numbers (metered-end
@@ -456,7 +446,7 @@ fn revision_from_comment(line: &str) -> Option<i64> {
 fn read_system_wide(reader: &mut RecordReader, net: &mut Network) -> Result<(), RawError> {
     let present = reader.peek_nonblank().is_some_and(|line| {
         let first = tokenize(line).into_iter().next().and_then(|f| f.text).unwrap_or_default();
-        line.to_ascii_uppercase().contains("SYSTEM-WIDE") || parse_int(&first).is_none()
+        line.to_ascii_uppercase().contains("SYSTEM-WIDE") || parse_int(first).is_none()
     });
     if !present {
         return Ok(());
@@ -1646,7 +1636,7 @@ mod tests {
     use super::*;
 
     fn texts(line: &str) -> Vec<Option<String>> {
-        tokenize(line).into_iter().map(|f| f.text).collect()
+        tokenize(line).into_iter().map(|f| f.text.map(String::from)).collect()
     }
 
     #[test]

@@ -39,18 +39,35 @@ pub struct SparsePattern {
 
 impl SparsePattern {
     /// Builds the pattern from (row, column) pairs; duplicates are merged.
-    pub fn from_entries(n: usize, mut entries: Vec<(usize, usize)>) -> Self {
-        entries.sort_unstable_by_key(|&(r, c)| (c, r));
-        entries.dedup();
-        let mut col_ptr = vec![0usize; n + 1];
-        let mut row_idx = Vec::with_capacity(entries.len());
+    pub fn from_entries(n: usize, entries: Vec<(usize, usize)>) -> Self {
+        // The entries by column (a counting sort: the columns are 0..n), then each column's rows
+        // sorted and deduplicated (a few each).
+        let mut start = vec![0usize; n + 1];
         for &(r, c) in &entries {
             debug_assert!(r < n && c < n);
-            row_idx.push(r);
-            col_ptr[c + 1] += 1;
+            start[c + 1] += 1;
         }
         for c in 0..n {
-            col_ptr[c + 1] += col_ptr[c];
+            start[c + 1] += start[c];
+        }
+        let mut next = start.clone();
+        let mut rows = vec![0usize; entries.len()];
+        for &(r, c) in &entries {
+            rows[next[c]] = r;
+            next[c] += 1;
+        }
+        let mut col_ptr = vec![0usize; n + 1];
+        let mut row_idx = Vec::with_capacity(entries.len());
+        for c in 0..n {
+            let column = &mut rows[start[c]..start[c + 1]];
+            column.sort_unstable();
+            let first = row_idx.len();
+            for &r in column.iter() {
+                if row_idx.len() == first || row_idx.last() != Some(&r) {
+                    row_idx.push(r);
+                }
+            }
+            col_ptr[c + 1] = row_idx.len();
         }
         Self { n, col_ptr, row_idx }
     }
@@ -83,6 +100,11 @@ pub trait LuScalar:
 {
     const ZERO: Self;
     const ONE: Self;
+    /// Whether the by-row factors also keep the four-row layout of [`Lanes`] (complex factors on
+    /// x86-64, whose AVX2 kernel reads it).
+    const LANES: bool = false;
+    /// Real and imaginary parts (the lane layout stores them apart).
+    fn parts(self) -> [f64; 2];
     /// A magnitude for pivot tests.
     fn magnitude(self) -> f64;
     fn finite(self) -> bool;
@@ -117,6 +139,9 @@ pub trait LuScalar:
 impl LuScalar for f64 {
     const ZERO: Self = 0.0;
     const ONE: Self = 1.0;
+    fn parts(self) -> [f64; 2] {
+        [self, 0.0]
+    }
     fn magnitude(self) -> f64 {
         self.abs()
     }
@@ -128,6 +153,10 @@ impl LuScalar for f64 {
 impl LuScalar for faer::c64 {
     const ZERO: Self = faer::c64 { re: 0.0, im: 0.0 };
     const ONE: Self = faer::c64 { re: 1.0, im: 0.0 };
+    const LANES: bool = cfg!(target_arch = "x86_64");
+    fn parts(self) -> [f64; 2] {
+        [self.re, self.im]
+    }
     fn magnitude(self) -> f64 {
         self.re.abs() + self.im.abs()
     }
@@ -142,83 +171,96 @@ impl LuScalar for faer::c64 {
     unsafe fn substitute(f: &RowFactor<Self>, y: &mut [Self]) {
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
-            // SAFETY: the features are present; the indices are the caller's guarantee.
-            return unsafe { avx2::substitute(f, y) };
+            // SAFETY: the features are present; the indices are the caller's guarantee (the lane
+            // layout's indices are the factor's own, `Lanes::new`).
+            return unsafe { avx2::substitute_lanes(f, y) };
         }
         // SAFETY: passed on from the caller.
         unsafe { f.substitute_with(y, |a, y, idx, vals| Self::sub_dot(a, y, idx, vals)) }
     }
 }
 
-/// The complex substitution kernels for processors with AVX2 and FMA.
+/// The complex substitution kernel for processors with AVX2 and FMA.
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
-    use super::RowFactor;
+    use super::{LaneStep, RowFactor};
     use faer::c64;
     use std::arch::x86_64::*;
 
-    /// [`RowFactor::substitute_with`] compiled for AVX2 + FMA, with [`sub_dot`].
+    /// [`RowFactor::substitute_with`] in the order of the factor's [`super::Lanes`]: a group's
+    /// rows (independent, of one dependency level) side by side, one per 64-bit lane, and a row
+    /// alone with its entries side by side, four at a time; real and imaginary parts in a
+    /// register each. The same products as the generic kernel, summed in another order and
+    /// with fused multiply-adds (so not the same roundings).
     ///
     /// # Safety
-    /// The processor must have AVX2 and FMA; every index of `f` must be below `y.len()`.
+    /// The processor must have AVX2 and FMA; every index of `f` must be below `y.len()`, and
+    /// `f.lanes` was built with `f` (its offsets are `f`'s indices, `Lanes::new`).
     #[target_feature(enable = "avx2,fma")]
-    pub(super) unsafe fn substitute(f: &RowFactor<c64>, y: &mut [c64]) {
-        // SAFETY: passed on from the caller (the closure runs with this function's features).
-        unsafe { f.substitute_with(y, |a, y, idx, vals| sub_dot(a, y, idx, vals)) }
-    }
-
-    /// `a − Σ vals[k]·y[idx[k]]`, two entries per 256-bit register, four in flight:
-    /// `by_re += v·[y.re, y.re]`, `by_im += v·[y.im, y.im]`, then
-    /// `Σ v·y = [Σ v.re y.re − Σ v.im y.im, Σ v.im y.re + Σ v.re y.im]`.
-    ///
-    /// # Safety
-    /// As [`substitute`]; `idx` and `vals` have the same length.
-    #[target_feature(enable = "avx2,fma")]
-    #[inline]
-    unsafe fn sub_dot(a: c64, y: &[c64], idx: &[u32], vals: &[c64]) -> c64 {
-        // SAFETY: c64 is two f64 (re, im) in that order (num_complex::Complex is repr(C)); the
-        // indices are below y.len() and k stays below idx.len() = vals.len().
+    pub(super) unsafe fn substitute_lanes(f: &RowFactor<c64>, y: &mut [c64]) {
+        let lanes = &f.lanes;
+        let scaled = !lanes.scale.is_empty();
+        // SAFETY: every offset of the lanes is 16 times an index of `f`, below y.len() (the
+        // caller's guarantee); c64 is two f64 (re, im) in that order (repr(C)); the item ranges
+        // are within `steps` and `scale` (`check_factor_indices`).
         unsafe {
-            let yp = y.as_ptr() as *const f64;
-            let vp = vals.as_ptr() as *const f64;
-            let load_y = |k: usize| _mm_loadu_pd(yp.add(2 * *idx.get_unchecked(k) as usize));
-            let n = idx.len();
-            let (mut by_re0, mut by_im0) = (_mm256_setzero_pd(), _mm256_setzero_pd());
-            let (mut by_re1, mut by_im1) = (_mm256_setzero_pd(), _mm256_setzero_pd());
-            let mut k = 0;
-            while k + 4 <= n {
-                let v01 = _mm256_loadu_pd(vp.add(2 * k));
-                let y01 = _mm256_set_m128d(load_y(k + 1), load_y(k));
-                let v23 = _mm256_loadu_pd(vp.add(2 * k + 4));
-                let y23 = _mm256_set_m128d(load_y(k + 3), load_y(k + 2));
-                by_re0 = _mm256_fmadd_pd(v01, _mm256_movedup_pd(y01), by_re0);
-                by_im0 = _mm256_fmadd_pd(v01, _mm256_permute_pd::<0b1111>(y01), by_im0);
-                by_re1 = _mm256_fmadd_pd(v23, _mm256_movedup_pd(y23), by_re1);
-                by_im1 = _mm256_fmadd_pd(v23, _mm256_permute_pd::<0b1111>(y23), by_im1);
-                k += 4;
+            let base = y.as_mut_ptr() as *mut u8;
+            let at = |offset: u32| base.add(offset as usize) as *mut f64;
+            // [a.re, a.im, b.re, b.im] for the entries of y at byte offsets a and b.
+            let pair = |a: u32, b: u32| _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(_mm_loadu_pd(at(a))), _mm_loadu_pd(at(b)));
+            // (re, im) − Σ v·y over the steps, lane by lane; the four products of a step go to
+            // four sums, so no sum waits on another within a step.
+            let subtract = |steps: &[LaneStep], re: __m256d, im: __m256d| {
+                let zero = _mm256_setzero_pd();
+                let (mut re_a, mut re_b, mut im_a, mut im_b) = (re, zero, im, zero);
+                for step in steps {
+                    let (a, b) = (pair(step.at[0], step.at[2]), pair(step.at[1], step.at[3]));
+                    let (yr, yi) = (_mm256_unpacklo_pd(a, b), _mm256_unpackhi_pd(a, b));
+                    let (vr, vi) = (_mm256_loadu_pd(step.re.as_ptr()), _mm256_loadu_pd(step.im.as_ptr()));
+                    re_a = _mm256_fnmadd_pd(vr, yr, re_a);
+                    re_b = _mm256_fmadd_pd(vi, yi, re_b);
+                    im_a = _mm256_fnmadd_pd(vr, yi, im_a);
+                    im_b = _mm256_fnmadd_pd(vi, yr, im_b);
+                }
+                (_mm256_add_pd(re_a, re_b), _mm256_add_pd(im_a, im_b))
+            };
+            // (re, im)·(scale re, scale im), lane by lane.
+            let scale = |re: __m256d, im: __m256d, s: &[[f64; 4]; 2]| {
+                let (cr, ci) = (_mm256_loadu_pd(s[0].as_ptr()), _mm256_loadu_pd(s[1].as_ptr()));
+                (_mm256_fmsub_pd(re, cr, _mm256_mul_pd(im, ci)), _mm256_fmadd_pd(re, ci, _mm256_mul_pd(im, cr)))
+            };
+            for (g, item) in lanes.items.iter().enumerate() {
+                let steps = lanes.steps.get_unchecked(item.start as usize..item.start as usize + item.len as usize);
+                let rows = item.rows;
+                if item.count == 1 {
+                    // One row: [y, 0, 0, 0] (scaled), less its entries' products in four lanes,
+                    // which are then added up.
+                    let row = at(rows[0]);
+                    let (mut re, mut im) = (_mm256_set_pd(0.0, 0.0, 0.0, *row), _mm256_set_pd(0.0, 0.0, 0.0, *row.add(1)));
+                    if scaled {
+                        (re, im) = scale(re, im, lanes.scale.get_unchecked(g));
+                    }
+                    let (re, im) = subtract(steps, re, im);
+                    // [re0 + re1 + re2 + re3, im0 + im1 + im2 + im3]
+                    let pairs = _mm256_hadd_pd(re, im); // [re0+re1, im0+im1, re2+re3, im2+im3]
+                    let sum = _mm_add_pd(_mm256_castpd256_pd128(pairs), _mm256_extractf128_pd::<1>(pairs));
+                    _mm_storeu_pd(row, sum);
+                    continue;
+                }
+                // Lane l is row l: unpacklo([r0, r2], [r1, r3]) = [r0.re, r1.re, r2.re, r3.re].
+                let (a, b) = (pair(rows[0], rows[2]), pair(rows[1], rows[3]));
+                let (mut re, mut im) = (_mm256_unpacklo_pd(a, b), _mm256_unpackhi_pd(a, b));
+                if scaled {
+                    (re, im) = scale(re, im, lanes.scale.get_unchecked(g));
+                }
+                let (re, im) = subtract(steps, re, im);
+                // Back to (re, im) pairs, [r0, r2] and [r1, r3].
+                let (a, b) = (_mm256_unpacklo_pd(re, im), _mm256_unpackhi_pd(re, im));
+                _mm_storeu_pd(at(rows[0]), _mm256_castpd256_pd128(a));
+                _mm_storeu_pd(at(rows[2]), _mm256_extractf128_pd::<1>(a));
+                _mm_storeu_pd(at(rows[1]), _mm256_castpd256_pd128(b));
+                _mm_storeu_pd(at(rows[3]), _mm256_extractf128_pd::<1>(b));
             }
-            if k + 2 <= n {
-                let v01 = _mm256_loadu_pd(vp.add(2 * k));
-                let y01 = _mm256_set_m128d(load_y(k + 1), load_y(k));
-                by_re0 = _mm256_fmadd_pd(v01, _mm256_movedup_pd(y01), by_re0);
-                by_im0 = _mm256_fmadd_pd(v01, _mm256_permute_pd::<0b1111>(y01), by_im0);
-                k += 2;
-            }
-            let by_re = _mm256_add_pd(by_re0, by_re1);
-            let by_im = _mm256_add_pd(by_im0, by_im1);
-            let mut re = _mm_add_pd(_mm256_castpd256_pd128(by_re), _mm256_extractf128_pd::<1>(by_re));
-            let mut im = _mm_add_pd(_mm256_castpd256_pd128(by_im), _mm256_extractf128_pd::<1>(by_im));
-            if k < n {
-                let v = _mm_loadu_pd(vp.add(2 * k));
-                let yk = load_y(k);
-                re = _mm_fmadd_pd(v, _mm_unpacklo_pd(yk, yk), re);
-                im = _mm_fmadd_pd(v, _mm_unpackhi_pd(yk, yk), im);
-            }
-            let mut by_re = [0.0f64; 2];
-            let mut by_im = [0.0f64; 2];
-            _mm_storeu_pd(by_re.as_mut_ptr(), re);
-            _mm_storeu_pd(by_im.as_mut_ptr(), im);
-            c64::new(a.re - (by_re[0] - by_im[1]), a.im - (by_re[1] + by_im[0]))
         }
     }
 }
@@ -459,6 +501,11 @@ impl<T: LuScalar> SparseLu<T> {
         for (scale, &i) in self.u_rows.scale.iter_mut().zip(&self.u_rows.row) {
             *scale = self.diag_inv[i as usize];
         }
+        if T::LANES {
+            for f in [&mut self.l_rows, &mut self.u_rows] {
+                f.lanes.fill(&f.val, &f.scale);
+            }
+        }
     }
 
     /// The solve's unchecked loads rely on this: every factor index is below n.
@@ -470,6 +517,16 @@ impl<T: LuScalar> SparseLu<T> {
             assert!(f.row.iter().chain(&f.idx).all(|&i| (i as usize) < n), "factor row index out of range");
             assert!(f.ptr.len() == f.row.len() + 1 && f.idx.len() == f.val.len() && f.ptr.last() == Some(&f.idx.len()));
             assert!(f.scale.is_empty() || f.scale.len() == f.row.len());
+            let lanes = &f.lanes;
+            let in_range = |offset: u32| offset.is_multiple_of(ENTRY_BYTES) && ((offset / ENTRY_BYTES) as usize) < n;
+            assert!(lanes.items.iter().all(|g| g.rows.iter().all(|&r| in_range(r))), "lane row offset out of range");
+            assert!(lanes.steps.iter().all(|s| s.at.iter().all(|&c| in_range(c))), "lane column offset out of range");
+            assert!(lanes.items.iter().all(|g| g.start as usize + g.len as usize <= lanes.steps.len()), "lane steps out of range");
+            assert!(lanes.scale.is_empty() || lanes.scale.len() == lanes.items.len());
+            assert!(
+                !T::LANES || lanes.items.iter().map(|g| g.count as usize).sum::<usize>() == f.row.len(),
+                "every visited row in the lanes"
+            );
         }
     }
 
@@ -562,9 +619,21 @@ impl<T: LuScalar> SparseLu<T> {
                 self.u_val[p] = xk;
                 x[k] = T::ZERO;
                 if xk != T::ZERO {
-                    for q in self.l_ptr[k]..self.l_ptr[k + 1] {
-                        let xi = x[self.l_idx[q]];
-                        x[self.l_idx[q]] = xi - self.l_val[q] * xk;
+                    let column = self.l_ptr[k]..self.l_ptr[k + 1];
+                    let (idx, val) = (&self.l_idx[column.clone()], &self.l_val[column]);
+                    // SAFETY (both loops): the factor's row indices are below n = x.len()
+                    // (`check_factor_indices`, run whenever the structure is built, which a static
+                    // refactorisation needs). This is where the time goes: four entries a turn.
+                    let (mut idx4, mut val4) = (idx.chunks_exact(4), val.chunks_exact(4));
+                    for (i, l) in (&mut idx4).zip(&mut val4) {
+                        for q in 0..4 {
+                            let xi = unsafe { x.get_unchecked_mut(i[q]) };
+                            *xi -= l[q] * xk;
+                        }
+                    }
+                    for (&i, &l) in idx4.remainder().iter().zip(val4.remainder()) {
+                        let xi = unsafe { x.get_unchecked_mut(i) };
+                        *xi -= l * xk;
                     }
                 }
             }
@@ -708,6 +777,8 @@ pub struct RowFactor<T> {
     /// pivot, with U's values scaled to match, so `x = D⁻¹y − (D⁻¹U)x` in one sweep); empty for
     /// L, whose diagonal is one.
     scale: Vec<T>,
+    /// The same rows four at a time, for the complex AVX2 kernel (empty unless `T::LANES`).
+    lanes: Lanes,
 }
 
 /// Consecutive visited rows `first..first + count` of one dependency level, each with `len`
@@ -717,6 +788,161 @@ struct Run {
     first: usize,
     count: usize,
     len: usize,
+}
+
+/// A triangular factor's visited rows as the complex AVX2 kernel reads them
+/// (`avx2::substitute_lanes`). Within each dependency level, up to four rows (shortest first,
+/// as [`RowFactor`] visits them) are one group, evaluated side by side, one row per vector lane;
+/// entry k of every row of a group is one [`LaneStep`]. Most rows of a network factor are short
+/// (1–5 entries), so one row at a time the per-row work (loading and storing the unknown, the
+/// pivot scaling, the loop) cost as much as the products; a group shares it four ways. A row
+/// that shares its level with no other (the long rows near the end of the factor) or that would
+/// cost more in a padded group than alone (`Lanes::new`) is an item of its own, whose entries
+/// are side by side, four per step.
+#[derive(Clone, Default)]
+struct Lanes {
+    items: Vec<LaneItem>,
+    steps: Vec<LaneStep>,
+    /// Per item, the lanes' pivot scaling (real parts, imaginary parts; a row alone: lane 0);
+    /// empty for L.
+    scale: Vec<[[f64; 4]; 2]>,
+    /// Per lane of every step (`4 k + lane`), the by-row entry its value comes from (`u32::MAX`:
+    /// padding, value zero); per lane of every item (`4 item + lane`), the visited row whose
+    /// scale it takes.
+    value_source: Vec<u32>,
+    scale_source: Vec<u32>,
+}
+
+/// A group of `count` (2–4) visited rows, or (`count` = 1) a row alone, with its `len` steps
+/// from `steps[start]`. `rows`: byte offsets (16 × index) of the unknowns the lanes update; a
+/// short group's last lanes repeat its first row, which computes and stores the same value again.
+#[derive(Clone, Copy)]
+struct LaneItem {
+    rows: [u32; 4],
+    count: u32,
+    start: u32,
+    len: u32,
+}
+
+/// Four entries: entry k of each row of a group, or four consecutive entries of a row alone.
+/// `at`: the byte offsets (16 × column) of the unknowns they multiply. Padding has value zero at
+/// an offset the item reads anyway (its row's last column, or its own unknown when it has none).
+#[derive(Clone, Copy, Default)]
+struct LaneStep {
+    at: [u32; 4],
+    re: [f64; 4],
+    im: [f64; 4],
+}
+
+/// Bytes of one complex entry: the lanes keep byte offsets, which the kernel adds to the vector's
+/// address as they are.
+const ENTRY_BYTES: u32 = 16;
+
+impl Lanes {
+    /// Relative instruction costs of a row alone and of a padded group, from the kernel's loop
+    /// (about 18 instructions a step, and 30 a row or group around it).
+    fn single_cost(len: usize) -> usize {
+        30 + 18 * len.div_ceil(4)
+    }
+    fn group_cost(len: usize) -> usize {
+        30 + 18 * len
+    }
+
+    /// From the visited rows of `f` (rows, `ptr`, `idx` in visiting order) and each visited row's
+    /// dependency level.
+    fn new<T>(f: &RowFactor<T>, levels: &[usize], scaled: bool) -> Self {
+        let n = f.row.iter().chain(&f.idx).map(|&i| i as usize + 1).max().unwrap_or(0);
+        assert!(n.checked_mul(ENTRY_BYTES as usize).is_some_and(|b| u32::try_from(b).is_ok()), "matrix too large for the lane offsets");
+        let mut lanes = Self::default();
+        let len = |r: usize| f.ptr[r + 1] - f.ptr[r];
+        // A row's column k, or the padding column past its end.
+        let column = |r: usize, k: usize| {
+            let (p, e) = (f.ptr[r], f.ptr[r + 1]);
+            if p + k < e {
+                (f.idx[p + k], (p + k) as u32)
+            } else if e > p {
+                (f.idx[e - 1], u32::MAX)
+            } else {
+                (f.row[r], u32::MAX)
+            }
+        };
+        let nv = f.row.len();
+        let mut first = 0;
+        while first < nv {
+            let mut end = first + 1;
+            while end < nv && levels[end] == levels[first] {
+                end += 1;
+            }
+            for chunk in (first..end).collect::<Vec<_>>().chunks(4) {
+                let max_len = chunk.iter().map(|&r| len(r)).max().unwrap_or(0);
+                let alone: usize = chunk.iter().map(|&r| Self::single_cost(len(r))).sum();
+                if chunk.len() == 1 || Self::group_cost(max_len) >= alone {
+                    for &r in chunk {
+                        let start = lanes.steps.len();
+                        for k in (0..len(r)).step_by(4) {
+                            let mut step = LaneStep::default();
+                            for l in 0..4 {
+                                let (j, source) = column(r, k + l);
+                                step.at[l] = j * ENTRY_BYTES;
+                                lanes.value_source.push(source);
+                            }
+                            lanes.steps.push(step);
+                        }
+                        let rows = [f.row[r] * ENTRY_BYTES; 4];
+                        lanes.items.push(LaneItem { rows, count: 1, start: start as u32, len: (lanes.steps.len() - start) as u32 });
+                        if scaled {
+                            lanes.scale.push([[0.0; 4]; 2]);
+                            lanes.scale_source.extend([r as u32, u32::MAX, u32::MAX, u32::MAX]);
+                        }
+                    }
+                    continue;
+                }
+                let lane_row = |l: usize| if l < chunk.len() { chunk[l] } else { chunk[0] };
+                let start = lanes.steps.len();
+                for k in 0..max_len {
+                    let mut step = LaneStep::default();
+                    for l in 0..4 {
+                        let (j, source) = column(lane_row(l), k);
+                        step.at[l] = j * ENTRY_BYTES;
+                        lanes.value_source.push(source);
+                    }
+                    lanes.steps.push(step);
+                }
+                let rows = [0, 1, 2, 3].map(|l| f.row[lane_row(l)] * ENTRY_BYTES);
+                lanes.items.push(LaneItem { rows, count: chunk.len() as u32, start: start as u32, len: max_len as u32 });
+                if scaled {
+                    lanes.scale.push([[0.0; 4]; 2]);
+                    lanes.scale_source.extend([0, 1, 2, 3].map(|l| lane_row(l) as u32));
+                }
+            }
+            first = end;
+        }
+        lanes
+    }
+
+    /// Copies the values (and the scales) of `f` into the lane layout.
+    fn fill<T: LuScalar>(&mut self, val: &[T], scale: &[T]) {
+        let part = |source: u32, of: &[T]| if source == u32::MAX { [0.0, 0.0] } else { of[source as usize].parts() };
+        for (k, step) in self.steps.iter_mut().enumerate() {
+            for l in 0..4 {
+                [step.re[l], step.im[l]] = part(self.value_source[4 * k + l], val);
+            }
+        }
+        for (g, s) in self.scale.iter_mut().enumerate() {
+            for l in 0..4 {
+                [s[0][l], s[1][l]] = part(self.scale_source[4 * g + l], scale);
+            }
+        }
+    }
+
+    fn heap_bytes(&self) -> usize {
+        use crate::heap::vec_bytes;
+        vec_bytes(&self.items)
+            + vec_bytes(&self.steps)
+            + vec_bytes(&self.scale)
+            + vec_bytes(&self.value_source)
+            + vec_bytes(&self.scale_source)
+    }
 }
 
 impl<T: LuScalar> RowFactor<T> {
@@ -729,10 +955,20 @@ impl<T: LuScalar> RowFactor<T> {
             + vec_bytes(&self.to_row)
             + vec_bytes(&self.runs)
             + vec_bytes(&self.scale)
+            + self.lanes.heap_bytes()
     }
 
     fn empty() -> Self {
-        Self { row: Vec::new(), ptr: vec![0], idx: Vec::new(), val: Vec::new(), to_row: Vec::new(), runs: Vec::new(), scale: Vec::new() }
+        Self {
+            row: Vec::new(),
+            ptr: vec![0],
+            idx: Vec::new(),
+            val: Vec::new(),
+            to_row: Vec::new(),
+            runs: Vec::new(),
+            scale: Vec::new(),
+            lanes: Lanes::default(),
+        }
     }
 
     /// From a factor by columns (`col_ptr`, `row_idx`, rows strictly below or above the
@@ -778,6 +1014,7 @@ impl<T: LuScalar> RowFactor<T> {
             to_row: vec![0; row_idx.len()],
             runs: Vec::new(),
             scale: if triangle == Triangle::Upper { vec![T::ZERO; visit.len()] } else { Vec::new() },
+            lanes: Lanes::default(),
         };
         f.ptr.push(0);
         for (r, &i) in visit.iter().enumerate() {
@@ -791,6 +1028,10 @@ impl<T: LuScalar> RowFactor<T> {
                 f.idx.push(cols[p] as u32);
             }
             f.ptr.push(f.idx.len());
+        }
+        if T::LANES {
+            let levels: Vec<usize> = visit.iter().map(|&i| level[i]).collect();
+            f.lanes = Lanes::new(&f, &levels, triangle == Triangle::Upper);
         }
         f
     }
@@ -934,5 +1175,93 @@ mod tests {
         let mut b = vec![c(1.0, 1.5), c(1.0, 2.0)];
         clu.solve_in_place(&mut b).unwrap();
         assert!((b[0] - c(1.0, 0.0)).norm() < 1e-12 && (b[1] - c(0.0, 1.0)).norm() < 1e-12, "{b:?}");
+    }
+
+    /// A network-like complex matrix: a 30 × 30 grid of buses with a few long ties, so that AMD
+    /// leaves short rows in wide levels and long rows in a chain at the end (both lane item
+    /// kinds, groups of every size and padding).
+    fn grid_network() -> (SparsePattern, Vec<faer::c64>) {
+        let side = 30;
+        let n = side * side;
+        let mut entries: Vec<(usize, usize)> = (0..n).map(|i| (i, i)).collect();
+        let mut branches = Vec::new();
+        for r in 0..side {
+            for c in 0..side {
+                let i = r * side + c;
+                if c + 1 < side {
+                    branches.push((i, i + 1));
+                }
+                if r + 1 < side {
+                    branches.push((i, i + side));
+                }
+            }
+        }
+        for k in 0..40 {
+            branches.push(((k * 37) % n, (k * 211 + 500) % n));
+        }
+        branches.retain(|&(a, b)| a != b);
+        for &(a, b) in &branches {
+            entries.push((a, b));
+            entries.push((b, a));
+        }
+        let pattern = SparsePattern::from_entries(n, entries);
+        let mut vals = vec![faer::c64::new(0.0, 0.0); pattern.nnz()];
+        for (k, &(a, b)) in branches.iter().enumerate() {
+            // A series admittance g − jb with some spread, and slightly unsymmetric (taps).
+            let y = faer::c64::new(1.0 + 0.1 * (k % 7) as f64, -10.0 - (k % 5) as f64);
+            let tap = 1.0 + 0.01 * (k % 3) as f64;
+            vals[pattern.position(a, b).unwrap()] -= y / tap;
+            vals[pattern.position(b, a).unwrap()] -= y;
+            vals[pattern.position(a, a).unwrap()] += y / (tap * tap);
+            vals[pattern.position(b, b).unwrap()] += y;
+        }
+        for i in 0..n {
+            vals[pattern.position(i, i).unwrap()] += faer::c64::new(0.05, 0.02 * (i % 3) as f64);
+        }
+        (pattern, vals)
+    }
+
+    #[test]
+    fn the_lane_kernel_solves_a_network_matrix_as_the_generic_one_does() {
+        let (pattern, vals) = grid_network();
+        let n = pattern.n;
+        let mut lu = SparseLu::<faer::c64>::try_new(pattern.clone()).unwrap();
+        lu.refactor(&vals).unwrap();
+        assert_eq!(lu.pivoting_factorisations, 0);
+        // Both item kinds and padded groups are there, and every visited row is in one item.
+        for f in [&lu.l_rows, &lu.u_rows] {
+            let lanes = &f.lanes;
+            if !faer::c64::LANES {
+                assert!(lanes.items.is_empty());
+                continue;
+            }
+            assert!(lanes.items.iter().any(|g| g.count == 1) && lanes.items.iter().any(|g| g.count == 4));
+            assert!(lanes.items.iter().any(|g| g.count == 2 || g.count == 3));
+            assert!(lanes.value_source.contains(&u32::MAX));
+            assert_eq!(lanes.items.iter().map(|g| g.count as usize).sum::<usize>(), f.row.len());
+        }
+        // b = A x for a known x.
+        let x: Vec<faer::c64> = (0..n).map(|i| faer::c64::new((0.3 * i as f64).sin(), (0.7 * i as f64).cos())).collect();
+        let mut b = vec![faer::c64::new(0.0, 0.0); n];
+        for c in 0..n {
+            for p in pattern.col_ptr[c]..pattern.col_ptr[c + 1] {
+                b[pattern.row_idx[p]] += vals[p] * x[c];
+            }
+        }
+        let mut solved = b.clone();
+        lu.solve_in_place(&mut solved).unwrap();
+        let err = solved.iter().zip(&x).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max);
+        assert!(err < 1e-10, "solution error {err:e}");
+        // The generic kernel on the same factors, in pivot order: the same solution up to rounding.
+        let mut generic: Vec<faer::c64> = lu.row_order().iter().map(|&r| b[r]).collect();
+        let dot = |a, y: &[faer::c64], idx: &[u32], vals: &[faer::c64]| unsafe { <faer::c64 as LuScalar>::sub_dot(a, y, idx, vals) };
+        // SAFETY: the factors' indices are below n (checked when they were built).
+        unsafe {
+            lu.l_rows.substitute_with(&mut generic, dot);
+            lu.u_rows.substitute_with(&mut generic, dot);
+        }
+        for (k, &c) in lu.col_order().iter().enumerate() {
+            assert!((generic[k] - solved[c]).norm() < 1e-12, "unknown {c}: {} vs {}", generic[k], solved[c]);
+        }
     }
 }
