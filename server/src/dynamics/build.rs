@@ -35,7 +35,19 @@ impl Simulation {
         let mut report = InitReport::default();
         let mut units = Vec::new();
         let mut n_states = 0usize;
-        for (k, g) in net.generators.iter().enumerate() {
+        // The units are laid out grouped by their combination of models (case order within a
+        // group), so that the device pass calls the same models unit after unit (on ACTIVSg2000,
+        // 13 combinations instead of 222 changes of combination: 2.5-3 % off the step's time);
+        // `Simulation::case_order` gives them back in the case's order.
+        let combination = |g: &crate::network::Generator| {
+            let records = by_machine.get(&unit_key(g.bus, &g.id));
+            let mut names: Vec<&'static str> = records.map_or(Vec::new(), |rs| rs.iter().map(|r| r.model.model_name()).collect());
+            names.sort_unstable();
+            names
+        };
+        let mut layout: Vec<usize> = (0..net.generators.len()).collect();
+        layout.sort_by_cached_key(|&k| combination(&net.generators[k]));
+        for (k, g) in layout.into_iter().map(|k| (k, &net.generators[k])) {
             let bus = net.bus_index(g.bus).unwrap();
             if !g.in_service || net.buses[bus].kind == crate::network::BusType::Isolated {
                 continue;
@@ -269,6 +281,8 @@ impl Simulation {
             b.q += c.q_mvar / sbase;
         }
 
+        let mut case_order: Vec<usize> = (0..units.len()).collect();
+        case_order.sort_by_key(|&u| units[u].gen);
         let mut source_buses: Vec<usize> = units.iter().map(|u| u.bus).collect();
         source_buses.sort_unstable();
         source_buses.dedup();
@@ -293,6 +307,7 @@ impl Simulation {
             v: v0.clone(),
             norton: vec![zero; n],
             source_buses,
+            case_order,
             init_report: report,
             diverged: None,
             f0_valid: false,

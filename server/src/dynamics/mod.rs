@@ -437,6 +437,9 @@ pub struct Simulation {
     /// The buses with a unit's source on them: the entries of `norton` that are ever written
     /// (the others stay zero).
     source_buses: Vec<usize>,
+    /// The units in the case's order of generators (`units` is grouped by model combination,
+    /// [`Self::new`]): what lists them to callers follows it.
+    case_order: Vec<usize>,
     pub init_report: InitReport,
     diverged: Option<(f64, String)>,
     /// `buf.f0` holds the derivatives (and the unit signals the algebraic values) at `buf.x`.
@@ -833,9 +836,9 @@ impl Simulation {
         self.unit_index(bus, id).map(UnitId)
     }
 
-    /// Every generator's handle with its (bus, id), in the simulation's order.
+    /// Every generator's handle with its (bus, id), in the case's order.
     pub fn unit_ids(&self) -> impl Iterator<Item = (UnitId, u32, &str)> {
-        self.units.iter().enumerate().map(|(k, u)| (UnitId(k), u.bus_number, u.id.as_str()))
+        self.case_order.iter().map(|&k| (UnitId(k), self.units[k].bus_number, self.units[k].id.as_str()))
     }
 
     /// Sets the exciter voltage reference of a generator now, absolute pu: what a queued
@@ -1031,6 +1034,7 @@ impl Simulation {
             + vec_bytes(&self.fast_lags)
             + vec_bytes(&self.fast_lag_start)
             + vec_bytes(&self.source_buses)
+            + vec_bytes(&self.case_order)
             + vec_bytes(&self.substepped)
             + vec_bytes(&self.discrete)
             + vec_bytes(&self.discrete_converters)
@@ -1074,7 +1078,7 @@ impl Simulation {
 
     /// Current (bus, id) of every generator in the simulation.
     pub fn units(&self) -> impl Iterator<Item = (u32, &str)> {
-        self.units.iter().map(|u| (u.bus_number, u.id.as_str()))
+        self.case_order.iter().map(|&k| (self.units[k].bus_number, self.units[k].id.as_str()))
     }
 
     /// Load components at a bus (after conversion and any changes).
@@ -1116,7 +1120,7 @@ impl Simulation {
         self.derivatives(&x, &mut dx)?;
         self.f0_valid = false;
         let mut out = Vec::new();
-        for u in self.units.iter().filter(|u| u.in_service) {
+        for u in self.case_order.iter().map(|&k| &self.units[k]).filter(|u| u.in_service) {
             let mut push = |at: usize, model: &'static str, names: &'static [&'static str]| {
                 for (k, name) in names.iter().enumerate() {
                     out.push(StateDerivative { bus: u.bus_number, id: u.id.clone(), model, state: name, dxdt: dx[at + k] });
