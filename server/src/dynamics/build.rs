@@ -383,7 +383,6 @@ impl Simulation {
             u.efd = init.efd0;
             u.pmech = init.pmech0;
             u.out = m.outputs(u.zsorce, xm, v);
-            let mut violations = Vec::new();
             if let Some(s) = &u.stabilizer {
                 let model = s.model();
                 let inputs = stabilizer_inputs(&u.out, u.pmech);
@@ -394,27 +393,19 @@ impl Simulation {
             report.initial_limit_policy = Some(policy);
             if let Some(e) = u.exciter.clone() {
                 let inputs = exciter_inputs(&u.out, 0.0, 0.0);
-                let init_with = |p: &ExciterParams, v: &mut Vec<LimitViolation>, x: &mut [f64]| {
-                    let model = p.model();
-                    model.init(init.efd0, &inputs, &mut x[..model.n_states()], v)
-                };
                 let xs = &mut self.buf.x[u.at_exciter..];
-                u.vref = init_with(&e, &mut violations, xs);
-                if !violations.is_empty() {
-                    let name = e.model_name();
-                    if policy == InitialLimitPolicy::Widen {
-                        let ModelParams::Exciter(widened) = ModelParams::Exciter(e).with_limits_widened(&violations) else {
-                            unreachable!()
-                        };
-                        let mut left = Vec::new();
-                        u.vref = init_with(&widened, &mut left, xs);
-                        if !left.is_empty() {
-                            report.unresolved_violations.push((u.bus_number, u.id.clone(), name, left));
-                        }
-                        u.exciter = Some(widened);
-                    }
-                    report.limit_violations.push((u.bus_number, u.id.clone(), name, std::mem::take(&mut violations)));
-                }
+                let init_with = |p: &ExciterParams, v: &mut Vec<LimitViolation>| {
+                    let model = p.model();
+                    model.init(init.efd0, &inputs, &mut xs[..model.n_states()], v)
+                };
+                let widen = |p: ExciterParams, v: &[LimitViolation]| match ModelParams::Exciter(p).with_limits_widened(v) {
+                    ModelParams::Exciter(widened) => widened,
+                    _ => unreachable!("widening keeps the model"),
+                };
+                let unit = (u.bus_number, u.id.as_str(), e.model_name());
+                let (e, vref) = init_controller(e, init_with, widen, policy, unit, report);
+                u.vref = vref;
+                u.exciter = Some(e);
                 // Fast internal modes the network step cannot integrate: sub-step this exciter.
                 let e = u.exciter.as_ref().expect("set above");
                 let model = e.model();
@@ -443,27 +434,19 @@ impl Simulation {
             }
             if let Some(g) = u.governor.clone() {
                 let inputs = GovernorInputs { speed_dev: 0.0, pelec: u.out.pelec, mbase_mva: u.mbase, pref: 0.0, delayed: 0.0 };
-                let init_with = |p: &GovernorParams, v: &mut Vec<LimitViolation>, x: &mut [f64]| {
-                    let model = p.model();
-                    model.init(init.pmech0, &inputs, &mut x[..model.n_states()], v)
-                };
                 let xs = &mut self.buf.x[u.at_governor..];
-                u.pref = init_with(&g, &mut violations, xs);
-                if !violations.is_empty() {
-                    let name = g.model_name();
-                    if policy == InitialLimitPolicy::Widen {
-                        let ModelParams::Governor(widened) = ModelParams::Governor(g).with_limits_widened(&violations) else {
-                            unreachable!()
-                        };
-                        let mut left = Vec::new();
-                        u.pref = init_with(&widened, &mut left, xs);
-                        if !left.is_empty() {
-                            report.unresolved_violations.push((u.bus_number, u.id.clone(), name, left));
-                        }
-                        u.governor = Some(widened);
-                    }
-                    report.limit_violations.push((u.bus_number, u.id.clone(), name, violations));
-                }
+                let init_with = |p: &GovernorParams, v: &mut Vec<LimitViolation>| {
+                    let model = p.model();
+                    model.init(init.pmech0, &inputs, &mut xs[..model.n_states()], v)
+                };
+                let widen = |p: GovernorParams, v: &[LimitViolation]| match ModelParams::Governor(p).with_limits_widened(v) {
+                    ModelParams::Governor(widened) => widened,
+                    _ => unreachable!("widening keeps the model"),
+                };
+                let unit = (u.bus_number, u.id.as_str(), g.model_name());
+                let (g, pref) = init_controller(g, init_with, widen, policy, unit, report);
+                u.pref = pref;
+                u.governor = Some(g);
                 // A dead time: its history, filled with the steady value of its input.
                 let g = u.governor.as_ref().expect("set above");
                 if g.dead_time() > 0.0 {
@@ -500,6 +483,41 @@ impl Simulation {
         self.v = v;
         Ok(())
     }
+}
+
+/// Initialises a controller (an exciter or a governor) of `unit` (bus, id, model) under the
+/// initial-limit policy. `init` runs the model's initialisation with the given parameters,
+/// collecting the initial states that lie outside their limits, and returns the controller's
+/// reference (Vref, Pref). The violations are reported; under [`InitialLimitPolicy::Widen`] the
+/// violated bounds are widened (`widen`, [`ModelParams::with_limits_widened`]) and the controller
+/// is initialised again with them, and what still violates is reported as unresolved. Returns
+/// the parameters the run uses and the reference.
+fn init_controller<P>(
+    params: P,
+    mut init: impl FnMut(&P, &mut Vec<LimitViolation>) -> f64,
+    widen: impl FnOnce(P, &[LimitViolation]) -> P,
+    policy: InitialLimitPolicy,
+    (bus, id, model): (u32, &str, &'static str),
+    report: &mut InitReport,
+) -> (P, f64) {
+    let mut violations = Vec::new();
+    let reference = init(&params, &mut violations);
+    if violations.is_empty() {
+        return (params, reference);
+    }
+    let (params, reference) = if policy == InitialLimitPolicy::Widen {
+        let widened = widen(params, &violations);
+        let mut left = Vec::new();
+        let reference = init(&widened, &mut left);
+        if !left.is_empty() {
+            report.unresolved_violations.push((bus, id.to_string(), model, left));
+        }
+        (widened, reference)
+    } else {
+        (params, reference)
+    };
+    report.limit_violations.push((bus, id.to_string(), model, violations));
+    (params, reference)
 }
 
 /// Builds a simulation from parsed data: power flow (warm start) then initialisation, without the

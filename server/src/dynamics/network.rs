@@ -155,14 +155,12 @@ struct LoadGroup {
     compensation_im: [f64; 4],
 }
 
-/// Bytes of a complex voltage or current.
-const C64_BYTES: usize = std::mem::size_of::<c64>();
-
 impl LoadLanes {
     /// The groups of four of `loads`, in order (the last `loads.len() % 4` are left out).
     fn new(loads: &[CurrentLoad]) -> Self {
         let mut lanes = Self::default();
-        let offset = |i: usize| u32::try_from(i * C64_BYTES).expect("network too large for the load lanes");
+        let bytes = crate::vector::C64_BYTES;
+        let offset = |i: usize| u32::try_from(i).ok().and_then(|i| i.checked_mul(bytes)).expect("network too large for the load lanes");
         for g in loads.chunks_exact(4) {
             let each = |f: &dyn Fn(&CurrentLoad) -> f64| [f(&g[0]), f(&g[1]), f(&g[2]), f(&g[3])];
             lanes.groups.push(LoadGroup {
@@ -219,6 +217,7 @@ impl LoadLanes {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx")]
     unsafe fn subtract_corrections_avx(&self, v: &[c64], rhs: &mut [c64]) {
+        use crate::vector::complex_lanes;
         use std::arch::x86_64::*;
         // SAFETY (the intrinsics): AVX is present and the offsets are within the vectors (the
         // caller's guarantee); the other loads are of a group's arrays of four f64.
@@ -229,15 +228,8 @@ impl LoadLanes {
             let tiny = _mm256_set1_pd(1e-18);
             let load = |a: &[f64; 4]| _mm256_loadu_pd(a.as_ptr());
             let (vp, rp) = (v.as_ptr() as *const u8, rhs.as_mut_ptr() as *mut u8);
-            // [a.re, a.im, b.re, b.im] of the complex values at byte offsets a and b.
-            let pair = |base: *const u8, a: u32, b: u32| {
-                let (a, b) = (base.add(a as usize) as *const f64, base.add(b as usize) as *const f64);
-                _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(_mm_loadu_pd(a)), _mm_loadu_pd(b))
-            };
             for g in &self.groups {
-                // unpacklo([v0, v2], [v1, v3]) = [v0.re, v1.re, v2.re, v3.re].
-                let (a, b) = (pair(vp, g.bus_at[0], g.bus_at[2]), pair(vp, g.bus_at[1], g.bus_at[3]));
-                let (vr, vi) = (_mm256_unpacklo_pd(a, b), _mm256_unpackhi_pd(a, b));
+                let (vr, vi) = complex_lanes::load(vp, &g.bus_at);
                 // |V|² and 1/|V| (`BusLoadModel::current`).
                 let vm2 = _mm256_add_pd(_mm256_mul_pd(vr, vr), _mm256_mul_pd(vi, vi));
                 let inv = _mm256_div_pd(one, _mm256_sqrt_pd(vm2));
@@ -263,16 +255,9 @@ impl LoadLanes {
                 let (cr, ci) = (load(&g.compensation_re), load(&g.compensation_im));
                 let dr = _mm256_sub_pd(ir, _mm256_sub_pd(_mm256_mul_pd(cr, vr), _mm256_mul_pd(ci, vi)));
                 let di = _mm256_sub_pd(ii, _mm256_add_pd(_mm256_mul_pd(cr, vi), _mm256_mul_pd(ci, vr)));
-                // rhs[row] −= (dr, di), as (re, im) pairs: [d0, d2] and [d1, d3] (the four rows
-                // differ: one load per bus).
-                let (d02, d13) = (_mm256_unpacklo_pd(dr, di), _mm256_unpackhi_pd(dr, di));
-                let (r02, r13) = (pair(rp, g.row_at[0], g.row_at[2]), pair(rp, g.row_at[1], g.row_at[3]));
-                let (r02, r13) = (_mm256_sub_pd(r02, d02), _mm256_sub_pd(r13, d13));
-                let at = |k: usize| rp.add(g.row_at[k] as usize) as *mut f64;
-                _mm_storeu_pd(at(0), _mm256_castpd256_pd128(r02));
-                _mm_storeu_pd(at(2), _mm256_extractf128_pd::<1>(r02));
-                _mm_storeu_pd(at(1), _mm256_castpd256_pd128(r13));
-                _mm_storeu_pd(at(3), _mm256_extractf128_pd::<1>(r13));
+                // rhs[row] −= (dr, di) (the four rows differ: one load per bus).
+                let (rr, ri) = complex_lanes::load(rp, &g.row_at);
+                complex_lanes::store(rp, &g.row_at, _mm256_sub_pd(rr, dr), _mm256_sub_pd(ri, di));
             }
         }
     }

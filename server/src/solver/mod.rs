@@ -184,6 +184,7 @@ impl LuScalar for faer::c64 {
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
     use super::{LaneStep, RowFactor};
+    use crate::vector::complex_lanes;
     use faer::c64;
     use std::arch::x86_64::*;
 
@@ -205,17 +206,13 @@ mod avx2 {
         // are within `steps` and `scale` (`check_factor_indices`).
         unsafe {
             let base = y.as_mut_ptr() as *mut u8;
-            let at = |offset: u32| base.add(offset as usize) as *mut f64;
-            // [a.re, a.im, b.re, b.im] for the entries of y at byte offsets a and b.
-            let pair = |a: u32, b: u32| _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(_mm_loadu_pd(at(a))), _mm_loadu_pd(at(b)));
             // (re, im) − Σ v·y over the steps, lane by lane; the four products of a step go to
             // four sums, so no sum waits on another within a step.
             let subtract = |steps: &[LaneStep], re: __m256d, im: __m256d| {
                 let zero = _mm256_setzero_pd();
                 let (mut re_a, mut re_b, mut im_a, mut im_b) = (re, zero, im, zero);
                 for step in steps {
-                    let (a, b) = (pair(step.at[0], step.at[2]), pair(step.at[1], step.at[3]));
-                    let (yr, yi) = (_mm256_unpacklo_pd(a, b), _mm256_unpackhi_pd(a, b));
+                    let (yr, yi) = complex_lanes::load(base, &step.at);
                     let (vr, vi) = (_mm256_loadu_pd(step.re.as_ptr()), _mm256_loadu_pd(step.im.as_ptr()));
                     re_a = _mm256_fnmadd_pd(vr, yr, re_a);
                     re_b = _mm256_fmadd_pd(vi, yi, re_b);
@@ -235,7 +232,7 @@ mod avx2 {
                 if item.count == 1 {
                     // One row: [y, 0, 0, 0] (scaled), less its entries' products in four lanes,
                     // which are then added up.
-                    let row = at(rows[0]);
+                    let row = base.add(rows[0] as usize) as *mut f64;
                     let (mut re, mut im) = (_mm256_set_pd(0.0, 0.0, 0.0, *row), _mm256_set_pd(0.0, 0.0, 0.0, *row.add(1)));
                     if scaled {
                         (re, im) = scale(re, im, lanes.scale.get_unchecked(g));
@@ -247,19 +244,13 @@ mod avx2 {
                     _mm_storeu_pd(row, sum);
                     continue;
                 }
-                // Lane l is row l: unpacklo([r0, r2], [r1, r3]) = [r0.re, r1.re, r2.re, r3.re].
-                let (a, b) = (pair(rows[0], rows[2]), pair(rows[1], rows[3]));
-                let (mut re, mut im) = (_mm256_unpacklo_pd(a, b), _mm256_unpackhi_pd(a, b));
+                // Lane l is row l.
+                let (mut re, mut im) = complex_lanes::load(base, &item.rows);
                 if scaled {
                     (re, im) = scale(re, im, lanes.scale.get_unchecked(g));
                 }
                 let (re, im) = subtract(steps, re, im);
-                // Back to (re, im) pairs, [r0, r2] and [r1, r3].
-                let (a, b) = (_mm256_unpacklo_pd(re, im), _mm256_unpackhi_pd(re, im));
-                _mm_storeu_pd(at(rows[0]), _mm256_castpd256_pd128(a));
-                _mm_storeu_pd(at(rows[2]), _mm256_extractf128_pd::<1>(a));
-                _mm_storeu_pd(at(rows[1]), _mm256_castpd256_pd128(b));
-                _mm_storeu_pd(at(rows[3]), _mm256_extractf128_pd::<1>(b));
+                complex_lanes::store(base, &item.rows, re, im);
             }
         }
     }
@@ -834,9 +825,8 @@ struct LaneStep {
     im: [f64; 4],
 }
 
-/// Bytes of one complex entry: the lanes keep byte offsets, which the kernel adds to the vector's
-/// address as they are.
-const ENTRY_BYTES: u32 = 16;
+/// The lanes keep byte offsets into the complex vector ([`crate::vector::C64_BYTES`]).
+const ENTRY_BYTES: u32 = crate::vector::C64_BYTES;
 
 impl Lanes {
     /// Relative instruction costs of a row alone and of a padded group, from the kernel's loop
