@@ -321,6 +321,8 @@ impl Simulation {
             fast_lag_gain: vec![0.0; n_states],
             fast_lags: Vec::new(),
             fast_lag_start: Vec::new(),
+            state_limits: Vec::new(),
+            limits_by_model: Vec::new(),
         };
         sim.voltage_dependent_sources =
             sim.units.iter().any(|u| u.renewable.is_some() || u.machine.as_ref().is_some_and(|m| m.model().source_depends_on_voltage()));
@@ -462,12 +464,14 @@ impl Simulation {
             u.governor_consts = u.governor.as_ref().map_or(GovernorConsts::None, GovernorParams::consts);
         }
         self.substepped = (0..self.units.len()).filter(|&k| self.units[k].exciter_substeps > 1).collect();
+        self.collect_state_limits();
         self.fast_lags = self.fast_lag_gain.iter().enumerate().filter(|&(_, &g)| g != 0.0).map(|(k, &g)| (k, g)).collect();
         self.fast_lag_start = vec![0.0; self.fast_lags.len()];
         let discrete = |u: &Unit| u.stabilizer.as_ref().is_some_and(|s| s.model().has_discrete_states());
         self.discrete = (0..self.units.len()).filter(|&k| discrete(&self.units[k])).collect();
         let discrete_converter = |u: &Unit| u.renewable.as_ref().is_some_and(|r| r.converter.model().has_discrete_states());
         self.discrete_converters = (0..self.units.len()).filter(|&k| discrete_converter(&self.units[k])).collect();
+        self.solver.set_source_buses(&self.source_buses);
         self.rebuild_network()?;
         // The t = 0 network solution must reproduce the power flow.
         let mut v = v0.to_vec();

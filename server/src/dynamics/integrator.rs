@@ -107,7 +107,7 @@ impl Simulation {
         // Predictor.
         heun_predict(x_pred, x, f0, h);
         self.substep_exciters_predictor(x, x_pred, h);
-        Self::enforce_limits(&self.units, x_pred);
+        self.enforce_limits(x_pred);
         self.stage_offset = h;
         self.extrapolate_voltages();
         self.derivatives(x_pred, f1)?;
@@ -115,7 +115,7 @@ impl Simulation {
         self.substep_exciters_corrector(x, x_sub, h);
         heun_correct(x, f0, f1, h);
         self.copy_substepped_exciters(x_sub, x);
-        Self::enforce_limits(&self.units, x);
+        self.enforce_limits(x);
         // The accepted state.
         self.derivatives(x, f0)?;
         self.accept(x, f0, h)
@@ -155,13 +155,12 @@ impl Simulation {
         for &k in &self.substepped {
             let u = &self.units[k];
             if let (true, Some(e)) = (u.in_service, &u.exciter) {
-                let model = e.model();
                 let r = u.exciter_states();
-                substep::integrate_exciter(model, &mut x_sub[r.clone()], &u.ex_inputs, &u.ex_inputs, h, u.exciter_substeps);
+                substep::integrate_exciter(e, &u.exciter_consts, &mut x_sub[r.clone()], &u.ex_inputs, &u.ex_inputs, h, u.exciter_substeps);
                 x[r.clone()].copy_from_slice(&x_sub[r]);
             }
         }
-        Self::enforce_limits(&self.units, x);
+        self.enforce_limits(x);
         self.stage_offset = h;
         self.extrapolate_voltages();
         self.derivatives(x, f0)?;
@@ -175,10 +174,9 @@ impl Simulation {
             let u = &mut self.units[k];
             u.ex_inputs0 = u.ex_inputs;
             if let (true, Some(e)) = (u.in_service, &u.exciter) {
-                let model = e.model();
                 let r = u.exciter_states();
                 x_pred[r.clone()].copy_from_slice(&x[r.clone()]);
-                substep::integrate_exciter(model, &mut x_pred[r], &u.ex_inputs0, &u.ex_inputs0, h, u.exciter_substeps);
+                substep::integrate_exciter(e, &u.exciter_consts, &mut x_pred[r], &u.ex_inputs0, &u.ex_inputs0, h, u.exciter_substeps);
             }
         }
     }
@@ -189,10 +187,9 @@ impl Simulation {
         for &k in &self.substepped {
             let u = &self.units[k];
             if let (true, Some(e)) = (u.in_service, &u.exciter) {
-                let model = e.model();
                 let r = u.exciter_states();
                 x_sub[r.clone()].copy_from_slice(&x[r.clone()]);
-                substep::integrate_exciter(model, &mut x_sub[r], &u.ex_inputs0, &u.ex_inputs, h, u.exciter_substeps);
+                substep::integrate_exciter(e, &u.exciter_consts, &mut x_sub[r], &u.ex_inputs0, &u.ex_inputs, h, u.exciter_substeps);
             }
         }
     }

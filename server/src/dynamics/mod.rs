@@ -42,7 +42,7 @@ use crate::models::exciter::ExciterConsts;
 use crate::models::governor::GovernorConsts;
 use crate::models::interface::{
     CurrentCommands, ElectricalControlInputs, ExciterInputs, GovernorInputs, LimitViolation, MachineOutputs, NortonSource,
-    PlantControlInputs, PlantReferences, StabilizerInputs,
+    PlantControlInputs, PlantReferences, StabilizerInputs, StateLimit,
 };
 use crate::models::machine::MachineConsts;
 use crate::models::renewable::{Converter, ElectricalControl, PlantControl, RenewableRole};
@@ -469,6 +469,13 @@ pub struct Simulation {
     /// their values at the start of the step.
     fast_lags: Vec<(usize, f64)>,
     fast_lag_start: Vec<f64>,
+    /// The non-windup limits of the in-service units' models that declare them as bounds on
+    /// single states ([`crate::models::interface::DynamicModel::state_limits`]), with the states' indices in the state
+    /// vector: one pass clamps them all ([`Self::enforce_limits`]).
+    state_limits: Vec<StateLimit>,
+    /// The in-service units with a model that does not declare them (or a converter): their
+    /// models' `enforce_limits` are called.
+    limits_by_model: Vec<usize>,
 }
 
 /// Most repetitions of the network solution for voltage-dependent sources, and the largest
@@ -674,8 +681,13 @@ impl Simulation {
         }
     }
 
-    fn enforce_limits(units: &[Unit], x: &mut [f64]) {
-        for u in units.iter().filter(|u| u.in_service) {
+    /// Clamps the states behind non-windup limits (after each integration stage): the declared
+    /// bounds in one pass, then the units whose models clamp in their own way.
+    fn enforce_limits(&self, x: &mut [f64]) {
+        for l in &self.state_limits {
+            x[l.state] = l.clamp(x[l.state]);
+        }
+        for u in self.limits_by_model.iter().map(|&k| &self.units[k]) {
             if let Some(r) = &u.renewable {
                 r.enforce_limits(x);
             }
@@ -690,6 +702,29 @@ impl Simulation {
             }
             if let Some(s) = &u.stabilizer {
                 s.enforce_limits(&mut x[u.stabilizer_states()]);
+            }
+        }
+    }
+
+    /// Sorts the in-service units' limits into [`Self::state_limits`] and
+    /// [`Self::limits_by_model`] (at build, and when a unit leaves service).
+    fn collect_state_limits(&mut self) {
+        self.state_limits.clear();
+        self.limits_by_model.clear();
+        for (k, u) in self.units.iter().enumerate().filter(|(_, u)| u.in_service) {
+            let parts = [
+                u.machine.as_ref().map(|m| (m.model().state_limits(), u.at_machine)),
+                u.exciter.as_ref().map(|e| (e.model().state_limits(), u.at_exciter)),
+                u.governor.as_ref().map(|g| (g.model().state_limits(), u.at_governor)),
+                u.stabilizer.as_ref().map(|s| (s.model().state_limits(), u.at_stabilizer)),
+            ];
+            if u.renewable.is_some() || parts.iter().flatten().any(|(limits, _)| limits.is_none()) {
+                self.limits_by_model.push(k);
+                continue;
+            }
+            for (limits, at) in parts.iter().flatten() {
+                let limits = limits.as_ref().expect("checked above");
+                self.state_limits.extend(limits.iter().map(|l| StateLimit { state: at + l.state, ..*l }));
             }
         }
     }
@@ -771,6 +806,7 @@ impl Simulation {
             EventKind::TripGenerator { bus, id } => {
                 let u = self.unit_index(*bus, id)?;
                 self.units[u].in_service = false;
+                self.collect_state_limits();
                 refactor = true;
             }
             EventKind::BusFault { bus, r, x } => {

@@ -271,6 +271,17 @@ pub enum NetworkError {
     NotConverged { iterations: usize, change: f64 },
 }
 
+/// The buses with source currents and their place in the pivot-order right-hand side
+/// ([`NetworkSolver::set_source_buses`]).
+#[derive(Clone)]
+struct SourceRows {
+    buses: Vec<usize>,
+    /// `rows[k]`: the pivot-order row of `buses[k]` (set at each refactorisation).
+    rows: Vec<usize>,
+    /// The source currents in pivot order: written at `rows` by each solution, zero elsewhere.
+    currents: Vec<c64>,
+}
+
 /// The admittance matrix of the dynamic network and its factors.
 #[derive(Clone)]
 pub struct NetworkSolver {
@@ -288,6 +299,12 @@ pub struct NetworkSolver {
     load_lanes: LoadLanes,
     /// Right-hand side and solution, in the factors' pivot order.
     rhs: Vec<c64>,
+    /// Where the source currents can be nonzero ([`Self::set_source_buses`]): the buses, their
+    /// rows in pivot order, and the source currents in pivot order (zero at every other row).
+    /// `rhs` then holds these currents between iterations and solutions (the pass that reads the
+    /// solution out puts them back, row by row), so that an iteration starts without a gather
+    /// through the whole row permutation, or a copy. None: any bus may have a source current.
+    sources: Option<SourceRows>,
     /// For a small network, its impedance matrix (`DenseImpedance`), built at each
     /// refactorisation; the solutions then use it instead of the triangular solves.
     dense: Option<DenseImpedance>,
@@ -327,6 +344,7 @@ impl NetworkSolver {
             current_loads: Vec::new(),
             load_lanes: LoadLanes::default(),
             rhs: vec![zero; n],
+            sources: None,
             dense: None,
             tolerance: 1e-6,
             max_iterations: 30,
@@ -347,6 +365,7 @@ impl NetworkSolver {
             + vec_bytes(&self.current_loads)
             + self.load_lanes.heap_bytes()
             + vec_bytes(&self.rhs)
+            + self.sources.as_ref().map_or(0, |s| vec_bytes(&s.buses) + vec_bytes(&s.rows) + vec_bytes(&s.currents))
             + self.dense.as_ref().map_or(0, DenseImpedance::heap_bytes)
     }
 
@@ -398,10 +417,31 @@ impl NetworkSolver {
             c.row_at = row_position[c.bus];
             c.at = col_position[c.bus];
         }
+        if let Some(s) = &mut self.sources {
+            s.rows = s.buses.iter().map(|&b| row_position[b]).collect();
+            s.currents.fill(zero);
+            self.rhs.fill(zero);
+        }
         self.load_lanes = LoadLanes::new(&self.current_loads);
         self.dense = if self.n <= DENSE_MAX_BUSES { Some(DenseImpedance::new(&mut self.lu, &self.current_loads)?) } else { None };
         self.factorisations += 1;
         Ok(())
+    }
+
+    /// Declares that the source currents given to [`Self::solve`] are zero but at `buses` (the
+    /// generator buses): each iteration then starts from a copy of those currents kept in pivot
+    /// order. The caller keeps every other entry zero.
+    pub fn set_source_buses(&mut self, buses: &[usize]) {
+        let mut row_position = vec![0usize; self.n];
+        for (k, &bus) in self.lu.row_order().iter().enumerate() {
+            row_position[bus] = k;
+        }
+        self.sources = Some(SourceRows {
+            buses: buses.to_vec(),
+            rows: buses.iter().map(|&b| row_position[b]).collect(),
+            currents: vec![c64::new(0.0, 0.0); self.n],
+        });
+        self.rhs.fill(c64::new(0.0, 0.0));
     }
 
     /// Solves `Y V = I_norton − I_load(V)` for `v` (in: initial guess, out: solution), with the
@@ -417,11 +457,24 @@ impl NetworkSolver {
             return r;
         }
         let mut change = f64::INFINITY;
+        if let Some(s) = &mut self.sources {
+            debug_assert!(
+                (0..self.n).all(|b| norton[b] == c64::new(0.0, 0.0) || s.buses.binary_search(&b).is_ok()),
+                "a source current off the declared source buses"
+            );
+            for (&bus, &row) in s.buses.iter().zip(&s.rows) {
+                s.currents[row] = norton[bus];
+                self.rhs[row] = norton[bus];
+            }
+        }
         for it in 0..self.max_iterations.max(1) {
             // The right-hand side is built, and the solution read, in the factors' pivot order
             // (`rhs` is that order): no permutation passes of their own.
-            for (r, &bus) in self.rhs.iter_mut().zip(self.lu.row_order()) {
-                *r = norton[bus];
+            // (With declared source buses `rhs` holds the source currents already.)
+            if self.sources.is_none() {
+                for (r, &bus) in self.rhs.iter_mut().zip(self.lu.row_order()) {
+                    *r = norton[bus];
+                }
             }
             // Four loads at a time where the processor has AVX (`LoadLanes`), the others two at a
             // time (`CurrentLoad::corrections`).
@@ -452,9 +505,23 @@ impl NetworkSolver {
             // x − x is 0 for finite x and NaN otherwise: the sums are finite iff every entry is
             // (four of them, so the additions do not wait on each other).
             let mut finite_test = [c64::new(0.0, 0.0); 4];
-            for (k, (&x, &bus)) in self.rhs.iter().zip(self.lu.col_order()).enumerate() {
-                finite_test[k % 4] += x - x;
-                v[bus] = x;
+            match &self.sources {
+                // The solution out, and the source currents back in for the next iteration.
+                Some(s) => {
+                    let rows = self.rhs.iter_mut().zip(&s.currents).zip(self.lu.col_order());
+                    for (k, ((r, &current), &bus)) in rows.enumerate() {
+                        let x = *r;
+                        finite_test[k % 4] += x - x;
+                        v[bus] = x;
+                        *r = current;
+                    }
+                }
+                None => {
+                    for (k, (&x, &bus)) in self.rhs.iter().zip(self.lu.col_order()).enumerate() {
+                        finite_test[k % 4] += x - x;
+                        v[bus] = x;
+                    }
+                }
             }
             let total = (finite_test[0] + finite_test[1]) + (finite_test[2] + finite_test[3]);
             if !(total.re.is_finite() && total.im.is_finite()) {

@@ -24,6 +24,7 @@
 
 use faer::c64;
 
+use crate::models::exciter::{ExciterConsts, ExciterParams};
 use crate::models::interface::{ExciterInputs, ExciterModel};
 
 /// Largest number of states an exciter model has (EXPIC1: 7); sub-stepping works on the stack.
@@ -173,7 +174,17 @@ fn interpolate(a: &ExciterInputs, b: &ExciterInputs, s: f64) -> ExciterInputs {
 
 /// Advances the exciter states `x` over one network step `h` with `n` Heun sub-steps, inputs
 /// moving linearly from `u0` (at t) to `u1` (at t + h). `x` is updated in place.
-pub fn integrate_exciter(model: &dyn ExciterModel, x: &mut [f64], u0: &ExciterInputs, u1: &ExciterInputs, h: f64, n: usize) {
+/// `c` is `model.consts()` (the derived constants, not recomputed at each of the sub-steps'
+/// evaluations).
+pub fn integrate_exciter(
+    model: &ExciterParams,
+    c: &ExciterConsts,
+    x: &mut [f64],
+    u0: &ExciterInputs,
+    u1: &ExciterInputs,
+    h: f64,
+    n: usize,
+) {
     let m = x.len();
     assert!(m <= MAX_EXCITER_STATES);
     let hs = h / n as f64;
@@ -181,12 +192,12 @@ pub fn integrate_exciter(model: &dyn ExciterModel, x: &mut [f64], u0: &ExciterIn
     for j in 0..n {
         let ua = interpolate(u0, u1, j as f64 / n as f64);
         let ub = interpolate(u0, u1, (j + 1) as f64 / n as f64);
-        model.derivatives(x, &ua, &mut k1[..m]);
+        model.derivatives_with(c, x, &ua, &mut k1[..m]);
         for k in 0..m {
             xt[k] = x[k] + hs * k1[k];
         }
         model.enforce_limits(&mut xt[..m]);
-        model.derivatives(&xt[..m], &ub, &mut k2[..m]);
+        model.derivatives_with(c, &xt[..m], &ub, &mut k2[..m]);
         for k in 0..m {
             x[k] += 0.5 * hs * (k1[k] + k2[k]);
         }

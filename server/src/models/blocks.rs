@@ -5,6 +5,23 @@
 //! output and the state's derivative. A time constant of exactly zero bypasses the block (as PSS/E
 //! does); the state is then unused and its derivative is zero.
 
+/// `x` limited to the interval between `a` and `b`, whichever is the lower (data may give a
+/// model's bounds the wrong way round); a NaN stays NaN. The same value as
+/// `x.clamp(a.min(b), b.max(a))` (but for the sign of a zero bound), without the NaN handling of
+/// `min` and `max` and the ordering check of `clamp`, which cost more than the limit itself in the
+/// blocks that run at every evaluation.
+#[inline]
+pub fn limit(x: f64, a: f64, b: f64) -> f64 {
+    let (lo, hi) = if a <= b { (a, b) } else { (b, a) };
+    if x < lo {
+        lo
+    } else if x > hi {
+        hi
+    } else {
+        x
+    }
+}
+
 /// Output and state derivative of a block.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BlockOut {
@@ -45,26 +62,26 @@ pub fn lag_tc(x: f64, u: f64, k: f64, t: TimeConstant) -> BlockOut {
 /// soon as the input turns back. With T = 0 it is a clamped gain.
 pub fn lag_nonwindup(x: f64, u: f64, k: f64, t: f64, lo: f64, hi: f64) -> BlockOut {
     if t == 0.0 {
-        return BlockOut { y: (k * u).clamp(lo.min(hi), hi.max(lo)), dx: 0.0 };
+        return BlockOut { y: limit(k * u, lo, hi), dx: 0.0 };
     }
     let mut dx = (k * u - x) / t;
     if (x >= hi && dx > 0.0) || (x <= lo && dx < 0.0) {
         dx = 0.0;
     }
-    BlockOut { y: x.clamp(lo.min(hi), hi.max(lo)), dx }
+    BlockOut { y: limit(x, lo, hi), dx }
 }
 
 /// [`lag_nonwindup`] with a precomputed time constant.
 #[inline]
 pub fn lag_nonwindup_tc(x: f64, u: f64, k: f64, t: TimeConstant, lo: f64, hi: f64) -> BlockOut {
     if t.t == 0.0 {
-        return BlockOut { y: (k * u).clamp(lo.min(hi), hi.max(lo)), dx: 0.0 };
+        return BlockOut { y: limit(k * u, lo, hi), dx: 0.0 };
     }
     let mut dx = (k * u - x) * t.inv;
     if (x >= hi && dx > 0.0) || (x <= lo && dx < 0.0) {
         dx = 0.0;
     }
-    BlockOut { y: x.clamp(lo.min(hi), hi.max(lo)), dx }
+    BlockOut { y: limit(x, lo, hi), dx }
 }
 
 /// Non-windup integrator `y = K/s u` with limits [lo, hi]: frozen at a limit when pushed outward.
@@ -73,7 +90,7 @@ pub fn integrator_nonwindup(x: f64, u: f64, k: f64, lo: f64, hi: f64) -> BlockOu
     if (x >= hi && dx > 0.0) || (x <= lo && dx < 0.0) {
         dx = 0.0;
     }
-    BlockOut { y: x.clamp(lo.min(hi), hi.max(lo)), dx }
+    BlockOut { y: limit(x, lo, hi), dx }
 }
 
 /// Non-windup PI `y = Kp·u + Ki/s u` with limits [lo, hi] (docs/models.md#blocks-and-limiters): the output

@@ -35,8 +35,83 @@ pub trait DynamicModel {
         self.state_names().len()
     }
     /// Clamps states that sit behind non-windup limits (called after each integration stage).
-    /// The default has none.
-    fn enforce_limits(&self, _x: &mut [f64]) {}
+    /// The default clamps those of [`Self::state_limits`] (none when it is None); models whose
+    /// limits are more than constant bounds on single states override it.
+    fn enforce_limits(&self, x: &mut [f64]) {
+        if let Some(limits) = self.state_limits() {
+            limits.apply(x);
+        }
+    }
+    /// The model's non-windup limits as constant bounds on single states, where that is all they
+    /// are: the engine then clamps every such unit's states in one pass over a flat list instead
+    /// of a call per model per unit. None (the default): not declared, and the engine calls
+    /// `enforce_limits`. A model that declares them does not override `enforce_limits` (a test
+    /// checks, over every model, that the two agree).
+    fn state_limits(&self) -> Option<StateLimits> {
+        None
+    }
+}
+
+/// A state held inside constant bounds by a non-windup limit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StateLimit {
+    /// The state's index in the model's slice (in the engine's flat list: in the state vector).
+    pub state: usize,
+    pub lo: f64,
+    pub hi: f64,
+}
+
+impl StateLimit {
+    /// Clamps `x` into [lo, hi]; a NaN stays NaN (for the divergence check to find it).
+    #[inline]
+    pub fn clamp(&self, x: f64) -> f64 {
+        crate::models::blocks::limit(x, self.lo, self.hi)
+    }
+}
+
+/// Most limited states of one model ([`StateLimits`]).
+const MAX_STATE_LIMITS: usize = 4;
+
+/// The limited states of one model (a few, on the stack: models build it at every
+/// `enforce_limits`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StateLimits {
+    limits: [StateLimit; MAX_STATE_LIMITS],
+    len: usize,
+}
+
+impl StateLimits {
+    /// No limited state.
+    pub const NONE: Self = Self { limits: [StateLimit { state: 0, lo: 0.0, hi: 0.0 }; MAX_STATE_LIMITS], len: 0 };
+
+    /// Adds the limit [min(a, b), max(a, b)] on `state` (data may give the bounds in either order).
+    pub fn with(mut self, state: usize, a: f64, b: f64) -> Self {
+        assert!(self.len < MAX_STATE_LIMITS, "more than {MAX_STATE_LIMITS} limited states");
+        self.limits[self.len] = StateLimit { state, lo: a.min(b), hi: b.max(a) };
+        self.len += 1;
+        self
+    }
+
+    /// Adds the limit when `on` (a limit that the data switch off, e.g. with a zero time constant).
+    pub fn with_if(self, on: bool, state: usize, a: f64, b: f64) -> Self {
+        if on {
+            self.with(state, a, b)
+        } else {
+            self
+        }
+    }
+
+    pub fn iter(&self) -> impl Iterator<Item = &StateLimit> {
+        self.limits[..self.len].iter()
+    }
+
+    /// Clamps the limited states of the model's slice `x`.
+    #[inline]
+    pub fn apply(&self, x: &mut [f64]) {
+        for l in self.iter() {
+            x[l.state] = l.clamp(x[l.state]);
+        }
+    }
 }
 
 /// A limit that the initial state violates (PSS/E's "initial condition suspect" list).

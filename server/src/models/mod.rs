@@ -387,6 +387,73 @@ mod tests {
         }
     }
 
+    /// Every model that declares its limits as bounds on single states
+    /// ([`interface::DynamicModel::state_limits`], which the engine applies in one pass) clamps
+    /// exactly those in `enforce_limits` (which the sub-stepping and the models' own tests
+    /// call): at points inside, outside and far beyond the bounds, for the registry's sample
+    /// values and for values spread out so that the bounds differ.
+    #[test]
+    fn declared_state_limits_are_what_enforce_limits_does() {
+        use interface::DynamicModel;
+        let mut declared = 0;
+        let mut seed = 0x9E37_79B9_7F4A_7C15u64;
+        let mut next = move || {
+            // xorshift64*: a fixed sequence, no dependency.
+            seed ^= seed >> 12;
+            seed ^= seed << 25;
+            seed ^= seed >> 27;
+            (seed.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for e in REGISTRY {
+            let sample = sample_values(e);
+            let mut value_sets = vec![sample.clone()];
+            for set in 0..20 {
+                // Positive values spread over (0.1, 3); in half of the sets the lower bounds
+                // ("…min" fields) negative, so that the limits straddle zero.
+                let spread = sample.iter().zip(e.rust_field_names).enumerate().map(|(k, (&v, name))| {
+                    let negate = set % 2 == 1 && name.ends_with("min");
+                    if k < e.icon_count {
+                        v
+                    } else {
+                        v * (0.1 + 2.9 * next()) * if negate { -1.0 } else { 1.0 }
+                    }
+                });
+                value_sets.push(spread.collect());
+            }
+            let mut accepted = 0;
+            for values in value_sets {
+                let Ok(params) = (e.build)(&values) else { continue };
+                let model: &dyn DynamicModel = match &params {
+                    ModelParams::Machine(p) => p.model(),
+                    ModelParams::Exciter(p) => p.model(),
+                    ModelParams::Governor(p) => p.model(),
+                    ModelParams::Stabilizer(p) => p.model(),
+                    ModelParams::Renewable(_) => continue,
+                };
+                let Some(limits) = model.state_limits() else { continue };
+                accepted += 1;
+                let n = model.n_states();
+                assert!(limits.iter().all(|l| l.state < n && l.lo <= l.hi), "{}: {limits:?}", e.name);
+                for _ in 0..50 {
+                    let scale = [1.0, 10.0, 1e300][(3.0 * next()) as usize % 3];
+                    let x: Vec<f64> = (0..n).map(|_| scale * (2.0 * next() - 1.0)).collect();
+                    let (mut by_model, mut declared_only) = (x.clone(), x.clone());
+                    model.enforce_limits(&mut by_model);
+                    limits.apply(&mut declared_only);
+                    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                    assert_eq!(bits(&by_model), bits(&declared_only), "{} at {x:?}", e.name);
+                }
+            }
+            if accepted > 0 {
+                assert!(accepted >= 5, "{}: only {accepted} value sets were tried", e.name);
+                declared += 1;
+            }
+        }
+        // GENROU, GENSAL, IEEEST, ESST4B, EXPIC1, IEEET1, ESDC1A, ESDC2A, EXAC1, EXAC2, ESAC1A,
+        // ESAC6A, SCRX, GGOV1, IEEEG1, HYGOV (and the registry's aliases of them).
+        assert!(declared >= 16, "only {declared} models declare their limits");
+    }
+
     #[test]
     fn every_entry_builds_its_own_model() {
         for e in REGISTRY {

@@ -3,7 +3,7 @@
 //! transfer-function blocks themselves live in [`crate::models::blocks`].
 
 use crate::models::blocks::{lag, lag_nonwindup, lead_lag, saturation_excess, washout, QuadraticSaturation};
-use crate::models::interface::{check_limit_fields, ExciterInputs, LimitField, LimitViolation};
+use crate::models::interface::{check_limit_fields, ExciterInputs, LimitField, LimitViolation, StateLimits};
 
 /// A limiter signal at a summing point: non-finite ("no limiter") counts as 0.
 pub(crate) fn summing(v: f64) -> f64 {
@@ -180,13 +180,11 @@ impl DcCore {
         dx[KE] = 0.0;
     }
 
-    /// Clamps VR to the fixed limits (DC1A only: DC2A limits move with ETERM, which
-    /// `enforce_limits` does not see; there the block output is clamped and the state frozen).
-    pub fn enforce_limits(&self, x: &mut [f64]) {
-        if self.ta != 0.0 && !self.scale_by_eterm {
-            let (lo, hi) = self.base_limits();
-            x[VR] = x[VR].clamp(lo.min(hi), hi.max(lo));
-        }
+    /// VR's fixed limits (DC1A only: DC2A limits move with ETERM, which `enforce_limits` does
+    /// not see; there the block output is clamped and the state frozen).
+    pub fn state_limits(&self) -> StateLimits {
+        let (lo, hi) = self.base_limits();
+        StateLimits::NONE.with_if(self.ta != 0.0 && !self.scale_by_eterm, VR, lo, hi)
     }
 }
 

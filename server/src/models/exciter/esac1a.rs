@@ -4,7 +4,7 @@
 use crate::models::blocks::{
     integrator_nonwindup, inverse_fex, lag, lag_nonwindup, lead_lag, rectified_voltage, washout, QuadraticSaturation,
 };
-use crate::models::interface::{check_limit_fields, DynamicModel, ExciterInputs, ExciterModel, LimitField, LimitViolation};
+use crate::models::interface::{check_limit_fields, DynamicModel, ExciterInputs, ExciterModel, LimitField, LimitViolation, StateLimits};
 use crate::models::params::dyr_params;
 
 use super::common::{ac_vfe, div_or_zero, exciter_saturation, hv_gate, lv_gate};
@@ -112,11 +112,9 @@ impl DynamicModel for Esac1aParams {
     fn state_names(&self) -> &'static [&'static str] {
         Self::STATES
     }
-    fn enforce_limits(&self, x: &mut [f64]) {
-        if self.ta != 0.0 {
-            x[VA] = x[VA].clamp(self.vamin.min(self.vamax), self.vamax.max(self.vamin));
-        }
-        x[VE] = x[VE].max(0.0);
+    fn state_limits(&self) -> Option<StateLimits> {
+        // VE ≥ 0: the rectifier conducts one way.
+        Some(StateLimits::NONE.with_if(self.ta != 0.0, VA, self.vamin, self.vamax).with(VE, 0.0, f64::INFINITY))
     }
 }
 

@@ -2,7 +2,7 @@
 //! terminal voltage (IEEE 421.5-1992 AC6A; PSS/E Model Library: ESAC6A; docs/models.md#esac6a).
 
 use crate::models::blocks::{integrator_nonwindup, inverse_fex, lag, lead_lag, rectified_voltage, BlockOut, QuadraticSaturation};
-use crate::models::interface::{check_limit_fields, DynamicModel, ExciterInputs, ExciterModel, LimitField, LimitViolation};
+use crate::models::interface::{check_limit_fields, DynamicModel, ExciterInputs, ExciterModel, LimitField, LimitViolation, StateLimits};
 use crate::models::params::dyr_params;
 
 use super::common::{ac_vfe, div_or_zero, exciter_saturation, summed_signals};
@@ -128,11 +128,9 @@ impl DynamicModel for Esac6aParams {
     fn state_names(&self) -> &'static [&'static str] {
         Self::STATES
     }
-    fn enforce_limits(&self, x: &mut [f64]) {
-        if self.ta != 0.0 {
-            x[XA] = x[XA].clamp(self.vamin.min(self.vamax), self.vamax.max(self.vamin));
-        }
-        x[VE] = x[VE].max(0.0);
+    fn state_limits(&self) -> Option<StateLimits> {
+        // VE ≥ 0: the rectifier conducts one way.
+        Some(StateLimits::NONE.with_if(self.ta != 0.0, XA, self.vamin, self.vamax).with(VE, 0.0, f64::INFINITY))
     }
 }
 

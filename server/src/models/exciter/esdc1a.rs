@@ -1,7 +1,7 @@
 //! ESDC1A: IEEE 421.5 (1992) DC1A excitation system (PSS/E Model Library: ESDC1A; docs/models.md#esdc1a).
 //! Voltages are pu of the EFD base.
 
-use crate::models::interface::{DynamicModel, ExciterInputs, ExciterModel, LimitViolation};
+use crate::models::interface::{DynamicModel, ExciterInputs, ExciterModel, LimitViolation, StateLimits};
 use crate::models::params::dyr_params;
 
 use super::common::DcCore;
@@ -107,8 +107,8 @@ impl DynamicModel for Esdc1aParams {
     fn state_names(&self) -> &'static [&'static str] {
         Self::STATES
     }
-    fn enforce_limits(&self, x: &mut [f64]) {
-        self.core().enforce_limits(x);
+    fn state_limits(&self) -> Option<StateLimits> {
+        Some(self.core().state_limits())
     }
 }
 

@@ -1,7 +1,7 @@
 //! ESDC2A: IEEE 421.5 (1992) DC2A excitation system, regulator limits proportional to the
 //! terminal voltage (IEEE 421.5-1992 DC2A; PSS/E Model Library: ESDC2A; docs/models.md#esdc2a). Same record layout as ESDC1A.
 
-use crate::models::interface::{DynamicModel, ExciterInputs, ExciterModel, LimitViolation};
+use crate::models::interface::{DynamicModel, ExciterInputs, ExciterModel, LimitViolation, StateLimits};
 use crate::models::params::dyr_params;
 
 use super::common::DcCore;
@@ -112,8 +112,8 @@ impl DynamicModel for Esdc2aParams {
     fn state_names(&self) -> &'static [&'static str] {
         Self::STATES
     }
-    fn enforce_limits(&self, x: &mut [f64]) {
-        self.core().enforce_limits(x);
+    fn state_limits(&self) -> Option<StateLimits> {
+        Some(self.core().state_limits())
     }
 }
 

@@ -3,8 +3,10 @@
 
 use faer::c64;
 
-use crate::models::blocks::{lag, pi_nonwindup_sum, rectified_voltage, BlockOut};
-use crate::models::interface::{check_limit, check_limit_fields, DynamicModel, ExciterInputs, ExciterModel, LimitField, LimitViolation};
+use crate::models::blocks::{lag, limit, pi_nonwindup_sum, rectified_voltage, BlockOut};
+use crate::models::interface::{
+    check_limit, check_limit_fields, DynamicModel, ExciterInputs, ExciterModel, LimitField, LimitViolation, StateLimits,
+};
 use crate::models::params::dyr_params;
 
 use super::common::{div_or_zero, lv_gate, summing};
@@ -151,7 +153,7 @@ impl Esst4bParams {
         // Solve the KG loop: VM = clamp(KPM·(VR − KG·VB·VM) + xM).
         // (KG = 0, every ACTIVSg2000 record: no loop, and no division by exactly 1.)
         let vm_free = if self.kg == 0.0 { self.kpm * vr.y + xm } else { (self.kpm * vr.y + xm) / (1.0 + self.kpm * self.kg * vb) };
-        let efd_loop = vb * vm_free.clamp(self.vmmin.min(self.vmmax), self.vmmax.max(self.vmmin));
+        let efd_loop = vb * limit(vm_free, self.vmmin, self.vmmax);
         let inner = Self::pi_stage(x[XM], vr.y - self.kg * efd_loop, self.kpm, self.kim, self.vmmin, self.vmmax);
         let vm_out = lv_gate(inner.y, inputs.voel);
         let efd = vb * vm_out;
@@ -166,13 +168,8 @@ impl DynamicModel for Esst4bParams {
     fn state_names(&self) -> &'static [&'static str] {
         Self::STATES
     }
-    fn enforce_limits(&self, x: &mut [f64]) {
-        if self.kir != 0.0 {
-            x[XR] = x[XR].clamp(self.vrmin.min(self.vrmax), self.vrmax.max(self.vrmin));
-        }
-        if self.kim != 0.0 {
-            x[XM] = x[XM].clamp(self.vmmin.min(self.vmmax), self.vmmax.max(self.vmmin));
-        }
+    fn state_limits(&self) -> Option<StateLimits> {
+        Some(StateLimits::NONE.with_if(self.kir != 0.0, XR, self.vrmin, self.vrmax).with_if(self.kim != 0.0, XM, self.vmmin, self.vmmax))
     }
 }
 

@@ -3,7 +3,7 @@
 use crate::models::blocks::{
     integrator_nonwindup, inverse_fex, lag, lag_nonwindup, lead_lag, rectified_voltage, washout, QuadraticSaturation,
 };
-use crate::models::interface::{check_limit_fields, DynamicModel, ExciterInputs, ExciterModel, LimitField, LimitViolation};
+use crate::models::interface::{check_limit_fields, DynamicModel, ExciterInputs, ExciterModel, LimitField, LimitViolation, StateLimits};
 use crate::models::params::dyr_params;
 
 use super::common::{ac_vfe, div_or_zero, exciter_saturation, summed_signals};
@@ -103,11 +103,9 @@ impl DynamicModel for Exac1Params {
     fn state_names(&self) -> &'static [&'static str] {
         Self::STATES
     }
-    fn enforce_limits(&self, x: &mut [f64]) {
-        if self.ta != 0.0 {
-            x[VR] = x[VR].clamp(self.vrmin.min(self.vrmax), self.vrmax.max(self.vrmin));
-        }
-        x[VE] = x[VE].max(0.0);
+    fn state_limits(&self) -> Option<StateLimits> {
+        // VE ≥ 0: the rectifier conducts one way.
+        Some(StateLimits::NONE.with_if(self.ta != 0.0, VR, self.vrmin, self.vrmax).with(VE, 0.0, f64::INFINITY))
     }
 }
 

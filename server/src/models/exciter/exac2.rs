@@ -2,9 +2,9 @@
 //! limiter (IEEE 1981 type AC2; PSS/E Model Library: EXAC2; docs/models.md#exac2).
 
 use crate::models::blocks::{
-    integrator_nonwindup, inverse_fex, lag, lag_nonwindup, lead_lag, rectified_voltage, washout, QuadraticSaturation,
+    integrator_nonwindup, inverse_fex, lag, lag_nonwindup, lead_lag, limit, rectified_voltage, washout, QuadraticSaturation,
 };
-use crate::models::interface::{check_limit_fields, DynamicModel, ExciterInputs, ExciterModel, LimitField, LimitViolation};
+use crate::models::interface::{check_limit_fields, DynamicModel, ExciterInputs, ExciterModel, LimitField, LimitViolation, StateLimits};
 use crate::models::params::dyr_params;
 
 use super::common::{ac_vfe, div_or_zero, exciter_saturation, summed_signals};
@@ -114,6 +114,39 @@ impl Exac2Params {
     fn saturation(&self) -> Option<QuadraticSaturation> {
         exciter_saturation(self.e1, self.se1, self.e2, self.se2)
     }
+
+    /// The saturation curve, derived once per unit (a square root and four divisions): the
+    /// ACTIVSg2000 EXAC2 units are sub-stepped, so their derivatives run many times a step.
+    pub fn consts(&self) -> Exac2Consts {
+        Exac2Consts { sat: self.saturation() }
+    }
+
+    /// [`ExciterModel::derivatives`] with `c = self.consts()`.
+    pub fn derivatives_with(&self, c: &Exac2Consts, x: &[f64], inputs: &ExciterInputs, dx: &mut [f64]) {
+        let ve = x[VE];
+        let vfe = ac_vfe(ve, self.ke, self.kd, inputs.xadifd, &c.sat);
+        let vm = lag(x[VM], inputs.ecomp, 1.0, self.tr);
+        let vf = washout(x[VF], vfe, self.kf, self.tf);
+        let verr = inputs.vref + summed_signals(inputs) - vm.y - vf.y;
+        let ll = lead_lag(x[XLL], verr, self.tc, self.tb);
+        let va = lag_nonwindup(x[VA], ll.y, self.ka, self.ta, self.vamin, self.vamax);
+        let vh = va.y - self.kh * vfe;
+        let vl = self.kl * (self.vlr - vfe);
+        let vr = limit(self.kb * vh.min(vl), self.vrmin, self.vrmax);
+        let k = if self.te == 0.0 { 0.0 } else { 1.0 / self.te };
+        let e = integrator_nonwindup(ve, vr - vfe, k, 0.0, f64::INFINITY);
+        dx[VM] = vm.dx;
+        dx[XLL] = ll.dx;
+        dx[VA] = va.dx;
+        dx[VE] = e.dx;
+        dx[VF] = vf.dx;
+    }
+}
+
+/// Constants EXAC2 derives from its parameters ([`Exac2Params::consts`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Exac2Consts {
+    sat: Option<QuadraticSaturation>,
 }
 
 impl DynamicModel for Exac2Params {
@@ -123,11 +156,9 @@ impl DynamicModel for Exac2Params {
     fn state_names(&self) -> &'static [&'static str] {
         Self::STATES
     }
-    fn enforce_limits(&self, x: &mut [f64]) {
-        if self.ta != 0.0 {
-            x[VA] = x[VA].clamp(self.vamin.min(self.vamax), self.vamax.max(self.vamin));
-        }
-        x[VE] = x[VE].max(0.0);
+    fn state_limits(&self) -> Option<StateLimits> {
+        // VE ≥ 0: the rectifier conducts one way.
+        Some(StateLimits::NONE.with_if(self.ta != 0.0, VA, self.vamin, self.vamax).with(VE, 0.0, f64::INFINITY))
     }
 }
 
@@ -165,24 +196,7 @@ impl ExciterModel for Exac2Params {
     }
 
     fn derivatives(&self, x: &[f64], inputs: &ExciterInputs, dx: &mut [f64]) {
-        let sat = self.saturation();
-        let ve = x[VE];
-        let vfe = ac_vfe(ve, self.ke, self.kd, inputs.xadifd, &sat);
-        let vm = lag(x[VM], inputs.ecomp, 1.0, self.tr);
-        let vf = washout(x[VF], vfe, self.kf, self.tf);
-        let verr = inputs.vref + summed_signals(inputs) - vm.y - vf.y;
-        let ll = lead_lag(x[XLL], verr, self.tc, self.tb);
-        let va = lag_nonwindup(x[VA], ll.y, self.ka, self.ta, self.vamin, self.vamax);
-        let vh = va.y - self.kh * vfe;
-        let vl = self.kl * (self.vlr - vfe);
-        let vr = (self.kb * vh.min(vl)).clamp(self.vrmin.min(self.vrmax), self.vrmax.max(self.vrmin));
-        let k = if self.te == 0.0 { 0.0 } else { 1.0 / self.te };
-        let e = integrator_nonwindup(ve, vr - vfe, k, 0.0, f64::INFINITY);
-        dx[VM] = vm.dx;
-        dx[XLL] = ll.dx;
-        dx[VA] = va.dx;
-        dx[VE] = e.dx;
-        dx[VF] = vf.dx;
+        self.derivatives_with(&self.consts(), x, inputs, dx);
     }
 }
 

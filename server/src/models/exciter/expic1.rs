@@ -3,9 +3,11 @@
 use faer::c64;
 
 use crate::models::blocks::{
-    lag, lead_lag, pi_nonwindup_sum, rectified_voltage, saturation_excess, washout, BlockOut, QuadraticSaturation,
+    lag, lead_lag, limit, pi_nonwindup_sum, rectified_voltage, saturation_excess, washout, BlockOut, QuadraticSaturation,
 };
-use crate::models::interface::{check_limit, check_limit_fields, DynamicModel, ExciterInputs, ExciterModel, LimitField, LimitViolation};
+use crate::models::interface::{
+    check_limit, check_limit_fields, DynamicModel, ExciterInputs, ExciterModel, LimitField, LimitViolation, StateLimits,
+};
 use crate::models::params::dyr_params;
 
 use super::common::{div_or_zero, exciter_saturation, summed_signals};
@@ -144,16 +146,19 @@ impl Expic1Params {
         let va = pi.y;
         let a2 = lag(x[XA2], va, 1.0, self.ta2);
         let a4 = lead_lag(x[XA4], a2.y, self.ta3, self.ta4);
-        let vr = a4.y.clamp(self.vrmin.min(self.vrmax), self.vrmax.max(self.vrmin));
+        let vr = limit(a4.y, self.vrmin, self.vrmax);
         [BlockOut { y: vr, dx: 0.0 }, BlockOut { y: va, dx: pi.dx }, a2, a4, w, l]
     }
 
     fn signals(&self, x: &[f64], inputs: &ExciterInputs) -> [BlockOut; 6] {
         let direct = self.kf != 0.0 && (self.tf1 == 0.0) != (self.tf2 == 0.0);
         if !direct {
-            // VF does not depend on the present VR; the washout's derivative does.
-            let vr = self.chain(x, inputs, 0.0)[0].y;
-            return self.chain(x, inputs, vr);
+            // VF does not depend on the present VR, so the chain up to VR is evaluated once;
+            // the feedback blocks' derivatives do, and are evaluated again at that VR.
+            let mut s = self.chain(x, inputs, 0.0);
+            let (w, l) = self.feedback(x, s[0].y);
+            (s[4], s[5]) = (w, l);
+            return s;
         }
         let (mut a, mut b) = (self.vrmin.min(self.vrmax), self.vrmax.max(self.vrmin));
         for _ in 0..100 {
@@ -171,7 +176,7 @@ impl Expic1Params {
     }
 
     fn e0(&self, vr: f64, inputs: &ExciterInputs) -> f64 {
-        (self.vb(inputs) * vr).clamp(self.efdmin.min(self.efdmax), self.efdmax.max(self.efdmin))
+        limit(self.vb(inputs) * vr, self.efdmin, self.efdmax)
     }
 }
 
@@ -182,8 +187,8 @@ impl DynamicModel for Expic1Params {
     fn state_names(&self) -> &'static [&'static str] {
         Self::STATES
     }
-    fn enforce_limits(&self, x: &mut [f64]) {
-        x[XPI] = x[XPI].clamp(self.vr2.min(self.vr1), self.vr1.max(self.vr2));
+    fn state_limits(&self) -> Option<StateLimits> {
+        Some(StateLimits::NONE.with(XPI, self.vr2, self.vr1))
     }
 }
 

@@ -2,7 +2,7 @@
 //! Voltages are pu of the generator's rated terminal voltage / EFD base.
 
 use crate::models::blocks::{lag_nonwindup_tc, lag_tc, saturation_excess, washout_tc, QuadraticSaturation, TimeConstant};
-use crate::models::interface::{check_limit_fields, DynamicModel, ExciterInputs, ExciterModel, LimitViolation};
+use crate::models::interface::{check_limit_fields, DynamicModel, ExciterInputs, ExciterModel, LimitViolation, StateLimits};
 use crate::models::params::dyr_params;
 
 use super::common::{dc_effective_ke, dc_limit_fields, dc_regulator_limits, div_or_zero, exciter_saturation, summed_signals, summing};
@@ -111,11 +111,9 @@ impl DynamicModel for Ieeet1Params {
     fn state_names(&self) -> &'static [&'static str] {
         Self::STATES
     }
-    fn enforce_limits(&self, x: &mut [f64]) {
-        if self.ta != 0.0 {
-            let (lo, hi) = self.regulator_limits();
-            x[VR] = x[VR].clamp(lo.min(hi), hi.max(lo));
-        }
+    fn state_limits(&self) -> Option<StateLimits> {
+        let (lo, hi) = self.regulator_limits();
+        Some(StateLimits::NONE.with_if(self.ta != 0.0, VR, lo, hi))
     }
 }
 
@@ -180,7 +178,7 @@ impl Ieeet1Params {
         x[EFD]
     }
 
-    fn derivatives_with(&self, c: &Ieeet1Consts, x: &[f64], inputs: &ExciterInputs, dx: &mut [f64]) {
+    pub(crate) fn derivatives_with(&self, c: &Ieeet1Consts, x: &[f64], inputs: &ExciterInputs, dx: &mut [f64]) {
         let sat = c.sat;
         let (lo, hi) = c.limits;
         let efd = x[EFD];

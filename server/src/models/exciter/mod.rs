@@ -96,6 +96,7 @@ macro_rules! each_exciter {
 pub enum ExciterConsts {
     None,
     Ieeet1(ieeet1::Ieeet1Consts),
+    Exac2(exac2::Exac2Consts),
 }
 
 impl ExciterParams {
@@ -104,6 +105,7 @@ impl ExciterParams {
     pub fn consts(&self) -> ExciterConsts {
         match self {
             Self::Ieeet1(p) => ExciterConsts::Ieeet1(p.consts()),
+            Self::Exac2(p) => ExciterConsts::Exac2(p.consts()),
             _ => ExciterConsts::None,
         }
     }
@@ -113,7 +115,21 @@ impl ExciterParams {
     pub fn efd_and_derivatives_with(&self, c: &ExciterConsts, x: &[f64], inputs: &ExciterInputs, dx: &mut [f64]) -> f64 {
         match (self, c) {
             (Self::Ieeet1(p), ExciterConsts::Ieeet1(c)) => p.efd_and_derivatives_with(c, x, inputs, dx),
+            (Self::Exac2(p), ExciterConsts::Exac2(c)) => {
+                p.derivatives_with(c, x, inputs, dx);
+                p.efd(x, inputs)
+            }
             _ => self.efd_and_derivatives(x, inputs, dx),
+        }
+    }
+
+    /// [`ExciterModel::derivatives`] with `c = self.consts()` (the sub-stepped exciters' calls).
+    #[inline]
+    pub fn derivatives_with(&self, c: &ExciterConsts, x: &[f64], inputs: &ExciterInputs, dx: &mut [f64]) {
+        match (self, c) {
+            (Self::Ieeet1(p), ExciterConsts::Ieeet1(c)) => p.derivatives_with(c, x, inputs, dx),
+            (Self::Exac2(p), ExciterConsts::Exac2(c)) => p.derivatives_with(c, x, inputs, dx),
+            _ => each_exciter!(self, p => p.derivatives(x, inputs, dx)),
         }
     }
 
@@ -130,6 +146,10 @@ impl ExciterParams {
         match (self, c) {
             (Self::Ieeet1(p), ExciterConsts::Ieeet1(c)) => {
                 p.efd_and_derivatives_with(c, x, now, dx);
+                p.efd(x, lagged)
+            }
+            (Self::Exac2(p), ExciterConsts::Exac2(c)) => {
+                p.derivatives_with(c, x, now, dx);
                 p.efd(x, lagged)
             }
             _ => each_exciter!(self, p => p.efd_lagged_and_derivatives(x, now, lagged, dx)),

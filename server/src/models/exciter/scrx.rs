@@ -1,7 +1,7 @@
 //! SCRX: bus-fed or solid-fed static exciter (PSS/E Model Library: SCRX; docs/models.md#scrx).
 
 use crate::models::blocks::{lag_nonwindup, lead_lag, BlockOut};
-use crate::models::interface::{check_limit_fields, DynamicModel, ExciterInputs, ExciterModel, LimitField, LimitViolation};
+use crate::models::interface::{check_limit_fields, DynamicModel, ExciterInputs, ExciterModel, LimitField, LimitViolation, StateLimits};
 use crate::models::params::dyr_params;
 
 use super::common::{div_or_zero, summed_signals, summing};
@@ -84,10 +84,8 @@ impl DynamicModel for ScrxParams {
     fn state_names(&self) -> &'static [&'static str] {
         Self::STATES
     }
-    fn enforce_limits(&self, x: &mut [f64]) {
-        if self.te != 0.0 {
-            x[EBR] = x[EBR].clamp(self.emin.min(self.emax), self.emax.max(self.emin));
-        }
+    fn state_limits(&self) -> Option<StateLimits> {
+        Some(StateLimits::NONE.with_if(self.te != 0.0, EBR, self.emin, self.emax))
     }
 }
 

@@ -4,9 +4,8 @@
 //! The DYR parameters, then the states, initialisation and equations (see the doc comment on
 //! the `DynamicModel` implementation).
 
-use super::clamp_state;
-use crate::models::blocks::{integrator_nonwindup, lag_tc, lead_lag_tc, washout_tc, BlockOut, TimeConstant};
-use crate::models::interface::{check_limit_fields, DynamicModel, GovernorInputs, GovernorModel, LimitField, LimitViolation};
+use crate::models::blocks::{integrator_nonwindup, lag_tc, lead_lag_tc, limit, washout_tc, BlockOut, TimeConstant};
+use crate::models::interface::{check_limit_fields, DynamicModel, GovernorInputs, GovernorModel, LimitField, LimitViolation, StateLimits};
 use crate::models::params::dyr_params;
 use crate::models::params::{limits_ordered, positive, CheckParams, ParamError};
 
@@ -182,9 +181,9 @@ impl DynamicModel for Ggov1Params {
     fn state_names(&self) -> &'static [&'static str] {
         STATES
     }
-    fn enforce_limits(&self, x: &mut [f64]) {
+    fn state_limits(&self) -> Option<StateLimits> {
         let lim = 1.1 * self.r.abs();
-        clamp_state(&mut x[MW], -lim, lim);
+        Some(StateLimits::NONE.with(MW, -lim, lim))
     }
 }
 
@@ -332,12 +331,12 @@ impl Ggov1Params {
             _ => 0.0,
         };
         let e0 = deadband(inputs.pref + mw.y - dw - self.r * fb, self.db);
-        let err = e0.clamp(self.minerr.min(self.maxerr), self.maxerr.max(self.minerr));
+        let err = limit(e0, self.minerr, self.maxerr);
         let d = washout_tc(x[XD], err, self.kdgov, c.tdgov);
         let fsrn = self.kpgov * err + x[XI] + d.y;
 
         let fsra = if self.ka != 0.0 { x[FSRA] } else { f64::INFINITY };
-        let fsr = fsrn.min(fsrt).min(fsra).clamp(self.vmin.min(self.vmax), self.vmax.max(self.vmin));
+        let fsr = limit(fsrn.min(fsrt).min(fsra), self.vmin, self.vmax);
 
         let act = if self.tact == 0.0 { fsr } else { act };
         let wf = if self.flag == 1 { act * (1.0 + dw) } else { act };
@@ -438,11 +437,7 @@ impl Ggov1Params {
         dx[PE] = s.pe.dx;
         dx[XD] = s.d.dx;
         dx[XI] = if self.kpgov != 0.0 { self.kigov * s.err + c.kigov_over_kpgov * (s.fsr - s.fsrn) } else { self.kigov * s.err };
-        dx[ACT] = if self.tact != 0.0 {
-            ((s.fsr - s.act) * c.inv_tact).clamp(self.rclose.min(self.ropen), self.ropen.max(self.rclose))
-        } else {
-            0.0
-        };
+        dx[ACT] = if self.tact != 0.0 { limit((s.fsr - s.act) * c.inv_tact, self.rclose, self.ropen) } else { 0.0 };
         dx[TB] = s.tb.dx;
         dx[TS] = s.ts.dx;
         dx[TEXM] = s.texm.dx;

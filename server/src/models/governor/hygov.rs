@@ -3,9 +3,9 @@
 //! The DYR parameters, then the states, initialisation and equations (see the doc comment on
 //! the `DynamicModel` implementation).
 
-use super::{clamp_state, rate_limited_integrator};
-use crate::models::blocks::{lag, BlockOut};
-use crate::models::interface::{check_limit_fields, DynamicModel, GovernorInputs, GovernorModel, LimitField, LimitViolation};
+use super::rate_limited_integrator;
+use crate::models::blocks::{lag, limit, BlockOut};
+use crate::models::interface::{check_limit_fields, DynamicModel, GovernorInputs, GovernorModel, LimitField, LimitViolation, StateLimits};
 use crate::models::params::dyr_params;
 use crate::models::params::{limits_ordered, positive, CheckParams, ParamError};
 
@@ -86,8 +86,8 @@ impl DynamicModel for HygovParams {
     fn state_names(&self) -> &'static [&'static str] {
         STATES
     }
-    fn enforce_limits(&self, x: &mut [f64]) {
-        clamp_state(&mut x[C], self.gmin, self.gmax);
+    fn state_limits(&self) -> Option<StateLimits> {
+        Some(StateLimits::NONE.with(C, self.gmin, self.gmax))
     }
 }
 
@@ -113,7 +113,7 @@ struct HygovSignals {
 
 impl HygovParams {
     fn signals(&self, x: &[f64], inputs: &GovernorInputs) -> HygovSignals {
-        let c_out = x[C].clamp(self.gmin.min(self.gmax), self.gmax.max(self.gmin));
+        let c_out = limit(x[C], self.gmin, self.gmax);
         let e = lag(x[E], inputs.pref - inputs.speed_dev - self.r * c_out, 1.0, self.tf);
         let lead = e.y + self.tr * e.dx;
         let rtr = self.r_temp * self.tr;

@@ -4,9 +4,9 @@
 //! The DYR parameters, then the states, initialisation and equations (see the doc comment on
 //! the `DynamicModel` implementation).
 
-use super::{clamp_state, rate_limited_integrator};
-use crate::models::blocks::{lag, lead_lag, BlockOut};
-use crate::models::interface::{check_limit_fields, DynamicModel, GovernorInputs, GovernorModel, LimitField, LimitViolation};
+use super::rate_limited_integrator;
+use crate::models::blocks::{lag, lead_lag, limit, BlockOut};
+use crate::models::interface::{check_limit_fields, DynamicModel, GovernorInputs, GovernorModel, LimitField, LimitViolation, StateLimits};
 use crate::models::params::dyr_params;
 use crate::models::params::{limits_ordered, positive, CheckParams, ParamError};
 
@@ -111,8 +111,8 @@ impl DynamicModel for Ieeeg1Params {
     fn state_names(&self) -> &'static [&'static str] {
         STATES
     }
-    fn enforce_limits(&self, x: &mut [f64]) {
-        clamp_state(&mut x[GV], self.pmin, self.pmax);
+    fn state_limits(&self) -> Option<StateLimits> {
+        Some(StateLimits::NONE.with(GV, self.pmin, self.pmax))
     }
 }
 
@@ -131,7 +131,7 @@ impl Ieeeg1Params {
     fn blocks(&self, x: &[f64], inputs: &GovernorInputs) -> [BlockOut; 6] {
         let ll = lead_lag(x[XLL], inputs.speed_dev, self.t2, self.t1);
         let u = self.k * ll.y;
-        let gv_out = x[GV].clamp(self.pmin.min(self.pmax), self.pmax.max(self.pmin));
+        let gv_out = limit(x[GV], self.pmin, self.pmax);
         let err = inputs.pref - u - gv_out;
         let rate = if self.t3 != 0.0 {
             err / self.t3

@@ -43,7 +43,7 @@ family_enum! {
     }
 }
 
-use crate::models::blocks::{integrator_nonwindup, BlockOut};
+use crate::models::blocks::{integrator_nonwindup, limit, BlockOut};
 use crate::models::interface::{DynamicModel, GovernorInputs, GovernorModel};
 
 /// `each_governor!(params, p => expr)`: `expr` for the model inside, by static dispatch.
@@ -119,12 +119,12 @@ pub enum GovernorConsts {
 /// state clamped to [lo, hi]. Used by HYGOV (VELM, GMAX/GMIN) and IEEEG1 (UO/UC, PMAX/PMIN).
 /// Rate limits given in the wrong order are swapped.
 pub(crate) fn rate_limited_integrator(x: f64, rate: f64, rmin: f64, rmax: f64, lo: f64, hi: f64) -> BlockOut {
-    integrator_nonwindup(x, rate.clamp(rmin.min(rmax), rmax.max(rmin)), 1.0, lo, hi)
+    integrator_nonwindup(x, limit(rate, rmin, rmax), 1.0, lo, hi)
 }
 
 /// Clamps `x` into [lo, hi] (limits given in the wrong order are swapped); for `enforce_limits`.
 pub(crate) fn clamp_state(x: &mut f64, lo: f64, hi: f64) {
-    *x = x.clamp(lo.min(hi), hi.max(lo));
+    *x = limit(*x, lo, hi);
 }
 
 #[cfg(test)]

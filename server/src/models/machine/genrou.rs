@@ -5,7 +5,7 @@
 use faer::c64;
 
 use crate::models::blocks::MachineSaturation;
-use crate::models::interface::{DynamicModel, MachineInit, MachineModel, MachineOutputs, NortonSource};
+use crate::models::interface::{DynamicModel, MachineInit, MachineModel, MachineOutputs, NortonSource, StateLimits};
 use crate::models::params::dyr_params;
 
 use super::{rotor_frame, stator_outputs, to_dq, DELTA, SPEED_DEV};
@@ -195,6 +195,9 @@ impl DynamicModel for GenrouParams {
     }
     fn state_names(&self) -> &'static [&'static str] {
         STATES
+    }
+    fn state_limits(&self) -> Option<StateLimits> {
+        Some(StateLimits::NONE)
     }
 }
 

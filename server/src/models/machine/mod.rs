@@ -153,8 +153,51 @@ pub fn to_dq(x: c64, delta: f64) -> c64 {
 
 /// The unit phasor `exp(j(δ − π/2))` that rotates the dq frame onto the network frame
 /// (dq → network: `x·r`; `to_dq(x, δ) = x·conj(r)`): one sin/cos for several rotations.
+#[inline]
 pub fn rotor_frame(delta: f64) -> c64 {
-    c64::from_polar(1.0, delta - FRAC_PI_2)
+    // exp(j(δ − π/2)) = sin δ − j cos δ.
+    let (sin, cos) = sin_cos(delta);
+    c64::new(sin, -cos)
+}
+
+/// `(sin x, cos x)` to within a few units in the last place (|error| < 4e-16), without a branch
+/// on the quadrant: every machine needs it at every network solution, and the C library's
+/// `sincos` (table lookups, a rounding-mode guard, a branch per range) took a third of the
+/// Norton-source pass. The argument is reduced by π/2 in three parts (Cody–Waite: the first two
+/// have 33 significant bits, so k·P1 and k·P2 are exact for |k| < 2²⁰), then sin and cos of the
+/// remainder |r| ≤ π/4 are their Taylor series to r¹⁵ and r¹⁶ (the first term left out is below
+/// 5e-17). Arguments beyond ±1e5 rad (or not finite) go to the library.
+#[inline]
+pub fn sin_cos(x: f64) -> (f64, f64) {
+    const P1: f64 = f64::from_bits(0x3FF9_21FB_5440_0000); // π/2 to 33 bits
+    const P2: f64 = f64::from_bits(0x3DD0_B461_1A60_0000); // the next 33 bits
+    const P3: f64 = f64::from_bits(0x3BA3_198A_2E03_7073); // the rest, to double precision
+                                                           // Adding and taking away 1.5·2⁵² rounds to the nearest whole number (|x·2/π| < 2⁵¹).
+    const ROUND: f64 = 6_755_399_441_055_744.0;
+    if !(x.abs() <= 1e5) {
+        return x.sin_cos();
+    }
+    let k = (x * std::f64::consts::FRAC_2_PI + ROUND) - ROUND;
+    let r = ((x - k * P1) - k * P2) - k * P3;
+    let z = r * r;
+    // The series in z = r² by Estrin's scheme (pairs, then pairs of pairs: a chain of five
+    // operations instead of Horner's fifteen), coefficients ∓1/3!, ±1/5!, … ∓1/15! for sin and
+    // ∓1/2!, ±1/4!, … ±1/16! for cos.
+    let (z2, z4) = (z * z, z * z * (z * z));
+    let sin_series = (-1.0 / 6.0 + z * (1.0 / 120.0))
+        + z2 * (-1.0 / 5040.0 + z * (1.0 / 362_880.0))
+        + z4 * ((-1.0 / 39_916_800.0 + z * (1.0 / 6_227_020_800.0)) + z2 * (-1.0 / 1_307_674_368_000.0));
+    let cos_series = (-0.5 + z * (1.0 / 24.0))
+        + z2 * (-1.0 / 720.0 + z * (1.0 / 40_320.0))
+        + z4 * ((-1.0 / 3_628_800.0 + z * (1.0 / 479_001_600.0)) + z2 * (-1.0 / 87_178_291_200.0 + z * (1.0 / 20_922_789_888_000.0)));
+    let sin_r = r + (r * z) * sin_series;
+    let cos_r = 1.0 + z * cos_series;
+    // x = r + qπ/2: sin x is sin r, cos r, −sin r, −cos r for q = 0, 1, 2, 3 (mod 4), and cos x
+    // is sin of the next quadrant; the pick and the sign are bit operations, not branches.
+    let q = k as i64;
+    let pair = [sin_r, cos_r];
+    let pick = |q: i64| f64::from_bits(pair[(q & 1) as usize].to_bits() ^ (((q as u64 >> 1) & 1) << 63));
+    (pick(q), pick(q + 1))
 }
 
 /// Terminal current and power of a source `e` behind `zs` at terminal voltage `v`:
@@ -275,6 +318,38 @@ mod tests {
     use super::*;
     use crate::io::raw::read_raw;
     use std::path::Path;
+
+    #[test]
+    fn sin_cos_agrees_with_the_library() {
+        // Every quadrant and its edges (where the reduction cancels most), both signs, the
+        // angles rotors reach in long runs, and the hand-over to the library beyond ±1e5 rad.
+        let mut worst: f64 = 0.0;
+        let mut check = |x: f64| {
+            let (s, c) = sin_cos(x);
+            let (s0, c0) = x.sin_cos();
+            let err = (s - s0).abs().max((c - c0).abs());
+            assert!(err < 4e-16, "sin_cos({x:e}): ({s:e}, {c:e}) against ({s0:e}, {c0:e})");
+            worst = worst.max(err);
+        };
+        for k in -2000..=2000 {
+            let edge = k as f64 * std::f64::consts::FRAC_PI_4;
+            for x in [edge, edge.next_up(), edge.next_down(), edge + 1e-9, edge - 1e-9] {
+                check(x);
+            }
+        }
+        let mut x = -1.2e5;
+        while x < 1.2e5 {
+            check(x);
+            x += 0.987_654_321;
+        }
+        for x in [0.0, -0.0, 1e-300, f64::MIN_POSITIVE, 1e5, -1e5, 1e5_f64.next_up(), 3e7] {
+            check(x);
+        }
+        assert!(worst > 0.0, "a different evaluation from the library's, not a call of it");
+        let (s, c) = sin_cos(f64::NAN);
+        assert!(s.is_nan() && c.is_nan());
+        assert_eq!(rotor_frame(0.3), c64::new(sin_cos(0.3).0, -sin_cos(0.3).1));
+    }
 
     /// Solves the dense complex system `a·x = b` (small, well-conditioned: Gaussian elimination
     /// with partial pivoting).

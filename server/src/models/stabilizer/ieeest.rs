@@ -3,8 +3,8 @@
 //! The DYR parameters, then the states, initialisation and equations (see the doc comment on
 //! the `DynamicModel` implementation).
 
-use crate::models::blocks::{lead_lag_tc, washout_tc, TimeConstant};
-use crate::models::interface::{DynamicModel, StabilizerInputs, StabilizerModel};
+use crate::models::blocks::{lead_lag_tc, limit, washout_tc, TimeConstant};
+use crate::models::interface::{DynamicModel, StabilizerInputs, StabilizerModel, StateLimits};
 use crate::models::params::dyr_params;
 use crate::models::params::{limits_ordered, CheckParams, ParamError};
 
@@ -100,6 +100,9 @@ impl DynamicModel for IeeestParams {
     }
     fn state_names(&self) -> &'static [&'static str] {
         STATES
+    }
+    fn state_limits(&self) -> Option<StateLimits> {
+        Some(StateLimits::NONE)
     }
 }
 
@@ -228,7 +231,7 @@ impl IeeestParams {
         if cut_high || cut_low {
             return 0.0;
         }
-        vss.clamp(self.lsmin.min(self.lsmax), self.lsmax.max(self.lsmin))
+        limit(vss, self.lsmin, self.lsmax)
     }
 }
 
