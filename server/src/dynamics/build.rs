@@ -121,6 +121,7 @@ impl Simulation {
                 scale: g.mbase_mva / sbase,
                 zsorce,
                 z_source: zsorce,
+                y_stator: crate::models::machine::stator_admittance(zsorce),
                 y_source: zero,
                 source: NortonSource::default(),
                 machine: None,
@@ -231,6 +232,7 @@ impl Simulation {
                 report.unmodelled_generators.push((g.bus, g.id.clone()));
             }
             unit.y_source = unit.scale / unit.z_source;
+            unit.y_stator = crate::models::machine::stator_admittance(unit.z_source);
             if let Some((e, _)) = exciter {
                 let model = e.model();
                 unit.at_exciter = n_states;

@@ -190,6 +190,8 @@ struct Unit {
     zsorce: c64,
     /// Source impedance (MBASE) of the Norton equivalent.
     z_source: c64,
+    /// Its admittance on MBASE, 1/z_source (what the machine's stator current is computed with).
+    y_stator: c64,
     /// Its admittance on the system base, MBASE/SBASE / z_source (the Norton current is E·y).
     y_source: c64,
     /// The machine's source voltage at the state of the last network solution, which the device
@@ -627,7 +629,7 @@ impl Simulation {
             }
             let rm = u.machine_states();
             // `u.source` is from the network solution at this same `x` (see `derivatives`).
-            u.out = machine.outputs_at_with(&u.machine_consts, u.zsorce, &u.source, &x[rm.clone()], self.v[u.bus]);
+            u.out = machine.outputs_at_with(&u.machine_consts, u.zsorce, u.y_stator, &u.source, &x[rm.clone()], self.v[u.bus]);
             // Stabilizer, then exciter, then governor (docs/models.md#evaluation-order).
             u.vothsg = 0.0;
             if let Some(s) = &u.stabilizer {

@@ -307,7 +307,9 @@ impl Ggov1Params {
         self.rselect == -2 || self.tact == 0.0
     }
 
-    /// The signals given a guess of FSR for the algebraic loop (unused without one).
+    /// The signals given a guess of FSR for the algebraic loop (unused without one). Inlined into
+    /// its callers: the signals are a dozen blocks, which a call returns through memory.
+    #[inline(always)]
     fn signals_with(&self, c: &Ggov1Consts, x: &[f64], inputs: &GovernorInputs, fsr_guess: f64) -> Ggov1Signals {
         let dw = inputs.speed_dev;
         let k = self.base_ratio(c, inputs.mbase_mva);
@@ -344,6 +346,7 @@ impl Ggov1Params {
         Ggov1Signals { pe, mw, acc, err, d, fsrn, ts, texm, load_err, fsr, act, tb }
     }
 
+    #[inline(always)]
     fn signals(&self, c: &Ggov1Consts, x: &[f64], inputs: &GovernorInputs) -> Ggov1Signals {
         let start = if self.tact == 0.0 { x[XI] } else { x[ACT] };
         let mut s = self.signals_with(c, x, inputs, start);
@@ -428,11 +431,13 @@ impl Ggov1Params {
         self.pmech_from(c, &s, inputs)
     }
 
+    #[inline(always)]
     fn pmech_from(&self, c: &Ggov1Consts, s: &Ggov1Signals, inputs: &GovernorInputs) -> f64 {
         let damping = if self.dm > 0.0 { self.dm * inputs.speed_dev } else { 0.0 };
         (s.tb.y - damping) / self.base_ratio(c, inputs.mbase_mva)
     }
 
+    #[inline(always)]
     fn derivatives_from(&self, c: &Ggov1Consts, s: &Ggov1Signals, x: &[f64], dx: &mut [f64]) {
         dx[PE] = s.pe.dx;
         dx[XD] = s.d.dx;

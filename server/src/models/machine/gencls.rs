@@ -85,7 +85,7 @@ impl MachineModel for GenclsParams {
     }
 
     fn outputs_at(&self, zsorce: c64, source: &NortonSource, x: &[f64], v: c64) -> MachineOutputs {
-        let mut out = stator_outputs(source.e, zsorce, v, x);
+        let mut out = stator_outputs(source.e, super::stator_admittance(zsorce), v, x);
         out.telec = out.pelec;
         out
     }

@@ -127,7 +127,7 @@ impl MachineModel for GenroeParams {
 
     fn outputs_at(&self, zsorce: c64, source: &NortonSource, x: &[f64], v: c64) -> MachineOutputs {
         let c = self.consts();
-        c.machine.outputs_at_with(&c.consts, zsorce, source, x, v)
+        c.machine.outputs_at_with(&c.consts, super::stator_admittance(self.source_impedance(zsorce)), source, x, v)
     }
 
     fn derivatives(&self, x: &[f64], out: &MachineOutputs, efd: f64, pmech: f64, omega0: f64, dx: &mut [f64]) {
@@ -209,7 +209,7 @@ mod tests {
         let c = m.consts();
         let src = m.norton_source_with(&c, zs, &x, v);
         assert_eq!(src.e, p.norton_voltage(zs, &x));
-        let out2 = m.outputs_at_with(&c, zs, &src, &x, v);
+        let out2 = m.outputs_at_with(&c, zs, crate::models::machine::stator_admittance(p.source_impedance(zs)), &src, &x, v);
         assert_eq!((out2.telec, out2.xadifd), (out.telec, out.xadifd));
         let (mut d1, mut d2) = (vec![0.0; 6], vec![0.0; 6]);
         m.derivatives_with(&c, &x, &out2, init.efd0 + 0.1, init.pmech0, OMEGA0, &mut d1);

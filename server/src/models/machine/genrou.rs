@@ -8,7 +8,7 @@ use crate::models::blocks::MachineSaturation;
 use crate::models::interface::{DynamicModel, MachineInit, MachineModel, MachineOutputs, NortonSource, StateLimits};
 use crate::models::params::dyr_params;
 
-use super::{rotor_frame, stator_outputs, to_dq, DELTA, SPEED_DEV};
+use super::{rotor_frame, stator_admittance, stator_outputs, to_dq, DELTA, SPEED_DEV};
 use crate::models::params::{at_least, greater, positive, CheckParams, ParamError};
 
 dyr_params! {
@@ -155,8 +155,9 @@ impl GenrouParams {
     }
 
     /// [`MachineModel::outputs_at`] with stored constants.
-    pub fn outputs_at_with(&self, c: &GenrouConsts, zsorce: c64, source: &NortonSource, x: &[f64], v: c64) -> MachineOutputs {
-        let mut out = stator_outputs(source.e, self.source_impedance(zsorce), v, x);
+    /// `ys` is [`stator_admittance`] of [`MachineModel::source_impedance`].
+    pub fn outputs_at_with(&self, c: &GenrouConsts, ys: c64, source: &NortonSource, x: &[f64], v: c64) -> MachineOutputs {
+        let mut out = stator_outputs(source.e, ys, v, x);
         out.i_dq = out.i * source.rotor.conj();
         let a = self.air(c, source.e_dq, x, out.i_dq);
         out.telec = a.telec;
@@ -245,7 +246,7 @@ impl MachineModel for GenrouParams {
     }
 
     fn outputs_at(&self, zsorce: c64, source: &NortonSource, x: &[f64], v: c64) -> MachineOutputs {
-        self.outputs_at_with(&self.consts(), zsorce, source, x, v)
+        self.outputs_at_with(&self.consts(), stator_admittance(self.source_impedance(zsorce)), source, x, v)
     }
 
     fn derivatives(&self, x: &[f64], out: &MachineOutputs, efd: f64, pmech: f64, omega0: f64, dx: &mut [f64]) {

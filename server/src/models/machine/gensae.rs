@@ -113,7 +113,7 @@ impl MachineModel for GensaeParams {
     }
 
     fn outputs_at(&self, zsorce: c64, source: &NortonSource, x: &[f64], v: c64) -> MachineOutputs {
-        self.salient_pole().outputs_at_with(&self.saturation(), zsorce, source, x, v)
+        self.salient_pole().outputs_at_with(&self.saturation(), super::stator_admittance(self.source_impedance(zsorce)), source, x, v)
     }
 
     fn derivatives(&self, x: &[f64], out: &MachineOutputs, efd: f64, pmech: f64, omega0: f64, dx: &mut [f64]) {

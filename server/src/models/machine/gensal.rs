@@ -8,7 +8,7 @@ use crate::models::blocks::{MachineSaturation, QuadraticSaturation};
 use crate::models::interface::{DynamicModel, MachineInit, MachineModel, MachineOutputs, NortonSource, StateLimits};
 use crate::models::params::dyr_params;
 
-use super::{rotor_frame, stator_outputs, to_dq, DELTA, SPEED_DEV};
+use super::{rotor_frame, stator_admittance, stator_outputs, to_dq, DELTA, SPEED_DEV};
 use crate::models::params::{at_least, greater, positive, CheckParams, ParamError};
 
 dyr_params! {
@@ -161,8 +161,9 @@ impl GensalParams {
     }
 
     /// [`MachineModel::outputs_at`] with saturation `sat`.
-    pub(crate) fn outputs_at_with(&self, sat: &SalientSaturation, zsorce: c64, source: &NortonSource, x: &[f64], v: c64) -> MachineOutputs {
-        let mut out = stator_outputs(source.e, self.source_impedance(zsorce), v, x);
+    /// `ys` is [`stator_admittance`] of [`MachineModel::source_impedance`].
+    pub(crate) fn outputs_at_with(&self, sat: &SalientSaturation, ys: c64, source: &NortonSource, x: &[f64], v: c64) -> MachineOutputs {
+        let mut out = stator_outputs(source.e, ys, v, x);
         out.i_dq = out.i * source.rotor.conj();
         let a = self.air(sat, x, out.i_dq);
         out.telec = a.telec;
@@ -235,7 +236,7 @@ impl MachineModel for GensalParams {
     }
 
     fn outputs_at(&self, zsorce: c64, source: &NortonSource, x: &[f64], v: c64) -> MachineOutputs {
-        self.outputs_at_with(&SalientSaturation::Field(self.sat()), zsorce, source, x, v)
+        self.outputs_at_with(&SalientSaturation::Field(self.sat()), stator_admittance(self.source_impedance(zsorce)), source, x, v)
     }
 
     fn derivatives(&self, x: &[f64], out: &MachineOutputs, efd: f64, pmech: f64, omega0: f64, dx: &mut [f64]) {

@@ -105,12 +105,13 @@ impl MachineParams {
             _ => each_machine!(self, p => p.norton_source(zsorce, x)),
         }
     }
+    /// `ys` is [`stator_admittance`] of the model's source impedance at `zsorce`.
     #[inline]
-    pub fn outputs_at_with(&self, c: &MachineConsts, zsorce: c64, source: &NortonSource, x: &[f64], v: c64) -> MachineOutputs {
+    pub fn outputs_at_with(&self, c: &MachineConsts, zsorce: c64, ys: c64, source: &NortonSource, x: &[f64], v: c64) -> MachineOutputs {
         match (self, c) {
-            (Self::Genrou(p), MachineConsts::Genrou(c)) => p.outputs_at_with(c, zsorce, source, x, v),
-            (Self::Genroe(_), MachineConsts::Genroe(c)) => c.machine.outputs_at_with(&c.consts, zsorce, source, x, v),
-            (Self::Gensal(p), MachineConsts::Gensal(sat)) => p.outputs_at_with(sat, zsorce, source, x, v),
+            (Self::Genrou(p), MachineConsts::Genrou(c)) => p.outputs_at_with(c, ys, source, x, v),
+            (Self::Genroe(_), MachineConsts::Genroe(c)) => c.machine.outputs_at_with(&c.consts, ys, source, x, v),
+            (Self::Gensal(p), MachineConsts::Gensal(sat)) => p.outputs_at_with(sat, ys, source, x, v),
             _ => each_machine!(self, p => p.outputs_at(zsorce, source, x, v)),
         }
     }
@@ -200,10 +201,18 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     (pick(q), pick(q + 1))
 }
 
-/// Terminal current and power of a source `e` behind `zs` at terminal voltage `v`:
-/// `I = (E − V)/Zs`, `P + jQ = V·I*`. The model fills in TELEC and XADIFD.
-pub(crate) fn stator_outputs(e: c64, zs: c64, v: c64, x: &[f64]) -> MachineOutputs {
-    let i = (e - v) / zs;
+/// The admittance `1/Zs` of a source impedance, as [`stator_outputs`] takes it (the engine keeps
+/// it per unit: a complex division costs a real division and several multiplications at every
+/// evaluation).
+pub fn stator_admittance(zs: c64) -> c64 {
+    c64::new(1.0, 0.0) / zs
+}
+
+/// Terminal current and power of a source `e` behind `zs` at terminal voltage `v`, given
+/// `ys = 1/Zs` ([`stator_admittance`]): `I = (E − V)·Ys`, `P + jQ = V·I*`. The model fills in
+/// TELEC and XADIFD.
+pub(crate) fn stator_outputs(e: c64, ys: c64, v: c64, x: &[f64]) -> MachineOutputs {
+    let i = (e - v) * ys;
     let s = v * i.conj();
     MachineOutputs {
         v,

@@ -149,12 +149,14 @@ impl IeeestParams {
         (d, n)
     }
 
-    /// Output of F(s) and the derivatives of its four states.
-    fn filter(&self, c: &IeeestConsts, z: &[f64], u: f64) -> (f64, [f64; 4]) {
+    /// Output of F(s), with the derivatives of its four states written into `dz` (in place: an
+    /// array returned by value goes through memory, and reading it back in wider loads than it
+    /// was written with stalls).
+    fn filter(&self, c: &IeeestConsts, z: &[f64], u: f64, dz: &mut [f64]) -> f64 {
         let (d, n) = (&c.d, c.n);
-        let mut dz = [0.0; 4];
+        dz[..4].fill(0.0);
         if n == 0 {
-            return (u, dz);
+            return u;
         }
         // The n-th derivative of z from the differential equation.
         let top = (u - (0..n).map(|k| d[k] * z[k]).sum::<f64>()) * c.inv_dn;
@@ -165,22 +167,24 @@ impl IeeestParams {
         };
         dz[..n - 1].copy_from_slice(&z[1..n]);
         dz[n - 1] = top;
-        (z[0] + self.a5 * deriv(1) + self.a6 * deriv(2), dz)
+        z[0] + self.a5 * deriv(1) + self.a6 * deriv(2)
     }
 
-    /// Unlimited stabilizer signal VSS' and all state derivatives.
-    fn evaluate(&self, c: &IeeestConsts, x: &[f64], inputs: &StabilizerInputs) -> (f64, [f64; 7]) {
-        let (yf, dz) = self.filter(c, &x[..4], self.input(inputs));
+    /// Unlimited stabilizer signal VSS', with every state derivative written into `dx`.
+    fn evaluate(&self, c: &IeeestConsts, x: &[f64], inputs: &StabilizerInputs, dx: &mut [f64]) -> f64 {
+        let yf = self.filter(c, &x[..4], self.input(inputs), &mut dx[..4]);
         let ll1 = lead_lag_tc(x[LL1], yf, self.t1, c.t2);
         let ll2 = lead_lag_tc(x[LL2], ll1.y, self.t3, c.t4);
         let wo = washout_tc(x[WO], ll2.y, self.ks * self.t5, c.t6);
-        (wo.y, [dz[0], dz[1], dz[2], dz[3], ll1.dx, ll2.dx, wo.dx])
+        dx[LL1] = ll1.dx;
+        dx[LL2] = ll2.dx;
+        dx[WO] = wo.dx;
+        wo.y
     }
 
     /// [`StabilizerModel::output_and_derivatives`] with stored constants.
     pub fn output_and_derivatives_with(&self, c: &IeeestConsts, x: &[f64], inputs: &StabilizerInputs, dx: &mut [f64]) -> f64 {
-        let (vss, d) = self.evaluate(c, x, inputs);
-        dx[..7].copy_from_slice(&d);
+        let vss = self.evaluate(c, x, inputs, dx);
         self.limited_output(vss, inputs)
     }
 }
@@ -209,12 +213,11 @@ impl StabilizerModel for IeeestParams {
     }
 
     fn output(&self, x: &[f64], inputs: &StabilizerInputs) -> f64 {
-        self.limited_output(self.evaluate(&self.consts(), x, inputs).0, inputs)
+        self.limited_output(self.evaluate(&self.consts(), x, inputs, &mut [0.0; 7]), inputs)
     }
 
     fn derivatives(&self, x: &[f64], inputs: &StabilizerInputs, dx: &mut [f64]) {
-        let (_, d) = self.evaluate(&self.consts(), x, inputs);
-        dx[..7].copy_from_slice(&d);
+        self.evaluate(&self.consts(), x, inputs, dx);
     }
 
     /// The filter chain once for both.
@@ -392,7 +395,8 @@ mod tests {
         let u = 1.0;
         let mut worst = 0.0f64;
         for _ in 0..300_000 {
-            let (yf, dz) = p.filter(&p.consts(), &z, u);
+            let mut dz = [0.0; 4];
+            let yf = p.filter(&p.consts(), &z, u, &mut dz);
             let top1 = (u - s1[0] - a1 * s1[1]) / a2;
             let y1 = s1[0] + a5 * s1[1] + a6 * top1;
             let top2 = (y1 - s2[0] - a3 * s2[1]) / a4;
