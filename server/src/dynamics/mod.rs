@@ -371,6 +371,37 @@ impl Unit {
         }
     }
 
+    /// Asks for the cache lines the device pass reads of this unit, a unit ahead of it: a unit
+    /// is a couple of kilobytes, of which the pass reads a few hundred bytes spread over it (the
+    /// models' parameters and constants, the source, the signals), too sparse for the
+    /// hardware's stream prefetchers, and the network solution between two passes has evicted
+    /// them.
+    #[inline]
+    fn prefetch_for_devices(&self) {
+        prefetch_lines([
+            std::ptr::from_ref(&self.source).cast(),
+            std::ptr::from_ref(&self.out).cast(),
+            std::ptr::from_ref(&self.machine).cast(),
+            std::ptr::from_ref(&self.machine_consts).cast(),
+            std::ptr::from_ref(&self.exciter).cast(),
+            std::ptr::from_ref(&self.exciter_consts).cast(),
+            std::ptr::from_ref(&self.governor).cast(),
+            std::ptr::from_ref(&self.governor_consts).cast(),
+            std::ptr::from_ref(&self.stabilizer).cast(),
+            std::ptr::from_ref(&self.stabilizer_consts).cast(),
+        ]);
+    }
+
+    /// The same for the Norton-source pass (the machine and the source it writes).
+    #[inline]
+    fn prefetch_for_norton(&self) {
+        prefetch_lines([
+            std::ptr::from_ref(&self.machine).cast(),
+            std::ptr::from_ref(&self.machine_consts).cast(),
+            std::ptr::from_ref(&self.source).cast(),
+        ]);
+    }
+
     fn machine_states(&self) -> std::ops::Range<usize> {
         self.at_machine..self.at_machine + self.n_machine
     }
@@ -480,6 +511,18 @@ pub struct Simulation {
     limits_by_model: Vec<usize>,
 }
 
+/// Asks the processor to bring the cache lines at `lines` in (a hint: no effect elsewhere).
+#[inline]
+fn prefetch_lines<const N: usize>(lines: [*const u8; N]) {
+    #[cfg(target_arch = "x86_64")]
+    for p in lines {
+        // SAFETY: a prefetch never faults, whatever the address; it reads nothing.
+        unsafe { std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(p.cast()) };
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = lines;
+}
+
 /// Most repetitions of the network solution for voltage-dependent sources, and the largest
 /// voltage change (pu) at which they stop.
 const VOLTAGE_SOURCE_ITERATIONS: usize = 20;
@@ -519,7 +562,14 @@ impl Simulation {
         for &b in &self.source_buses {
             self.norton[b] = zero;
         }
-        for u in self.units.iter_mut().filter(|u| u.in_service) {
+        for k in 0..self.units.len() {
+            if let Some(next) = self.units.get(k + 1) {
+                next.prefetch_for_norton();
+            }
+            let u = &mut self.units[k];
+            if !u.in_service {
+                continue;
+            }
             if let Some(r) = &u.renewable {
                 // A current source (REGCA1), at the latest voltage estimate, less its Norton
                 // admittance's share (`rebuild_network`).
@@ -607,7 +657,11 @@ impl Simulation {
         // The family enums' methods dispatch statically (the models were checked at build).
         let stage_offset = self.stage_offset;
         let lagged_outputs = self.opts.integration == Integration::AdamsBashforth2;
-        for u in self.units.iter_mut() {
+        for k in 0..self.units.len() {
+            if let Some(next) = self.units.get(k + 1) {
+                next.prefetch_for_devices();
+            }
+            let u = &mut self.units[k];
             if let Some(r) = u.renewable.as_deref_mut() {
                 if u.in_service {
                     let v = self.v[u.bus];
