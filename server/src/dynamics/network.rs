@@ -405,10 +405,7 @@ impl NetworkSolver {
         self.lu.refactor(&self.values)?;
         // Where each load bus's current and voltage sit in the pivot-order right-hand side and
         // solution (the orders can change with a pivoting refactorisation).
-        let mut row_position = vec![0usize; self.n];
-        for (k, &bus) in self.lu.row_order().iter().enumerate() {
-            row_position[bus] = k;
-        }
+        let row_position = self.row_positions();
         let mut col_position = vec![0usize; self.n];
         for (k, &bus) in self.lu.col_order().iter().enumerate() {
             col_position[bus] = k;
@@ -428,14 +425,21 @@ impl NetworkSolver {
         Ok(())
     }
 
-    /// Declares that the source currents given to [`Self::solve`] are zero but at `buses` (the
-    /// generator buses): each iteration then starts from a copy of those currents kept in pivot
-    /// order. The caller keeps every other entry zero.
-    pub fn set_source_buses(&mut self, buses: &[usize]) {
+    /// Each bus's row in the factors' pivot order (the inverse of `row_order`; at set-up and
+    /// refactorisation only: it allocates).
+    fn row_positions(&self) -> Vec<usize> {
         let mut row_position = vec![0usize; self.n];
         for (k, &bus) in self.lu.row_order().iter().enumerate() {
             row_position[bus] = k;
         }
+        row_position
+    }
+
+    /// Declares that the source currents given to [`Self::solve`] are zero but at `buses` (the
+    /// generator buses): each iteration then starts from a copy of those currents kept in pivot
+    /// order. The caller keeps every other entry zero.
+    pub fn set_source_buses(&mut self, buses: &[usize]) {
+        let row_position = self.row_positions();
         self.sources = Some(SourceRows {
             buses: buses.to_vec(),
             rows: buses.iter().map(|&b| row_position[b]).collect(),

@@ -115,10 +115,10 @@ impl Exac2Params {
         exciter_saturation(self.e1, self.se1, self.e2, self.se2)
     }
 
-    /// The saturation curve, derived once per unit (a square root and four divisions): the
+    /// The saturation curve and 1/TE, derived once per unit (a square root and five divisions): the
     /// ACTIVSg2000 EXAC2 units are sub-stepped, so their derivatives run many times a step.
     pub fn consts(&self) -> Exac2Consts {
-        Exac2Consts { sat: self.saturation() }
+        Exac2Consts { sat: self.saturation(), inv_te: if self.te == 0.0 { 0.0 } else { 1.0 / self.te } }
     }
 
     /// [`ExciterModel::derivatives`] with `c = self.consts()`.
@@ -133,8 +133,7 @@ impl Exac2Params {
         let vh = va.y - self.kh * vfe;
         let vl = self.kl * (self.vlr - vfe);
         let vr = limit(self.kb * vh.min(vl), self.vrmin, self.vrmax);
-        let k = if self.te == 0.0 { 0.0 } else { 1.0 / self.te };
-        let e = integrator_nonwindup(ve, vr - vfe, k, 0.0, f64::INFINITY);
+        let e = integrator_nonwindup(ve, vr - vfe, c.inv_te, 0.0, f64::INFINITY);
         dx[VM] = vm.dx;
         dx[XLL] = ll.dx;
         dx[VA] = va.dx;
@@ -147,6 +146,8 @@ impl Exac2Params {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Exac2Consts {
     sat: Option<QuadraticSaturation>,
+    /// 1/TE, or 0 with TE = 0 (the exciter voltage then holds).
+    inv_te: f64,
 }
 
 impl DynamicModel for Exac2Params {
